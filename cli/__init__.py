@@ -1,0 +1,1 @@
+"""Command-line front ends: ``svgkit`` and ``svgnet`` (click). No logic lives here."""

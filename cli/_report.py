@@ -1,0 +1,44 @@
+"""Output helpers shared by the commands: error lines, summaries, exit codes.
+
+Exit codes: 0 everything worked, 1 some inputs failed, 2 usage error (click's own).
+Library errors become one ``error: ...`` line here, never a traceback (``-v`` adds them
+for unexpected errors only).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import sys
+from typing import Iterator
+
+import click
+
+from svgkit.batch import Report
+from svgkit.errors import SvgkitError
+
+
+def error(message: str) -> None:
+    click.echo(f"error: {message}", err=True)
+
+
+def finish(ctx: click.Context, report: Report, report_path: str | None = None) -> None:
+    """Print failures and the summary line, write the JSON report, exit with its code."""
+    for _, reason in report.failed:
+        error(reason)
+    if report_path:
+        from svgkit.write import write_atomic
+
+        write_atomic(report_path, json.dumps(report.as_dict(), indent=2))
+    click.echo(report.summary(), err=True)
+    ctx.exit(report.exit_code)
+
+
+@contextlib.contextmanager
+def library_errors() -> Iterator[None]:
+    """Turn svgkit errors into a clean message and exit status 1."""
+    try:
+        yield
+    except SvgkitError as e:
+        error(str(e))
+        sys.exit(1)

@@ -1,0 +1,113 @@
+"""The ``svgkit`` command: parse, normalize, render and tensorize SVG files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+import svgkit
+from svgkit import batch
+from svgkit.write import drawing_to_dict, write_atomic
+
+from ._report import finish, library_errors
+
+_PATHS = click.Path(exists=False, dir_okay=True, path_type=str)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(svgkit.__version__, prog_name="svgkit")
+def main() -> None:
+    """SVG -> normalized Line/Cubic paths and command tensors.
+
+    Batch commands report each bad file, finish the rest, and exit 1 if any failed.
+    """
+
+
+@main.command()
+@click.argument("files", nargs=-1, required=True, type=_PATHS, metavar="FILE...")
+@click.option("--json", "as_json", is_flag=True, help="Print each drawing as one JSON object per line.")
+@click.option("-v", "--verbose", is_flag=True, help="Tracebacks for unexpected errors.")
+@click.pass_context
+def parse(ctx: click.Context, files: tuple[str, ...], as_json: bool, verbose: bool) -> None:
+    """Summarize SVG files (paths, segments, warnings), or print them normalized as JSON.
+
+    FILE may be a folder: every *.svg under it is read.
+    """
+    with library_errors():
+        paths = batch.find_svgs(files)
+    report = batch.Report(verb="parsed")
+    for p, d in batch.each(paths, svgkit.load, report, verbose):
+        if as_json:
+            click.echo(json.dumps(drawing_to_dict(d), separators=(",", ":")))
+            continue
+        segs = sum(x.n_segments for x in d.paths)
+        vb = " ".join(f"{v:g}" for v in d.viewbox)
+        click.echo(f"{p}: {len(d.paths)} paths, {segs} segments, viewBox {vb}, "
+                   f"{d.width:g}x{d.height:g} px, {len(d.warnings)} warnings")
+        for w in d.warnings:
+            click.echo(f"  warning: {w.message}")
+    finish(ctx, report)
+
+
+@main.command()
+@click.argument("files", nargs=-1, required=True, type=_PATHS, metavar="FILE...")
+@click.option("-o", "--output", required=True, type=click.Path(path_type=str), metavar="OUT",
+              help="Output file (one input) or folder (several inputs, or an existing folder).")
+@click.option("--precision", type=int, default=None, help="Digits after the point (default: exact).")
+@click.option("-v", "--verbose", is_flag=True, help="Tracebacks for unexpected errors.")
+@click.pass_context
+def normalize(ctx: click.Context, files: tuple[str, ...], output: str, precision: int | None, verbose: bool) -> None:
+    """Write each SVG as normalized SVG: only <path> elements, absolute M/L/C/Z, resolved style."""
+    with library_errors():
+        paths = batch.find_svgs(files)
+    out = Path(output)
+    to_folder = out.is_dir() or len(paths) > 1 or len(files) > 1 or Path(files[0]).is_dir()
+    report = batch.Report(verb="normalized")
+
+    def one(p: Path) -> None:
+        target = out / p.name if to_folder else out
+        write_atomic(target, svgkit.load(p).to_svg(precision))
+
+    for _ in batch.each(paths, one, report, verbose):
+        pass
+    finish(ctx, report)
+
+
+@main.command()
+@click.argument("file", type=_PATHS, metavar="FILE")
+@click.option("-o", "--output", required=True, type=click.Path(path_type=str), metavar="OUT.png", help="PNG to write.")
+@click.option("--size", type=int, default=None, help="Longer side in pixels (default: the SVG's own size).")
+@click.option("--background", default=None, help="Background color (default: transparent).")
+def render(file: str, output: str, size: int | None, background: str | None) -> None:
+    """Render an SVG to PNG with cairosvg; external resources are never fetched."""
+    from svgkit.render import render_file
+
+    with library_errors():
+        render_file(file, output, size=size, background=background)
+    click.echo(f"wrote {output}", err=True)
+
+
+@main.command()
+@click.argument("inputs", nargs=-1, required=True, type=_PATHS, metavar="DIR...")
+@click.option("-o", "--output", required=True, type=click.Path(path_type=str), metavar="OUT.npz", help="Tensor file.")
+@click.option("--max-paths", default=64, show_default=True, help="Rows per drawing (P).")
+@click.option("--max-commands", default=64, show_default=True, help="Commands per row (S); longer paths are split.")
+@click.option("--quantize", type=int, default=None, help="Normalize into [0, BINS-1] and round (default: float user units).")
+@click.option("--report", "report_path", type=click.Path(path_type=str), default=None, help="Write a JSON report.")
+@click.option("-v", "--verbose", is_flag=True, help="Tracebacks for unexpected errors.")
+@click.pass_context
+def tensorize(ctx: click.Context, inputs: tuple[str, ...], output: str, max_paths: int, max_commands: int,
+              quantize: int | None, report_path: str | None, verbose: bool) -> None:
+    """Turn folders of SVGs into one .npz of command tensors (layout: svgkit.tensors)."""
+    with library_errors():
+        paths = batch.find_svgs(inputs)
+        with click.progressbar(length=len(paths), label="tensorizing", file=click.get_text_stream("stderr")) as bar:
+            report = batch.tensorize_files(paths, output, max_paths, max_commands, quantize,
+                                           progress=bar.update, verbose=verbose)
+    finish(ctx, report, report_path)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,89 @@
+"""svgkit: any SVG -> normalized Line/Cubic paths and command tensors. No torch needed.
+
+The normalization contract: every :class:`Drawing` returned by :func:`load` guarantees
+
+- only absolute **Line** and **Cubic** segments (plus a closed flag per subpath):
+  ``H``/``V`` are lines, quadratics exact cubics, arcs cubics of at most 90 degrees
+  (error at most :data:`svgkit.curves.ARC_MAX_RELATIVE_ERROR` of the radius);
+- coordinates in the root's user space (the root viewBox's units, SVG y-down), with
+  every ``transform``, nested viewport, ``preserveAspectRatio`` and unit applied;
+- ``use`` expanded (cycles refused), ``switch`` and conditional attributes evaluated;
+- CSS resolved: ``<style>`` sheets, ``style`` attributes, presentation attributes,
+  inheritance, ``!important``, ``currentColor``; stroke widths in user units;
+- invisible content dropped (``display:none``, ``visibility:hidden``, zero-size shapes);
+- everything that is not geometry here (text, images, filters, masks, clip paths,
+  markers, gradients drawn as one color) listed in ``Drawing.warnings``, never dropped
+  silently.
+
+:func:`svgkit.drawing.check_normalized` states the contract as code.
+
+Entry points, from the top: ``load(path | bytes | str)`` -> ``loads(data: bytes)`` ->
+``parse_tree(lxml root)``; ``Drawing.to_tensors`` / :func:`from_tensors`;
+``Drawing.to_svg``.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path as _FsPath
+
+from .drawing import Drawing, Path, PathStyle, Segment, Subpath, check_normalized
+from .errors import InputError, ParseError, RefusedError, SvgkitError, SvgWarning, UnsupportedError
+from .pathdata import CUBIC, LINE
+from .tensors import CommandTensors, from_tensors, to_tensors
+from .transform import Affine
+from .tree import parse_tree
+from .xmlsafe import DEFAULT_LIMITS, Limits, parse_xml
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "load", "loads", "parse_tree", "from_tensors", "to_tensors", "check_normalized",
+    "Drawing", "Path", "PathStyle", "Subpath", "Segment", "CommandTensors", "Affine", "Limits",
+    "LINE", "CUBIC",
+    "SvgkitError", "InputError", "ParseError", "RefusedError", "UnsupportedError", "SvgWarning",
+]
+
+
+def loads(data: bytes, source: str = "<svg>", limits: Limits = DEFAULT_LIMITS,
+          languages: tuple[str, ...] = ("en",)) -> Drawing:
+    """Parse SVG bytes into a :class:`Drawing`. ``source`` names the input in messages.
+
+    Raises
+    ------
+    ParseError : not XML, not SVG, or no usable size.
+    RefusedError : unsafe or oversized input (see :mod:`svgkit.xmlsafe`), ``use`` cycles.
+    """
+    return parse_tree(parse_xml(data, source, limits), source, limits, languages)
+
+
+def load(source: str | bytes | os.PathLike, limits: Limits = DEFAULT_LIMITS,
+         languages: tuple[str, ...] = ("en",)) -> Drawing:
+    """Parse an SVG from a file path, SVG bytes or a ``str`` of SVG text.
+
+    A ``str`` whose first non-blank character is ``<`` is SVG text; any other ``str`` is a path.
+
+    Examples
+    --------
+    >>> d = load('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10"><circle r="0"/><rect width="4" height="2"/></svg>')
+    >>> len(d.paths), d.paths[0].tag, d.viewbox
+    (1, 'rect', (0.0, 0.0, 10.0, 10.0))
+
+    Raises
+    ------
+    InputError : the file cannot be read (its name and the reason are in the message),
+        or any error of :func:`loads`.
+    """
+    if isinstance(source, bytes):
+        return loads(source, "<svg>", limits, languages)
+    if isinstance(source, str) and source.lstrip()[:1] == "<":
+        return loads(source.encode("utf-8"), "<svg>", limits, languages)
+    p = _FsPath(source)
+    try:
+        size = p.stat().st_size
+        if size > limits.max_bytes:
+            raise RefusedError(f"{p}: {size} bytes is over the limit of {limits.max_bytes}")
+        data = p.read_bytes()
+    except OSError as e:
+        raise InputError(f"{p}: cannot read: {e.strerror or e}") from None
+    return loads(data, str(p), limits, languages)

@@ -1,0 +1,132 @@
+"""Batch jobs over many files that never stop on one bad file, and their :class:`Report`.
+
+Each input either succeeds, is skipped (with a reason, e.g. up to date) or fails with a
+message that names the file and the problem; the job finishes the rest.
+Exit codes: 0 all good, 1 some inputs failed (2 is left to the CLI for usage errors).
+"""
+
+from __future__ import annotations
+
+import os
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterable, Iterator
+
+import numpy as np
+
+from .errors import InputError, SvgkitError
+from .tensors import CommandTensors, to_tensors
+
+
+@dataclass
+class Report:
+    """What a batch job did. ``failed`` and ``skipped`` hold ``(input, reason)`` pairs."""
+
+    done: list[str] = field(default_factory=list)
+    skipped: list[tuple[str, str]] = field(default_factory=list)
+    failed: list[tuple[str, str]] = field(default_factory=list)
+    verb: str = "done"
+
+    @property
+    def exit_code(self) -> int:
+        return 1 if self.failed else 0
+
+    def summary(self) -> str:
+        parts = [f"{len(self.done):,} {self.verb}"]
+        if self.skipped:
+            parts.append(f"{len(self.skipped):,} skipped")
+        parts.append(f"{len(self.failed):,} failed")
+        return ", ".join(parts)
+
+    def as_dict(self) -> dict:
+        return {"done": self.done, "skipped": [list(s) for s in self.skipped],
+                "failed": [list(f) for f in self.failed], "summary": self.summary()}
+
+
+def describe_error(name: str, exc: BaseException, verbose: bool = False) -> str:
+    """A one-line message for a failed input; library errors already name the file."""
+    if isinstance(exc, SvgkitError):
+        msg = str(exc)
+        return msg if name in msg else f"{name}: {msg}"
+    if isinstance(exc, OSError):
+        return f"{name}: {exc.strerror or exc}"
+    text = f"{name}: internal error: {type(exc).__name__}: {exc}"
+    if verbose:
+        text += "\n" + traceback.format_exc()
+    return text
+
+
+def find_svgs(inputs: Iterable[str | os.PathLike]) -> list[Path]:
+    """Files named directly plus every ``*.svg`` under named folders, sorted, no duplicates.
+
+    Raises InputError for an input that does not exist.
+    """
+    out: list[Path] = []
+    seen: set[Path] = set()
+    for item in inputs:
+        p = Path(item)
+        if p.is_dir():
+            found = sorted(q for q in p.rglob("*") if q.suffix.lower() == ".svg" and q.is_file())
+        elif p.exists():
+            found = [p]
+        else:
+            raise InputError(f"{p}: no such file or folder")
+        for q in found:
+            if q not in seen:
+                seen.add(q)
+                out.append(q)
+    return out
+
+
+def each(paths: Iterable[Path], fn: Callable[[Path], object], report: Report,
+         verbose: bool = False) -> Iterator[tuple[Path, object]]:
+    """Apply ``fn`` to each path, recording failures in ``report``; yields the successes."""
+    for p in paths:
+        try:
+            result = fn(p)
+        except Exception as e:  # one bad file never stops the batch
+            report.failed.append((str(p), describe_error(str(p), e, verbose)))
+            continue
+        report.done.append(str(p))
+        yield p, result
+
+
+def tensorize_files(paths: list[Path], out: str | os.PathLike, max_paths: int = 64, max_commands: int = 64,
+                    quantize: int | None = None, progress: Callable[[int], None] | None = None,
+                    verbose: bool = False) -> Report:
+    """Tensorize many SVG files into one ``.npz`` (written atomically).
+
+    The file holds every :class:`~svgkit.tensors.CommandTensors` field stacked on a new first
+    axis ``N`` (one entry per file that loaded), plus ``files`` ([N] str, the sources) and
+    ``max_paths``/``max_commands``/``quantize`` as 0-d arrays (quantize -1 when off).
+    """
+    from . import load
+    from .write import write_atomic
+
+    report = Report(verb="tensorized")
+    stacks: dict[str, list[np.ndarray]] = {}
+    names: list[str] = []
+
+    def one(p: Path) -> CommandTensors:
+        try:
+            return to_tensors(load(p), max_paths=max_paths, max_commands=max_commands, quantize=quantize)
+        finally:
+            if progress is not None:
+                progress(1)
+
+    for p, t in each(paths, one, report, verbose):
+        names.append(str(p))
+        for k, v in t.as_dict().items():
+            stacks.setdefault(k, []).append(v)
+    arrays = {k: np.stack(v) for k, v in stacks.items()}
+    arrays["files"] = np.array(names, dtype=str)
+    arrays["max_paths"] = np.array(max_paths)
+    arrays["max_commands"] = np.array(max_commands)
+    arrays["quantize"] = np.array(-1 if quantize is None else quantize)
+    import io
+
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    write_atomic(out, buf.getvalue())
+    return report

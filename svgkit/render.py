@@ -1,0 +1,74 @@
+"""SVG -> PNG through cairosvg, with every external resource refused.
+
+The only module that imports cairosvg. ``unsafe=False`` keeps cairosvg's own XML
+protections on; the URL fetcher refuses every URL, so rendering a file never reads
+another file or the network (an ``<image href="file:///etc/passwd">`` draws nothing).
+"""
+
+from __future__ import annotations
+
+import os
+
+from .errors import InputError
+
+
+def _refuse(url: str, *args, **kwargs):
+    raise InputError(f"external resource {url!r} refused")
+
+
+def render_png(svg: str | bytes, size: int | None = None, width: int | None = None,
+               height: int | None = None, background: str | None = None) -> bytes:
+    """Render SVG text to PNG bytes.
+
+    size : the longer side in pixels, keeping the aspect ratio (overrides width/height).
+    background : a CSS color to paint behind the drawing, or None for transparent.
+    """
+    import cairosvg  # deferred: importing cairo costs ~100 ms and svgkit works without rendering
+
+    data = svg.encode("utf-8") if isinstance(svg, str) else svg
+    kwargs = {}
+    if size is not None:
+        from . import loads
+
+        try:
+            d = loads(data)
+        except InputError:
+            d = None  # let cairosvg decide the aspect ratio of files svgkit refuses to size
+    if size is not None and d is None:
+        kwargs = {"output_width": size}
+    elif size is not None:
+        if d.width >= d.height:
+            kwargs = {"output_width": size, "output_height": max(1, round(size * d.height / d.width))}
+        else:
+            kwargs = {"output_height": size, "output_width": max(1, round(size * d.width / d.height))}
+    else:
+        if width is not None:
+            kwargs["output_width"] = width
+        if height is not None:
+            kwargs["output_height"] = height
+    try:
+        return cairosvg.svg2png(bytestring=data, unsafe=False, url_fetcher=_refuse,
+                                background_color=background, **kwargs)
+    except InputError:
+        raise
+    except Exception as e:  # cairosvg raises many types for bad input
+        raise InputError(f"cannot render: {type(e).__name__}: {e}") from None
+
+
+def render_file(src: str | os.PathLike, out: str | os.PathLike, size: int | None = None,
+                background: str | None = None) -> None:
+    """Render an SVG file to a PNG file (written atomically)."""
+    from pathlib import Path
+
+    from .write import write_atomic
+
+    p = Path(src)
+    try:
+        data = p.read_bytes()
+    except OSError as e:
+        raise InputError(f"{p}: cannot read: {e.strerror or e}") from None
+    try:
+        png = render_png(data, size=size, background=background)
+    except InputError as e:
+        raise InputError(f"{p}: {e}") from None
+    write_atomic(out, png)
