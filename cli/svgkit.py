@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import click
@@ -103,7 +104,7 @@ def tensorize(ctx: click.Context, inputs: tuple[str, ...], output: str, max_path
     """Turn folders of SVGs into one .npz of command tensors (layout: svgkit.tensors)."""
     with library_errors():
         paths = batch.find_svgs(inputs)
-        with click.progressbar(length=len(paths), label="tensorizing", file=click.get_text_stream("stderr")) as bar:
+        with click.progressbar(length=len(paths), label="tensorizing", file=sys.stderr) as bar:
             report = batch.tensorize_files(paths, output, max_paths, max_commands, quantize,
                                            progress=bar.update, verbose=verbose)
     finish(ctx, report, report_path)

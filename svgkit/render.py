@@ -1,8 +1,9 @@
 """SVG -> PNG through cairosvg, with every external resource refused.
 
-The only module that imports cairosvg. ``unsafe=False`` keeps cairosvg's own XML
-protections on; the URL fetcher refuses every URL, so rendering a file never reads
-another file or the network (an ``<image href="file:///etc/passwd">`` draws nothing).
+The only module that imports cairosvg. ``unsafe=False`` keeps cairosvg's XML
+protections on (no entities, no external DTD) and its safe fetcher, which resolves
+only ``data:`` URLs: rendering a file never reads another file or the network
+(an ``<image href="file:///etc/passwd">`` draws nothing).
 """
 
 from __future__ import annotations
@@ -10,10 +11,6 @@ from __future__ import annotations
 import os
 
 from .errors import InputError
-
-
-def _refuse(url: str, *args, **kwargs):
-    raise InputError(f"external resource {url!r} refused")
 
 
 def render_png(svg: str | bytes, size: int | None = None, width: int | None = None,
@@ -47,8 +44,7 @@ def render_png(svg: str | bytes, size: int | None = None, width: int | None = No
         if height is not None:
             kwargs["output_height"] = height
     try:
-        return cairosvg.svg2png(bytestring=data, unsafe=False, url_fetcher=_refuse,
-                                background_color=background, **kwargs)
+        return cairosvg.svg2png(bytestring=data, unsafe=False, background_color=background, **kwargs)
     except InputError:
         raise
     except Exception as e:  # cairosvg raises many types for bad input

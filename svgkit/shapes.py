@@ -45,8 +45,7 @@ def rect(x: float, y: float, width: float, height: float, rx: float | None, ry: 
     if rx <= 0 or ry <= 0:
         _line(out, x, y, x1, y)
         _line(out, x1, y, x1, y1)
-        _line(out, x1, y1, x, y1)
-        _line(out, x, y1, x, y)
+        _line(out, x1, y1, x, y1)  # Z draws the fourth side
     else:
         _line(out, x + rx, y, x1 - rx, y)
         _arc(out, x1 - rx, y, rx, ry, x1, y + ry)

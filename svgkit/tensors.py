@@ -88,6 +88,7 @@ def _path_commands(p: Path) -> tuple[np.ndarray, np.ndarray]:
         args[0, 3] = sp.points[0, 0]
         cmds[1:n + 1] = sp.kinds  # LINE == CMD_L and CUBIC == CMD_C by design
         args[1:n + 1] = sp.points
+        args[1:n + 1][sp.kinds == LINE, 1:3] = 0.0  # a Line uses only its start and end slots
         if sp.closed:
             cmds[-1] = CMD_Z
             args[-1, 0] = sp.points[-1, 3]

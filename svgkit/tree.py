@@ -83,6 +83,7 @@ class _Walker:
         self._counts: dict[tuple[str, str], int] = {}  # insertion-ordered
         self._ids: dict | None = None
         self._visits = 0
+        self._sizes: dict = {}
         sheets = [el.text or "" for el in root.iter("{%s}style" % SVG_NS, "style")
                   if (el.get("type") or "text/css").strip().lower() in ("text/css", "")]
         self.sheets = StyleSheets(root, sheets, self.warn) if any(s.strip() for s in sheets) else None
@@ -319,6 +320,26 @@ class _Walker:
             if (pts.min(axis=0) < lo - tol).any() or (pts.max(axis=0) > hi + tol).any():
                 self.warn("clip", f"{_describe(el)} clips its content to its viewport; clipping not applied")
 
+    def expanded_size(self, el, active: frozenset = frozenset()) -> int:
+        """How many elements ``el`` becomes once every ``use`` inside it is expanded (memoized).
+
+        Lets a ``use`` bomb (each level using the previous twice) be refused before any work.
+        """
+        memo = self._sizes
+        if el in memo:
+            return memo[el]
+        n = 0
+        for node in el.iter():
+            n += 1
+            if _local(node.tag) == "use":
+                target, _ = self.href_target(node)
+                if target is not None and target not in active and target is not el:
+                    n += self.expanded_size(target, active | {el})
+            if n > self.limits.max_elements:
+                break
+        memo[el] = n
+        return n
+
     def use(self, el, ctx: _Ctx) -> None:
         target, href = self.href_target(el)
         if target is None:
@@ -327,6 +348,9 @@ class _Walker:
             return
         if target in ctx.uses or any(a is target for a in el.iterancestors()):
             raise RefusedError(f"{self.source}: {_describe(el)} refers to {href!r} in a cycle")
+        if self._visits + self.expanded_size(target) > self.limits.max_elements:
+            raise RefusedError(f"{self.source}: {_describe(el)} expands to more than "
+                               f"{self.limits.max_elements} elements")
         x = self.length(el, "x", "x", ctx)
         y = self.length(el, "y", "y", ctx)
         ctm = ctx.ctm @ Affine.translate(x or 0.0, y or 0.0)
