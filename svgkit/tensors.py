@@ -77,25 +77,84 @@ class CommandTensors:
         return cls(**{f.name: np.asarray(d[f.name]) for f in fields(cls)})
 
 
-def _path_commands(p: Path) -> tuple[np.ndarray, np.ndarray]:
-    """All commands of one path: ([n] uint8, [n, 4, 2] float64)."""
-    cmd_parts, arg_parts = [], []
-    for sp in p.subpaths:
-        n = len(sp.kinds)
-        cmds = np.empty(n + 1 + sp.closed, dtype=np.uint8)
-        args = np.zeros((n + 1 + sp.closed, 4, 2), dtype=np.float64)
-        cmds[0] = CMD_M
-        args[0, 3] = sp.points[0, 0]
-        cmds[1:n + 1] = sp.kinds  # LINE == CMD_L and CUBIC == CMD_C by design
-        args[1:n + 1] = sp.points
-        args[1:n + 1][sp.kinds == LINE, 1:3] = 0.0  # a Line uses only its start and end slots
-        if sp.closed:
-            cmds[-1] = CMD_Z
-            args[-1, 0] = sp.points[-1, 3]
-            args[-1, 3] = sp.points[0, 0]
-        cmd_parts.append(cmds)
-        arg_parts.append(args)
-    return np.concatenate(cmd_parts), np.concatenate(arg_parts)
+def _command_stream(paths: list[Path]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every path's commands end to end: cmds [N] uint8, args [N, 4, 2] float64, and
+    ``bounds`` [paths + 1] (path i's commands are ``bounds[i]:bounds[i + 1]``).
+
+    Built with a handful of whole-array operations rather than a loop over subpaths:
+    a drawing is tensorized in tens of microseconds.
+    """
+    subs = [sp for p in paths for sp in p.subpaths]
+    ns = np.array([len(sp.kinds) for sp in subs], dtype=np.int64)
+    closed = np.array([sp.closed for sp in subs], dtype=np.int64)
+    pts = np.concatenate([sp.points for sp in subs]) if subs else np.zeros((0, 4, 2))
+    kinds = np.concatenate([sp.kinds for sp in subs]) if subs else np.zeros(0, np.uint8)
+    # Rows per subpath: M, its segments, then Z when closed.
+    sizes = 1 + ns + closed
+    m_rows = np.cumsum(sizes) - sizes
+    seg_rows = np.arange(len(kinds)) + np.repeat(m_rows + 1 - (np.cumsum(ns) - ns), ns)
+    total = int(sizes.sum())
+    cmds = np.empty(total, dtype=np.uint8)
+    args = np.zeros((total, 4, 2), dtype=np.float64)
+    cmds[m_rows] = CMD_M
+    args[m_rows, 3] = pts[np.cumsum(ns) - ns, 0]
+    cmds[seg_rows] = kinds  # LINE == CMD_L and CUBIC == CMD_C by design
+    args[seg_rows] = pts
+    line_rows = seg_rows[kinds == LINE]
+    args[line_rows, 1:3] = 0.0  # a Line uses only its start and end slots
+    is_closed = closed.astype(bool)
+    z_rows = (m_rows + sizes - 1)[is_closed]
+    cmds[z_rows] = CMD_Z
+    args[z_rows, 0] = pts[(np.cumsum(ns) - 1)[is_closed], 3]
+    args[z_rows, 3] = args[m_rows[is_closed], 3]
+    per_path = np.array([sum(1 + len(sp.kinds) + sp.closed for sp in p.subpaths) for p in paths], dtype=np.int64)
+    bounds = np.concatenate([[0], np.cumsum(per_path)])
+    return cmds, args, bounds
+
+
+def _split_rows(cmds: np.ndarray, bounds: np.ndarray, P: int, S: int):
+    """Place paths longer than S commands (or more than P paths) row by row.
+
+    Returns destination flat indices, source indices into the stream extended by one M per
+    continuation row (``len(cmds) + k`` for the k-th), each row's path, its continues flag,
+    the stream index whose end slot each continuation M copies, and the dropped path count.
+    """
+    dst: list[int] = []
+    src: list[int] = []
+    row_path: list[int] = []
+    row_cont: list[bool] = []
+    cont_from: list[int] = []
+    n_stream = len(cmds)
+    row = 0
+    dropped = 0
+    for pi in range(len(bounds) - 1):
+        i, end = int(bounds[pi]), int(bounds[pi + 1])
+        if row >= P:
+            dropped += 1
+            continue
+        first = True
+        while i < end and row < P:
+            col = 0
+            if not first:
+                dst.append(row * S)
+                src.append(n_stream + len(cont_from))
+                cont_from.append(i - 1)
+                col = 1
+            take = min(S - col, end - i)
+            # Never end a row on an M when more follows: it moves to the next row with its subpath.
+            if take > 1 and i + take < end and cmds[i + take - 1] == CMD_M:
+                take -= 1
+            dst.extend(range(row * S + col, row * S + col + take))
+            src.extend(range(i, i + take))
+            row_path.append(pi)
+            row_cont.append(not first)
+            i += take
+            row += 1
+            first = False
+        if i < end:
+            dropped += 1
+    return (np.array(dst, dtype=np.int64), np.array(src, dtype=np.int64), np.array(row_path, dtype=np.int64),
+            np.array(row_cont, dtype=bool), np.array(cont_from, dtype=np.int64), dropped)
 
 
 def to_tensors(drawing: Drawing, max_paths: int = 64, max_commands: int = 64,
@@ -114,45 +173,36 @@ def to_tensors(drawing: Drawing, max_paths: int = 64, max_commands: int = 64,
             raise InputError("quantize needs at least 2 bins")
         drawing = drawing.normalized(box=float(quantize - 1))
     P, S = max_paths, max_commands
-    commands = np.full((P, S), CMD_END, dtype=np.uint8)
-    # float64 while filling so quantization rounds exact values; unused slots stay 0.
-    args = np.zeros((P, S, 4, 2), dtype=np.float64 if quantize is not None else np.float32)
+    cmds, a, bounds = _command_stream(drawing.paths)
+    lengths = np.diff(bounds)
+    if len(lengths) <= P and (lengths <= S).all():
+        # Common case: every path fits in one row. Scatter the stream straight into place.
+        dst = np.repeat(np.arange(len(lengths)) * S - bounds[:-1], lengths) + np.arange(len(cmds))
+        src = np.arange(len(cmds))
+        row_path = np.arange(len(lengths))
+        row_cont = np.zeros(len(lengths), dtype=bool)
+        dropped = 0
+    else:
+        dst, src, row_path, row_cont, cont_from, dropped = _split_rows(cmds, bounds, P, S)
+        # Continuation rows start with an M at the current point: the end slot of the
+        # command before; those Ms are appended to the stream so one gather serves all.
+        cmds = np.concatenate([cmds, np.full(len(cont_from), CMD_M, dtype=np.uint8)])
+        extra = np.zeros((len(cont_from), 4, 2))
+        extra[:, 3] = a[cont_from, 3]
+        a = np.concatenate([a, extra])
+    commands = np.full(P * S, CMD_END, dtype=np.uint8)
+    commands[dst] = cmds[src]
+    args = np.zeros((P * S, 4, 2), dtype=np.float64 if quantize is not None else np.float32)
+    args[dst] = a[src]
+    arg_mask = np.zeros((P * S, 4), dtype=bool)
+    arg_mask[dst] = SLOTS[cmds[src]]
+    commands = commands.reshape(P, S)
+    args = args.reshape(P, S, 4, 2)
+    arg_mask = arg_mask.reshape(P, S, 4)
     path_index = np.full(P, -1, dtype=np.int32)
+    path_index[: len(row_path)] = row_path
     continues = np.zeros(P, dtype=bool)
-    row = 0
-    dropped = 0
-    for pi, p in enumerate(drawing.paths):
-        if row >= P:
-            dropped += 1
-            continue
-        cmds, a = _path_commands(p)
-        first_row = row
-        i, n = 0, len(cmds)
-        while i < n and row < P:
-            if row == first_row:
-                take = min(S, n - i)
-                commands[row, :take] = cmds[i:i + take]
-                args[row, :take] = a[i:i + take]
-            else:
-                # Continuation: an M at the current point, then up to S - 1 commands.
-                continues[row] = True
-                commands[row, 0] = CMD_M
-                args[row, 0, 3] = a[i - 1, 3]  # every command's end slot is the current point
-                take = min(S - 1, n - i)
-                commands[row, 1:1 + take] = cmds[i:i + take]
-                args[row, 1:1 + take] = a[i:i + take]
-            # Never leave a row ending in an M: it moves to the next row with its subpath.
-            last = (1 if row != first_row else 0) + take - 1
-            if take > 1 and i + take < n and commands[row, last] == CMD_M:
-                commands[row, last] = CMD_END
-                args[row, last] = 0
-                take -= 1
-            path_index[row] = pi
-            i += take
-            row += 1
-        if i < n:
-            dropped += 1
-    arg_mask = SLOTS[commands]
+    continues[: len(row_cont)] = row_cont
     if quantize is not None:
         out_args = np.where(arg_mask[..., None], np.rint(args), -1).astype(np.int32)
     else:
