@@ -35,8 +35,9 @@ def arc_to_cubics(
     """Convert an SVG elliptical arc to cubics (each 8 floats p0 c1 c2 p3), in the same space.
 
     Follows SVG 2 appendix B.2.5 (out-of-range radii): equal end points give ``[]``
-    (the arc is omitted), a zero radius gives ``None`` (the caller draws a line),
-    radii too small to reach the end point are scaled up.
+    (the arc is omitted), a zero radius gives ``None`` (the caller draws a line), and
+    so do radii so large that the arc is straight to double precision; radii too small
+    to reach the end point are scaled up.
 
     >>> arc_to_cubics(0, 0, 0, 5, 0, False, True, 10, 0) is None
     True
@@ -53,22 +54,27 @@ def arc_to_cubics(
     dx, dy = (x1 - x2) / 2.0, (y1 - y2) / 2.0
     x1p = cos_phi * dx + sin_phi * dy
     y1p = -sin_phi * dx + cos_phi * dy
-    lam = (x1p * x1p) / (rx * rx) + (y1p * y1p) / (ry * ry)
-    if lam > 1.0:
-        s = math.sqrt(lam)
-        rx, ry = rx * s, ry * s
-    rx2, ry2 = rx * rx, ry * ry
-    num = rx2 * ry2 - rx2 * y1p * y1p - ry2 * x1p * x1p
-    den = rx2 * y1p * y1p + ry2 * x1p * x1p
-    coef = math.sqrt(max(0.0, num / den)) if den > 0 else 0.0
+    # Ratios first, so radii of 1e-200 or 1e200 neither underflow nor overflow when squared.
+    qx, qy = x1p / rx, y1p / ry
+    root_lam = math.hypot(qx, qy)  # hypot: no overflow for radii of 1e-200
+    if root_lam < 1e-12:
+        # Radii over 1e12 times the half chord: the arc is straight to double precision
+        # (sagitta / chord < 1e-12), and its centre is too far away to compute points from.
+        return None
+    if root_lam > 1.0:
+        s = root_lam
+        rx, ry, qx, qy = rx * s, ry * s, qx / s, qy / s
+    lam = min(1.0, root_lam * root_lam)
+    # SVG 2 B.2.4 (F.6.5.2) with numerator and denominator divided by rx^2 ry^2.
+    coef = math.sqrt(max(0.0, (1.0 - lam) / lam))
     if large_arc == sweep:
         coef = -coef
-    cxp = coef * rx * y1p / ry
-    cyp = -coef * ry * x1p / rx
+    cxp = coef * qy * rx
+    cyp = -coef * qx * ry
     cx = cos_phi * cxp - sin_phi * cyp + (x1 + x2) / 2.0
     cy = sin_phi * cxp + cos_phi * cyp + (y1 + y2) / 2.0
-    ux, uy = (x1p - cxp) / rx, (y1p - cyp) / ry
-    vx, vy = (-x1p - cxp) / rx, (-y1p - cyp) / ry
+    ux, uy = qx - cxp / rx, qy - cyp / ry
+    vx, vy = -qx - cxp / rx, -qy - cyp / ry
     theta1 = math.atan2(uy, ux)
     dtheta = math.atan2(ux * vy - uy * vx, ux * vx + uy * vy)
     if not sweep and dtheta > 0:

@@ -47,13 +47,18 @@ def rect(x: float, y: float, width: float, height: float, rx: float | None, ry: 
         _line(out, x1, y, x1, y1)
         _line(out, x1, y1, x, y1)  # Z draws the fourth side
     else:
-        _line(out, x + rx, y, x1 - rx, y)
+        # Sides of zero length (rx = width / 2) are left out: the corners meet.
+        if x + rx < x1 - rx:
+            _line(out, x + rx, y, x1 - rx, y)
         _arc(out, x1 - rx, y, rx, ry, x1, y + ry)
-        _line(out, x1, y + ry, x1, y1 - ry)
+        if y + ry < y1 - ry:
+            _line(out, x1, y + ry, x1, y1 - ry)
         _arc(out, x1, y1 - ry, rx, ry, x1 - rx, y1)
-        _line(out, x1 - rx, y1, x + rx, y1)
+        if x + rx < x1 - rx:
+            _line(out, x1 - rx, y1, x + rx, y1)
         _arc(out, x + rx, y1, rx, ry, x, y1 - ry)
-        _line(out, x, y1 - ry, x, y + ry)
+        if y + ry < y1 - ry:
+            _line(out, x, y1 - ry, x, y + ry)
         _arc(out, x, y + ry, rx, ry, x + rx, y)
     out.subpaths.append((0, True))
     return out

@@ -105,7 +105,7 @@ def test_rect_rx_auto_and_clamp():
     d = load('<rect width="20" height="10" rx="100"/>')  # ry = rx, then both clamped
     bb = d.bbox()
     assert bb == pytest.approx((0, 0, 20, 10))
-    assert d.paths[0].n_segments == 8
+    assert d.paths[0].n_segments == 4  # the corners meet: four arcs, no zero-length sides
 
 
 @pytest.mark.parametrize("body", [
