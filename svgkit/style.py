@@ -46,6 +46,8 @@ NOT_INHERITED = MappingProxyType({
     "mask": "none",
     "filter": "none",
     "transform-origin": "0 0",
+    "stop-color": "black",
+    "stop-opacity": "1",
 })
 
 PROPERTIES = frozenset(INHERITED) | frozenset(NOT_INHERITED) | {"marker", "transform"}
@@ -61,7 +63,7 @@ def declared(attrib, sheet_decls, style_attr_decls) -> dict[str, str]:
     """
     out: dict[str, str] = {}
     for name in PROPERTIES.intersection(attrib.keys()):
-        if name != "transform":  # transform is an attribute, handled by the tree walk
+        if name != "transform":  # the attribute is read by the tree walk; CSS transform lands here
             out[name] = attrib[name].strip()
     important: dict[str, str] = {}
     for decls in (sheet_decls, style_attr_decls):
@@ -125,3 +127,35 @@ def number(value: str, default: float) -> float:
 def opacity(value: str) -> float:
     """An alpha value, clamped to [0, 1] as CSS Color 4 says."""
     return min(1.0, max(0.0, number(value, 1.0)))
+
+
+def mean_color(stops: list[tuple[float, str, float]]) -> str:
+    """The average color of a gradient with ``(offset, color, opacity)`` stops, as CSS text.
+
+    Colors are parsed by tinycss2 (CSS Color 3); the gradient is integrated over [0, 1]
+    with the first and last stop colors padding the ends. No stops: ``"none"``.
+
+    >>> mean_color([(0, "black", 1), (1, "white", 1)])
+    'rgb(127.5,127.5,127.5)'
+    """
+    from tinycss2.color3 import parse_color
+
+    pts = []
+    for off, color, alpha in stops:
+        c = parse_color(color)
+        if c is None or isinstance(c, str):  # invalid or currentColor
+            c = parse_color("black")
+        pts.append((off, c.red, c.green, c.blue, c.alpha * alpha))
+    if not pts:
+        return "none"
+    offs = sorted(pts, key=lambda p: p[0])
+    acc = [0.0, 0.0, 0.0, 0.0]
+    knots = [(0.0, *offs[0][1:])] + offs + [(1.0, *offs[-1][1:])]
+    for a, b in zip(knots, knots[1:]):
+        w = max(0.0, b[0] - a[0])
+        for i in range(4):
+            acc[i] += w * (a[i + 1] + b[i + 1]) / 2
+    al = acc[3]
+    r, g, bl = (round(v * 255, 3) for v in acc[:3])
+    rgb = ",".join(f"{v:g}" for v in (r, g, bl))
+    return f"rgb({rgb})" if al >= 0.999 else f"rgba({rgb},{al:.3g})"

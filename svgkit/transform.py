@@ -153,6 +153,42 @@ def parse_transform(text: str) -> Affine | None:
     return result
 
 
+_CSS_UNIT = re.compile(r"(" + r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?" + r")(px|deg|rad|grad|turn)\b")
+_CSS_FACTOR = {"px": 1.0, "deg": 1.0, "rad": 180.0 / math.pi, "grad": 0.9, "turn": 360.0}
+_CSS_FUNC = re.compile(r"(translateX|translateY|scaleX|scaleY|skew)\s*\(([^)]*)\)")
+
+
+def _css_func(m: re.Match) -> str:
+    name, args = m.group(1), m.group(2)
+    if name == "translateX":
+        return f"translate({args} 0)"
+    if name == "translateY":
+        return f"translate(0 {args})"
+    if name == "scaleX":
+        return f"scale({args} 1)"
+    if name == "scaleY":
+        return f"scale(1 {args})"
+    vals = numbers(args) or [0.0]
+    ax, ay = vals[0], vals[1] if len(vals) > 1 else 0.0
+    return f"matrix(1 {math.tan(math.radians(ay))} {math.tan(math.radians(ax))} 1 0 0)"
+
+
+def parse_css_transform(text: str) -> Affine | None:
+    """The CSS ``transform`` property (``style="transform: rotate(45deg) translateX(10px)"``).
+
+    CSS Transforms 1 functions with units (px; deg, rad, grad, turn) become their SVG
+    equivalents; ``none`` is the identity.
+
+    >>> parse_css_transform("translateX(10px) scale(2)")
+    Affine(a=2.0, b=0.0, c=0.0, d=2.0, e=10.0, f=0.0)
+    """
+    text = text.strip()
+    if text == "none":
+        return IDENTITY
+    text = _CSS_UNIT.sub(lambda m: repr(float(m.group(1)) * _CSS_FACTOR[m.group(2)]), text)
+    return parse_transform(_CSS_FUNC.sub(_css_func, text))
+
+
 _ALIGN = {
     "none", "xMinYMin", "xMidYMin", "xMaxYMin", "xMinYMid", "xMidYMid",
     "xMaxYMid", "xMinYMax", "xMidYMax", "xMaxYMax",

@@ -17,12 +17,13 @@ from typing import NamedTuple
 import numpy as np
 
 from . import shapes, style as css_style
+from .clip import clip_to_polygon
 from .css import StyleSheets, parse_declarations
 from .drawing import Drawing, Path, PathStyle, Subpath
 from .errors import ParseError, RefusedError, SvgWarning
 from .lexer import numbers, numbers_prefix
 from .pathdata import PathData, parse_path
-from .transform import IDENTITY, Affine, parse_transform, parse_viewbox, viewbox_transform
+from .transform import IDENTITY, Affine, parse_css_transform, parse_transform, parse_viewbox, viewbox_transform
 from .units import to_user
 from .xmlsafe import DEFAULT_LIMITS, Limits
 
@@ -166,16 +167,24 @@ class _Walker:
             return solid
         return value
 
-    def gradient_color(self, el, depth: int = 0) -> str:
-        """A paint server's representative solid color: the first stop (following href chains)."""
+    def gradient_stops(self, el, depth: int = 0) -> list:
+        """A paint server's stops as (offset, stop-color, stop-opacity), following href chains."""
+        stops = []
         for stop in el:
             if _local(stop.tag) == "stop":
                 decl = self.declarations(stop)
-                return decl.get("stop-color", stop.get("stop-color", "black"))
-        target, _ = self.href_target(el)
-        if target is not None and depth < 16:
-            return self.gradient_color(target, depth + 1)
-        return "none"
+                off = css_style.number(stop.get("offset", "0").strip(), 0.0)
+                stops.append((min(1.0, max(0.0, off)), decl.get("stop-color", "black"),
+                              css_style.opacity(decl.get("stop-opacity", "1"))))
+        if not stops:
+            target, _ = self.href_target(el)
+            if target is not None and depth < 16:
+                return self.gradient_stops(target, depth + 1)
+        return stops
+
+    def gradient_color(self, el) -> str:
+        """A paint server's stand-in solid color: the mean of its gradient over offsets [0, 1]."""
+        return css_style.mean_color(self.gradient_stops(el))
 
     # -- traversal -------------------------------------------------------------------------
     def walk_children(self, el, ctx: _Ctx) -> None:
@@ -207,7 +216,18 @@ class _Walker:
         inherited = css_style.inherit(ctx.style, decl) if decl else ctx.style
         ctm = ctx.ctm
         t = attrib.get("transform")
-        if t is not None and name != "svg":
+        css_t = decl.get("transform")
+        if css_t is not None and name != "svg":
+            # The CSS property beats the attribute (CSS Transforms 1 section 7; resvg, cairosvg).
+            parsed = parse_css_transform(css_t)
+            if parsed is None:
+                self.warn("transform", f"invalid CSS transform {css_t!r} on {_describe(el)} ignored")
+            else:
+                if "transform-origin" in decl:
+                    ox, oy = self.origin(decl["transform-origin"], ctx, inherited)
+                    parsed = Affine.translate(ox, oy) @ parsed @ Affine.translate(-ox, -oy)
+                ctm = ctm @ parsed
+        elif t is not None and name != "svg":
             parsed = parse_transform(t)
             if parsed is None:
                 self.warn("transform", f"invalid transform {t!r} on {_describe(el)} ignored")
@@ -223,7 +243,7 @@ class _Walker:
         for prop, code in (("clip-path", "clip-path"), ("mask", "mask"), ("filter", "filter")):
             v = decl.get(prop)
             if v is not None and v != "none":
-                self.warn(code, f"{prop} on {_describe(el)} not applied (kept as an attribute)"
+                self.warn(code, f"{prop} on {_describe(el)} not applied (the reference stays in Path.clip_path)"
                           if prop == "clip-path" else f"{prop} on {_describe(el)} not applied")
                 if prop == "clip-path":
                     clip = v
@@ -297,28 +317,34 @@ class _Walker:
             h = to_user("100%", axis="y", viewport=ctx.viewport) or 0.0
         if w <= 0 or h <= 0:
             return
-        ctm = ctx.ctm
+        outer = ctx.ctm
         if transform is not None:  # SVG 2: transform on a nested svg applies in the parent's space
             parsed = parse_transform(transform)
             if parsed is not None:
-                ctm = ctm @ parsed
+                outer = outer @ parsed
         if vb is not None:
-            ctm = ctm @ viewbox_transform(vb, w, h, content.get("preserveAspectRatio"), x, y)
+            ctm = outer @ viewbox_transform(vb, w, h, content.get("preserveAspectRatio"), x, y)
             viewport = (vb[2], vb[3])
         else:
-            ctm = ctm @ Affine.translate(x, y)
+            ctm = outer @ Affine.translate(x, y)
             viewport = (w, h)
         first = len(self.paths)
         self.walk_children(content, ctx._replace(ctm=ctm, viewport=viewport))
         overflow = (content.get("overflow") or el.get("overflow") or "hidden").strip()
         if overflow in ("hidden", "scroll") and len(self.paths) > first:
-            # The viewport clips its content; say so only when something reaches outside it.
-            corners = ctx.ctm.apply(np.array([[x, y], [x + w, y + h], [x + w, y], [x, y + h]]))
-            lo, hi = corners.min(axis=0), corners.max(axis=0)
-            pts = np.concatenate([s.points.reshape(-1, 2) for p in self.paths[first:] for s in p.subpaths])
-            tol = 1e-6 * max(hi[0] - lo[0], hi[1] - lo[1])
-            if (pts.min(axis=0) < lo - tol).any() or (pts.max(axis=0) > hi + tol).any():
-                self.warn("clip", f"{_describe(el)} clips its content to its viewport; clipping not applied")
+            # The viewport clips its content (UA style sheet: overflow hidden on svg and symbol).
+            corners = outer.apply(np.array([[x, y], [x + w, y], [x + w, y + h], [x, y + h]], dtype=np.float64))
+            kept: list[Path] = []
+            for p in self.paths[first:]:
+                clipped = clip_to_polygon(p, corners)
+                if clipped is None:
+                    kept.append(p)
+                    continue
+                kept.extend(clipped)
+                if p.style.stroke != "none":
+                    self.warn("clip", f"{_describe(el)} clips a stroke: it is cut at the viewport edge, "
+                                      "without the half width that reaches past it")
+            self.paths[first:] = kept
 
     def expanded_size(self, el, active: frozenset = frozenset()) -> int:
         """How many elements ``el`` becomes once every ``use`` inside it is expanded (memoized).
@@ -369,8 +395,9 @@ class _Walker:
                 w = self.length(target, "width", "x", ctx, None)
             if h is None:
                 h = self.length(target, "height", "y", ctx, None)
-            tx = self.length(target, "x", "x", ctx) or 0.0 if tname == "symbol" else 0.0
-            ty = self.length(target, "y", "y", ctx) or 0.0 if tname == "symbol" else 0.0
+            # The target's own x/y still place it (SVG 2 section 5.6); use's x/y came on top.
+            tx = self.length(target, "x", "x", ctx) or 0.0
+            ty = self.length(target, "y", "y", ctx) or 0.0
             self.viewport_content(el, target, sub, tx, ty, w, h, target.get("transform") if tname == "svg" else None)
         elif tname in _SILENT and tname not in ("defs",):
             return
@@ -400,7 +427,11 @@ class _Walker:
         elif name == "ellipse":
             rx = self.length(el, "rx", "x", ctx, None)
             ry = self.length(el, "ry", "y", ctx, None)
-            # SVG 2: rx/ry "auto" (or missing) take the other radius.
+            # SVG 2: rx/ry "auto" (missing, or negative hence invalid) take the other radius.
+            if rx is not None and rx < 0:
+                rx = None
+            if ry is not None and ry < 0:
+                ry = None
             if rx is None:
                 rx = ry
             if ry is None:
@@ -479,11 +510,7 @@ class _Walker:
 
 
 def _root_size(root, source: str, font_size: float = 16.0):
-    vb = parse_viewbox(root.get("viewBox"))
-    if root.get("viewBox") is not None and vb is None:
-        vb_bad = True
-    else:
-        vb_bad = False
+    vb = parse_viewbox(root.get("viewBox"))  # an invalid viewBox is ignored, as browsers do
 
     def dim(attr: str, axis: int) -> float | None:
         v = root.get(attr)
@@ -505,9 +532,9 @@ def _root_size(root, source: str, font_size: float = 16.0):
             w = h * vb[2] / vb[3]
         elif h is None:
             h = w * vb[3] / vb[2]
-    if w is None or h is None or w <= 0 or h <= 0:
-        why = " (invalid viewBox)" if vb_bad else ""
-        raise ParseError(f"{source}: no usable size: the root <svg> needs a viewBox or a positive width and height{why}")
+    if (w is not None and w <= 0) or (h is not None and h <= 0):
+        # SVG 2 section 8.2: zero disables rendering, negative is an error; either way no drawing.
+        raise ParseError(f"{source}: no usable size: the root <svg> has a zero or negative width or height")
     return vb, w, h
 
 
@@ -530,7 +557,9 @@ def parse_tree(root, source: str = "<svg>", limits: Limits = DEFAULT_LIMITS,
         raise ParseError(f"{source}: not an SVG document (the root element is <{root.tag}>)")
     vb, w, h = _root_size(root, source)
     walker = _Walker(root, source, limits, tuple(lang.lower() for lang in languages))
-    viewbox = vb if vb is not None else (0.0, 0.0, w, h)
+    sized = w is not None and h is not None
+    # Without a size, percentages resolve against 100 x 100 and the size comes from the content.
+    viewbox = vb if vb is not None else (0.0, 0.0, w if w is not None else 100.0, h if h is not None else 100.0)
     ctm = IDENTITY
     t = root.get("transform")
     if t is not None:
@@ -545,5 +574,14 @@ def parse_tree(root, source: str = "<svg>", limits: Limits = DEFAULT_LIMITS,
     ctx = _Ctx(ctm, st, (viewbox[2], viewbox[3]), opacity, None, (), 1)
     if decl.get("display") != "none" and walker.conditions_pass(root):
         walker.walk_children(root, ctx)
+    if not sized:
+        # resvg's behaviour: the content's extent from the origin (browsers would use 300 x 150).
+        pts = [s.points.reshape(-1, 2) for p in walker.paths for s in p.subpaths]
+        hi = np.concatenate(pts).max(axis=0) if pts else np.array([100.0, 100.0])
+        w = w if w is not None else (float(hi[0]) if hi[0] > 0 else 100.0)
+        h = h if h is not None else (float(hi[1]) if hi[1] > 0 else 100.0)
+        viewbox = (0.0, 0.0, w, h)
+        walker.warn("size", f"the root <svg> has no viewBox and no width or height; using {w:g} x {h:g} "
+                            "from the content")
     return Drawing(walker.paths, tuple(float(v) for v in viewbox), float(w), float(h),
                    root.get("preserveAspectRatio"), walker.final_warnings(), IDENTITY, source)

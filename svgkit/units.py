@@ -19,7 +19,6 @@ ABSOLUTE_UNITS: dict[str, float] = {
     "pc": 16.0,
     "mm": 96.0 / 25.4,
     "cm": 96.0 / 2.54,
-    "q": 96.0 / 101.6,
     "in": 96.0,
 }
 
@@ -73,4 +72,6 @@ def to_user(
         return value * font_size / 2.0
     if unit == "rem":
         return value * 16.0
+    # Q and the font- and viewport-relative units of CSS Values 4 (ch, vw, vmin...) are not
+    # accepted in SVG attributes by resvg or cairosvg; they are invalid here too.
     return default

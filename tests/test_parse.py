@@ -189,8 +189,10 @@ def test_root_size_and_units():
     assert (d.width, d.height, d.viewbox) == (192, 96, (0, 0, 192, 96))
     d = svgkit.load('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 20 10" width="100"/>')
     assert (d.width, d.height) == (100, 50)
+    d = svgkit.load('<svg xmlns="http://www.w3.org/2000/svg"><rect x="2" width="5" height="3"/></svg>')
+    assert (d.width, d.height, d.viewbox) == (7, 3, (0, 0, 7, 3)) and d.warnings[0].code == "size"
     with pytest.raises(svgkit.ParseError, match="no usable size"):
-        svgkit.load('<svg xmlns="http://www.w3.org/2000/svg"><rect width="5" height="5"/></svg>')
+        svgkit.load('<svg xmlns="http://www.w3.org/2000/svg" width="0" height="10"/>')
 
 
 # -- use, symbol, switch, visibility ------------------------------------------------------
@@ -282,10 +284,13 @@ def test_metadata_attributes_kept():
     assert (p.id, p.classes, p.data, p.tag) == ("lane7", ("lane", "centerline"), {"turn": "left"}, "path")
 
 
-def test_gradient_fill_becomes_first_stop_color_with_warning():
+def test_gradient_fill_becomes_its_mean_color_with_warning():
     d = svgkit.load(svg('<linearGradient id="g"><stop offset="0" stop-color="#123456"/></linearGradient>'
-                        '<rect width="1" height="1" fill="url(#g)"/><rect width="1" height="1" fill="url(#missing) blue"/>'))
-    assert [p.style.fill for p in d.paths] == ["#123456", "blue"]
+                        '<linearGradient id="h" href="#k"/><linearGradient id="k"><stop offset=".5" stop-color="red"/>'
+                        '<stop offset="1" stop-color="blue" stop-opacity="0"/></linearGradient>'
+                        '<rect width="1" height="1" fill="url(#g)"/><rect width="1" height="1" fill="url(#missing) blue"/>'
+                        '<rect width="1" height="1" fill="url(#h)"/>'))
+    assert [p.style.fill for p in d.paths] == ["rgb(18,52,86)", "blue", "rgba(191.25,0,63.75,0.75)"]
     assert any(w.code == "paint-server" for w in d.warnings)
 
 
@@ -300,6 +305,20 @@ def test_not_geometry_is_listed_never_silent():
 def test_repeated_warnings_are_counted():
     d = svgkit.load(svg("<text>a</text>" * 5))
     assert len(d.warnings) == 1 and "5 times" in d.warnings[0].message
+
+
+def test_css_transform_property_beats_the_attribute():
+    d = load('<style>#a { transform: translateX(10px) rotate(0.25turn) }</style>'
+             '<path id="a" transform="scale(100)" d="M1 0L2 0"/><path style="transform: scale(2)" d="M1 1L2 2"/>')
+    np.testing.assert_allclose(points(d, 0), [(10, 1), (10, 2)], atol=1e-12)
+    np.testing.assert_allclose(points(d, 1), [(2, 2), (4, 4)])
+
+
+def test_nested_viewport_clips_fill_exactly():
+    d = load('<svg x="0" y="0" width="50" height="100"><circle cx="50" cy="50" r="30"/></svg>')
+    assert d.bbox() == pytest.approx((20, 20, 50, 80))
+    d = load('<svg width="50" height="100" overflow="visible"><circle cx="50" cy="50" r="30"/></svg>')
+    assert d.bbox()[2] == pytest.approx(80)
 
 
 def test_entity_defined_attribute_values_work():
