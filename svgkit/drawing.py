@@ -55,7 +55,7 @@ class Subpath:
         return self.points[0, 0]
 
 
-@dataclass
+@dataclass(frozen=True)
 class PathStyle:
     """Resolved presentation of one path. Colors are CSS color text or ``"none"``.
 

@@ -85,6 +85,8 @@ class _Walker:
         self._ids: dict | None = None
         self._visits = 0
         self._sizes: dict = {}
+        self._styles: dict = {}
+        self._inherits: dict = {}
         sheets = [el.text or "" for el in root.iter("{%s}style" % SVG_NS, "style")
                   if (el.get("type") or "text/css").strip().lower() in ("text/css", "")]
         self.sheets = StyleSheets(root, sheets, self.warn) if any(s.strip() for s in sheets) else None
@@ -140,6 +142,16 @@ class _Walker:
         return True
 
     # -- style -----------------------------------------------------------------------------
+    def inherit(self, parent: dict, decl: dict) -> dict:
+        """css_style.inherit, memoized so siblings with equal declarations share one style object."""
+        key = (id(parent), tuple(decl.items()))
+        hit = self._inherits.get(key)
+        if hit is not None and hit[0] is parent:
+            return hit[1]
+        out = css_style.inherit(parent, decl)
+        self._inherits[key] = (parent, out)
+        return out
+
     def declarations(self, el) -> dict[str, str]:
         attrib = el.attrib
         sheet = self.sheets.declarations(el) if self.sheets is not None else ()
@@ -213,7 +225,7 @@ class _Walker:
         decl = self.declarations(el) if attrib else {}
         if decl.get("display") == "none":
             return
-        inherited = css_style.inherit(ctx.style, decl) if decl else ctx.style
+        inherited = self.inherit(ctx.style, decl) if decl else ctx.style
         ctm = ctx.ctm
         t = attrib.get("transform")
         css_t = decl.get("transform")
@@ -462,6 +474,33 @@ class _Walker:
         kinds = np.array(pd.kinds, dtype=np.uint8)
         ends = [s[0] for s in pd.subpaths[1:]] + [len(pd.kinds)]
         subs = [Subpath(kinds[a:b], pts[a:b], closed) for (a, closed), b in zip(pd.subpaths, ends)]
+        # Sibling paths usually share one computed style object: resolve it once per context.
+        key = (id(st), ctm.mean_scale, ctm.is_conformal, ctx.opacity, ctx.viewport)
+        hit = self._styles.get(key)
+        if hit is not None and hit[0] is st:
+            style = hit[1]
+        else:
+            style = self.path_style(st, ctm, ctx, el)
+            if not (style.fill.startswith("url(") or st.get("fill", "").startswith("url(")
+                    or st.get("stroke", "").startswith("url(")):
+                self._styles[key] = (st, style)
+        if style.stroke != "none" and style.stroke_width > 0 and not ctm.is_conformal:
+            self.warn("stroke-transform", f"stroke of {_describe(el)} is under a non-uniform transform; "
+                                          "its width is the mean scale")
+        if name in ("path", "line", "polyline", "polygon") and (
+                st.get("marker-start", "none") != "none" or st.get("marker-mid", "none") != "none"
+                or st.get("marker-end", "none") != "none"):
+            self.warn("marker", f"markers on {_describe(el)} are not drawn")
+        attrib = el.attrib
+        cls = attrib.get("class")
+        data = {k[5:]: v for k, v in attrib.items() if k.startswith("data-")}
+        self.paths.append(Path(
+            subs, style, tag=name, id=attrib.get("id"),
+            classes=tuple(cls.split()) if cls else (), data=data, clip_path=ctx.clip,
+        ))
+
+    def path_style(self, st: dict, ctm: Affine, ctx: _Ctx, el) -> PathStyle:
+        """Computed style text -> resolved PathStyle, lengths in the drawing's user units."""
         color = st.get("color", "black")
         fill = self.paint(st.get("fill", "black"), color, el)
         stroke = self.paint(st.get("stroke", "none"), color, el)
@@ -477,14 +516,8 @@ class _Walker:
             vals = [to_user(v, axis="xy", viewport=viewport, font_size=fs) for v in dv.replace(",", " ").split()]
             if vals and all(v is not None and v >= 0 for v in vals) and sum(vals) > 0:
                 dash = tuple(v * scale for v in vals)
-        if stroke != "none" and sw > 0 and not ctm.is_conformal:
-            self.warn("stroke-transform", f"stroke of {_describe(el)} is under a non-uniform transform; "
-                                          "its width is the mean scale")
-        if name in ("path", "line", "polyline", "polygon") and any(
-                st.get(m, "none") != "none" for m in ("marker-start", "marker-mid", "marker-end")):
-            self.warn("marker", f"markers on {_describe(el)} are not drawn")
         fill_rule = st.get("fill-rule", "nonzero")
-        style = PathStyle(
+        return PathStyle(
             fill=fill,
             fill_opacity=css_style.opacity(st.get("fill-opacity", "1")),
             fill_rule=fill_rule if fill_rule in ("nonzero", "evenodd") else "nonzero",
@@ -500,13 +533,6 @@ class _Walker:
             opacity=ctx.opacity,
             paint_order=st.get("paint-order", "normal"),
         )
-        attrib = el.attrib
-        cls = attrib.get("class")
-        data = {k[5:]: v for k, v in attrib.items() if k.startswith("data-")}
-        self.paths.append(Path(
-            subs, style, tag=name, id=attrib.get("id"),
-            classes=tuple(cls.split()) if cls else (), data=data, clip_path=ctx.clip,
-        ))
 
 
 def _root_size(root, source: str, font_size: float = 16.0):

@@ -50,6 +50,13 @@ def to_user(
     """
     if text is None:
         return default
+    if "_" not in text:  # float() would read "1_0"
+        try:
+            v = float(text)  # the common case, a bare number, skips the regex
+        except ValueError:
+            pass
+        else:
+            return v if v - v == 0.0 else default  # float() also reads "nan" and "inf"
     parsed = length(text)
     if parsed is None:
         return default
