@@ -189,7 +189,11 @@ class Drawing:
 
     def denormalized(self) -> "Drawing":
         """Back to the source's user space (the inverse of :meth:`normalized`)."""
-        return replace(self.transformed(self.to_source, self.viewbox), to_source=IDENTITY)
+        x, y, w, h = self.viewbox
+        corners = self.to_source.apply(np.array([[x, y], [x + w, y + h]], dtype=np.float64))
+        lo, hi = corners.min(axis=0), corners.max(axis=0)
+        vb = (float(lo[0]), float(lo[1]), float(hi[0] - lo[0]), float(hi[1] - lo[1]))
+        return replace(self.transformed(self.to_source, vb), to_source=IDENTITY)
 
     def to_svg(self, precision: int | None = None) -> str:
         """SVG text with only ``<path>`` elements: absolute M/L/C/Z data and the resolved style.

@@ -25,7 +25,8 @@ segments then ``Z`` if closed. A path with more than ``S`` commands is split int
 consecutive rows; every continuation row starts with an ``M`` at the current point,
 so each row is self-contained geometry. Paths beyond ``P`` rows are dropped and
 counted in ``dropped_paths``. With ``quantize=bins`` the drawing is first normalized
-into ``[0, bins - 1]`` (aspect kept, viewBox centred) and rounded to integers.
+into ``[0, bins - 1]`` (aspect kept, viewBox centred) and rounded to integers; points
+outside the viewBox (control points often are) are clamped to the box.
 """
 
 from __future__ import annotations
@@ -174,6 +175,9 @@ def to_tensors(drawing: Drawing, max_paths: int = 64, max_commands: int = 64,
         drawing = drawing.normalized(box=float(quantize - 1))
     P, S = max_paths, max_commands
     cmds, a, bounds = _command_stream(drawing.paths)
+    if quantize is None and np.abs(a).max(initial=0.0) > np.finfo(np.float32).max:
+        raise InputError(f"{drawing.source}: coordinates beyond the float32 range; use quantize "
+                         "or normalize the drawing first")
     lengths = np.diff(bounds)
     if len(lengths) <= P and (lengths <= S).all():
         # Common case: every path fits in one row. Scatter the stream straight into place.
@@ -204,7 +208,9 @@ def to_tensors(drawing: Drawing, max_paths: int = 64, max_commands: int = 64,
     continues = np.zeros(P, dtype=bool)
     continues[: len(row_cont)] = row_cont
     if quantize is not None:
-        out_args = np.where(arg_mask[..., None], np.rint(args), -1).astype(np.int32)
+        # Control points may lie outside the viewBox; they are clamped into the vocabulary.
+        q = np.clip(np.rint(args), 0, quantize - 1)
+        out_args = np.where(arg_mask[..., None], q, -1).astype(np.int32)
     else:
         out_args = args
     return CommandTensors(

@@ -73,3 +73,11 @@ def test_npz_round_trip_of_dict(tmp_path):
 def test_bad_sizes_raise_input_error():
     with pytest.raises(svgkit.InputError):
         drawing('<rect width="1" height="1"/>').to_tensors(max_paths=0)
+
+
+def test_coordinates_beyond_float32_are_an_error_not_inf():
+    d = drawing('<path d="M0 0 L1e300 0"/>')
+    with pytest.raises(svgkit.InputError, match="float32"):
+        d.to_tensors(2, 4)
+    t = d.to_tensors(2, 4, quantize=16)  # normalized first: fine
+    assert t.args.max() == 15
