@@ -229,20 +229,13 @@ class _Walker:
         ctm = ctx.ctm
         t = attrib.get("transform")
         css_t = decl.get("transform")
-        if css_t is not None and name != "svg":
+        if (css_t is not None or t is not None) and name != "svg":
             # The CSS property beats the attribute (CSS Transforms 1 section 7; resvg, cairosvg).
-            parsed = parse_css_transform(css_t)
+            text, parser, what = (css_t, parse_css_transform, "CSS transform") if css_t is not None \
+                else (t, parse_transform, "transform")
+            parsed = parser(text)
             if parsed is None:
-                self.warn("transform", f"invalid CSS transform {css_t!r} on {_describe(el)} ignored")
-            else:
-                if "transform-origin" in decl:
-                    ox, oy = self.origin(decl["transform-origin"], ctx, inherited)
-                    parsed = Affine.translate(ox, oy) @ parsed @ Affine.translate(-ox, -oy)
-                ctm = ctm @ parsed
-        elif t is not None and name != "svg":
-            parsed = parse_transform(t)
-            if parsed is None:
-                self.warn("transform", f"invalid transform {t!r} on {_describe(el)} ignored")
+                self.warn("transform", f"invalid {what} {text!r} on {_describe(el)} ignored")
             else:
                 if "transform-origin" in decl:
                     ox, oy = self.origin(decl["transform-origin"], ctx, inherited)
