@@ -271,25 +271,19 @@ class _Walker:
             self.use(el, sub)
 
     def origin(self, text: str, ctx: _Ctx, st: dict) -> tuple[float, float]:
-        words = text.split()
-        keys = {"left": ("x", 0.0), "right": ("x", 100.0), "top": ("y", 0.0), "bottom": ("y", 100.0), "center": (None, 50.0)}
-        vals: dict[str, float] = {}
-        pending: list[str] = []
-        for i, w in enumerate(words[:2]):
-            if w in keys:
-                axis, pct = keys[w]
-                if axis is None:
-                    pending.append(f"{pct}%")
-                    continue
-                vals[axis] = to_user(f"{pct}%", axis=axis, viewport=ctx.viewport) or 0.0
-            else:
-                axis = "x" if i == 0 else "y"
-                vals[axis] = to_user(w, axis=axis, viewport=ctx.viewport, font_size=self.font_size(st), default=0.0)
-        for p in pending:
-            axis = "x" if "x" not in vals else "y"
-            vals[axis] = to_user(p, axis=axis, viewport=ctx.viewport) or 0.0
-        return vals.get("x", to_user("50%", axis="x", viewport=ctx.viewport) if len(words) == 1 and "y" in vals else 0.0), \
-            vals.get("y", to_user("50%", axis="y", viewport=ctx.viewport) if len(words) == 1 and "x" in vals else 0.0)
+        """``transform-origin`` -> a point in user units (CSS Transforms 1; the z part is ignored).
+
+        Percentages are of the nearest viewport (the reference box of SVG elements is the
+        view box); a single value leaves the other axis centred.
+        """
+        words = (text.split() + ["center"])[:2]
+        if words[0] in ("top", "bottom") or words[1] in ("left", "right"):
+            words.reverse()  # "top left" names y first
+        keyword = {"left": "0%", "right": "100%", "top": "0%", "bottom": "100%", "center": "50%"}
+        fs = self.font_size(st)
+        x, y = (keyword.get(w, w) for w in words)
+        return (to_user(x, axis="x", viewport=ctx.viewport, font_size=fs, default=0.0) or 0.0,
+                to_user(y, axis="y", viewport=ctx.viewport, font_size=fs, default=0.0) or 0.0)
 
     @staticmethod
     def font_size(st: dict) -> float:
