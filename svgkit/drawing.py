@@ -128,6 +128,8 @@ class Drawing:
     to_source : maps this drawing's coordinates back to the source's user space
         (identity unless the drawing was normalized).
     source : the file name, or ``"<svg>"`` for data.
+    data : the root element's ``data-*`` attributes (keys without the prefix), e.g. a
+        scene file's metadata.
     """
 
     paths: list[Path]
@@ -138,6 +140,7 @@ class Drawing:
     warnings: list[SvgWarning] = field(default_factory=list)
     to_source: Affine = IDENTITY
     source: str = "<svg>"
+    data: dict[str, str] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.paths)

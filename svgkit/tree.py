@@ -596,5 +596,6 @@ def parse_tree(root, source: str = "<svg>", limits: Limits = DEFAULT_LIMITS,
         viewbox = (0.0, 0.0, w, h)
         walker.warn("size", f"the root <svg> has no viewBox and no width or height; using {w:g} x {h:g} "
                             "from the content")
+    data = {k[5:]: v for k, v in root.attrib.items() if k.startswith("data-")}
     return Drawing(walker.paths, tuple(float(v) for v in viewbox), float(w), float(h),
-                   root.get("preserveAspectRatio"), walker.final_warnings(), IDENTITY, source)
+                   root.get("preserveAspectRatio"), walker.final_warnings(), IDENTITY, source, data)

@@ -86,6 +86,8 @@ def drawing_to_svg(drawing: Drawing, precision: int | None = None) -> str:
             f'width="{_fmt(drawing.width, None)}" height="{_fmt(drawing.height, None)}"')
     if drawing.preserve_aspect_ratio:
         head += f" preserveAspectRatio={quoteattr(drawing.preserve_aspect_ratio)}"
+    for k, v in drawing.data.items():
+        head += f" data-{k}={quoteattr(v)}"
     lines = [head + ">"]
     for p in drawing.paths:
         attrs = []

@@ -1,0 +1,410 @@
+"""Driving scenes as SVG files: the scene format (version 1), writing and reading.
+
+One scene is one standalone SVG that a browser shows and that :func:`svgkit.load` reads
+like any other drawing. The file is the dataset: map, every track, the frame and the
+ground truth are in it.
+
+Frame (see :mod:`svgkit.frames`): SVG user space is the focal agent's frame in metres
+with y flipped: the origin is the focal agent's last observed position, +x its heading,
+up on screen its left. ``data-city-to-svg`` on the root holds the affine map from the
+dataset's city frame, so every coordinate goes back to the city frame.
+
+Layout::
+
+    <svg viewBox="-R -R 2R 2R" data-svgnet-scene="1" data-scene-id=... data-dataset=...
+         data-city=... data-observed-frames=... data-frame-timestamps="t0 t1 ..."
+         data-city-to-svg="a b c d e f" data-origin="x y" data-heading=... data-radius=...
+         data-has-future="true|false">
+      <style>...</style>
+      <g id="map">          one <path class="map KIND"> per map element (Line commands),
+                            data-id, data-kind (centerline | boundary | crosswalk |
+                            drivable_area), and for lanes data-turn-direction,
+                            data-is-intersection, data-has-traffic-control,
+                            data-predecessors, data-successors, data-left-neighbor,
+                            data-right-neighbor, data-attr-* (other source attributes)
+      <g id="agents">       one <path class="agent observed ROLE"> per track with observed
+                            frames: data-track-id, data-object-type, data-role (focal | av |
+                            other), data-observed (frames), data-timestamps (seconds) and
+                            data-city-xy ("x,y x,y ...", city frame, metres), exact
+      <g id="ground-truth"> the future, one <path class="agent future ROLE"> per track with
+                            future frames, the same attributes: read only on request
+      <g id="predictions">  optional: <path class="prediction" data-mode data-probability
+                            data-city-xy>, and data-attention on map/agent paths (0..1)
+    </svg>
+
+Frames are split into observed and future by frame index over the sequence's sorted
+distinct timestamps (Argoverse 1: 20 + 30, Argoverse 2: 50 + 60), not by time: real
+Argoverse 1 timestamps are not always 0.1 s apart. Timestamps and city coordinates are
+written with Python's round-trip repr, so they come back bit for bit; the drawn geometry
+has 4 decimals (0.1 mm).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path as FsPath
+
+import numpy as np
+
+from .errors import InputError
+from .frames import city_to_svg
+from .transform import Affine
+
+FORMAT_VERSION = "1"
+ROLES = ("focal", "av", "other")
+MAP_KINDS = ("drivable_area", "crosswalk", "boundary", "centerline")
+
+
+@dataclass
+class Track:
+    """One agent's track.
+
+    timestamps : (T,) float64 seconds, increasing.
+    xy : (T, 2) float64, city frame, metres.
+    observed : how many of the first frames lie in the observation window.
+    """
+
+    track_id: str
+    object_type: str
+    role: str
+    timestamps: np.ndarray
+    xy: np.ndarray
+    observed: int
+
+    @property
+    def future(self) -> int:
+        return len(self.timestamps) - self.observed
+
+
+@dataclass
+class MapElement:
+    """A lane centerline, lane boundary, crosswalk or drivable area; xy (N, 2) city frame, metres.
+
+    Lane attributes are None where the source does not have them (the derived Argoverse 1
+    centerlines carry none).
+    """
+
+    id: str
+    kind: str
+    xy: np.ndarray
+    closed: bool = False
+    turn_direction: str | None = None
+    is_intersection: bool | None = None
+    has_traffic_control: bool | None = None
+    predecessors: tuple[str, ...] = ()
+    successors: tuple[str, ...] = ()
+    left_neighbor: str | None = None
+    right_neighbor: str | None = None
+    attrs: dict[str, str] = field(default_factory=dict)
+    attention: float | None = None
+
+
+@dataclass
+class Prediction:
+    """K predicted futures of the focal agent: xy (K, H, 2) city frame, probabilities (K,)."""
+
+    xy: np.ndarray
+    probabilities: np.ndarray
+    model: str = ""
+
+
+@dataclass
+class Scene:
+    """One driving scene. ``frame_timestamps`` holds every frame of the sequence (seconds);
+    the first ``observed_frames`` are the observation window.
+
+    ``origin`` (city frame, metres) and ``heading`` (radians, CCW from city +x) define the
+    focal frame; :meth:`from_tracks` derives them from the focal track.
+    """
+
+    scene_id: str
+    dataset: str
+    city: str
+    observed_frames: int
+    frame_timestamps: np.ndarray
+    tracks: list[Track]
+    map: list[MapElement]
+    origin: tuple[float, float]
+    heading: float
+    radius: float
+    has_future: bool = True
+    predictions: Prediction | None = None
+    attention: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def focal(self) -> Track:
+        for t in self.tracks:
+            if t.role == "focal":
+                return t
+        raise InputError(f"scene {self.scene_id}: no focal track")
+
+    @property
+    def city_to_svg(self) -> Affine:
+        return city_to_svg(self.origin, self.heading)
+
+    def lanes(self) -> list[MapElement]:
+        return [m for m in self.map if m.kind == "centerline"]
+
+
+# -- writing --------------------------------------------------------------------------------
+
+_STYLE = """
+  .map { fill: none; stroke-linecap: round; stroke-linejoin: round }
+  .drivable_area { fill: #eef0f2; stroke: none }
+  .crosswalk { fill: #d9dde1; stroke: #c3c8cd; stroke-width: 0.1 }
+  .boundary { stroke: #9aa5b1; stroke-width: 0.15 }
+  .centerline { stroke: #bcc3ca; stroke-width: 0.25; stroke-dasharray: 1.5 1 }
+  .agent { fill: none; stroke-linecap: round; stroke-linejoin: round }
+  .observed.other { stroke: #7b8794; stroke-width: 0.6 }
+  .observed.av { stroke: #2f9e44; stroke-width: 0.8 }
+  .observed.focal { stroke: #1c7ed6; stroke-width: 1.0 }
+  .future { stroke: #e03131; stroke-width: 0.5; stroke-dasharray: 1 0.6; opacity: 0.8 }
+  .future.other, .future.av { stroke: #f59f9f; stroke-width: 0.3 }
+  .prediction { fill: none; stroke: #f08c00; stroke-width: 0.6 }
+"""
+
+
+def _g(v: float) -> str:
+    s = repr(float(v))
+    return s[:-2] if s.endswith(".0") else s
+
+
+def _geometry(xy_svg: np.ndarray, closed: bool = False) -> str:
+    """Path data with Line commands, 4 decimals; a single point is a zero-length line."""
+    pts = xy_svg.tolist()
+    if len(pts) == 1:
+        pts = pts * 2
+    body = " L".join(f"{x:.4f} {y:.4f}" for x, y in pts)
+    return f"M{body}{'Z' if closed else ''}"
+
+
+def _exact_xy(xy: np.ndarray) -> str:
+    return " ".join(f"{_g(x)},{_g(y)}" for x, y in xy.tolist())
+
+
+def _exact(values) -> str:
+    return " ".join(_g(v) for v in np.asarray(values).tolist())
+
+
+def _attr(name: str, value) -> str:
+    from xml.sax.saxutils import quoteattr
+
+    return f" {name}={quoteattr(str(value))}"
+
+
+def _bool(v: bool | None) -> str | None:
+    return None if v is None else ("true" if v else "false")
+
+
+def _map_path(m: MapElement, t: Affine) -> str:
+    a = [_attr("class", f"map {m.kind}"), _attr("data-id", m.id), _attr("data-kind", m.kind)]
+    for name, v in (("data-turn-direction", m.turn_direction),
+                    ("data-is-intersection", _bool(m.is_intersection)),
+                    ("data-has-traffic-control", _bool(m.has_traffic_control)),
+                    ("data-left-neighbor", m.left_neighbor), ("data-right-neighbor", m.right_neighbor)):
+        if v is not None:
+            a.append(_attr(name, v))
+    if m.predecessors:
+        a.append(_attr("data-predecessors", " ".join(m.predecessors)))
+    if m.successors:
+        a.append(_attr("data-successors", " ".join(m.successors)))
+    for k, v in m.attrs.items():
+        a.append(_attr(f"data-attr-{k}", v))
+    if m.attention is not None:
+        a.append(_attr("data-attention", _g(m.attention)))
+    return f'<path{"".join(a)} d="{_geometry(t.apply(m.xy), m.closed)}"/>'
+
+
+def _track_path(tr: Track, t: Affine, part: str, attention: float | None) -> str | None:
+    sl = slice(0, tr.observed) if part == "observed" else slice(tr.observed, None)
+    xy, ts = tr.xy[sl], tr.timestamps[sl]
+    if len(ts) == 0:
+        return None
+    a = [_attr("class", f"agent {part} {tr.role}"), _attr("data-track-id", tr.track_id),
+         _attr("data-object-type", tr.object_type), _attr("data-role", tr.role),
+         _attr("data-observed", tr.observed), _attr("data-timestamps", _exact(ts)),
+         _attr("data-city-xy", _exact_xy(xy))]
+    if attention is not None and part == "observed":
+        a.append(_attr("data-attention", _g(attention)))
+    return f'<path{"".join(a)} d="{_geometry(t.apply(xy))}"/>'
+
+
+def to_svg(scene: Scene) -> str:
+    """The scene as SVG text in the format of the module docstring."""
+    t = scene.city_to_svg
+    r = scene.radius
+    root = [
+        '<svg xmlns="http://www.w3.org/2000/svg"',
+        f' viewBox="{_g(-r)} {_g(-r)} {_g(2 * r)} {_g(2 * r)}" width="800" height="800"',
+        _attr("data-svgnet-scene", FORMAT_VERSION), _attr("data-scene-id", scene.scene_id),
+        _attr("data-dataset", scene.dataset), _attr("data-city", scene.city),
+        _attr("data-observed-frames", scene.observed_frames),
+        _attr("data-frame-timestamps", _exact(scene.frame_timestamps)),
+        _attr("data-city-to-svg", " ".join(_g(v) for v in t)),
+        _attr("data-origin", f"{_g(scene.origin[0])} {_g(scene.origin[1])}"),
+        _attr("data-heading", _g(scene.heading)), _attr("data-radius", _g(r)),
+        _attr("data-has-future", "true" if scene.has_future else "false"), ">",
+    ]
+    out = ["".join(root), f"<title>{scene.dataset} {scene.city} {scene.scene_id}</title>",
+           f"<style>{_STYLE}</style>", '<g id="map">']
+    order = {k: i for i, k in enumerate(MAP_KINDS)}
+    for m in sorted(scene.map, key=lambda m: order.get(m.kind, len(order))):
+        out.append(_map_path(m, t))
+    out.append('</g>\n<g id="agents">')
+    role_order = {"other": 0, "av": 1, "focal": 2}  # the focal track is drawn last, on top
+    tracks = sorted(scene.tracks, key=lambda tr: role_order.get(tr.role, 0))
+    for tr in tracks:
+        p = _track_path(tr, t, "observed", scene.attention.get(tr.track_id))
+        if p:
+            out.append(p)
+    out.append('</g>\n<g id="ground-truth" class="ground-truth">')
+    for tr in tracks:
+        p = _track_path(tr, t, "future", None)
+        if p:
+            out.append(p)
+    out.append("</g>")
+    if scene.predictions is not None:
+        pr = scene.predictions
+        out.append(f'<g id="predictions"{_attr("data-model", pr.model)}>')
+        for k, (xy, p) in enumerate(zip(pr.xy, pr.probabilities)):
+            out.append(f'<path class="prediction"{_attr("data-mode", k)}{_attr("data-probability", _g(p))}'
+                       f'{_attr("data-city-xy", _exact_xy(np.asarray(xy)))} d="{_geometry(t.apply(np.asarray(xy)))}"/>')
+        out.append("</g>")
+    out.append("</svg>\n")
+    return "\n".join(out)
+
+
+def write(scene: Scene, path: str | os.PathLike) -> None:
+    """Write a scene file atomically."""
+    from .write import write_atomic
+
+    write_atomic(path, to_svg(scene))
+
+
+# -- reading --------------------------------------------------------------------------------
+
+def _floats(text: str | None) -> np.ndarray:
+    if not text:
+        return np.zeros(0)
+    return np.array(text.split(), dtype=np.float64)
+
+
+def _xy(text: str | None) -> np.ndarray:
+    if not text:
+        return np.zeros((0, 2))
+    return np.array(text.replace(",", " ").split(), dtype=np.float64).reshape(-1, 2)
+
+
+def _opt_bool(v: str | None) -> bool | None:
+    return None if v is None else v == "true"
+
+
+def is_scene(drawing) -> bool:
+    return "svgnet-scene" in drawing.data
+
+
+def from_drawing(d, future: bool = False) -> Scene:
+    """Build a Scene from a loaded scene drawing; the ground-truth future only if ``future``."""
+    meta = d.data
+    version = meta.get("svgnet-scene")
+    if version is None:
+        raise InputError(f"{d.source}: not a scene file (no data-svgnet-scene on the root)")
+    if version != FORMAT_VERSION:
+        raise InputError(f"{d.source}: scene format version {version!r}; this svgkit reads {FORMAT_VERSION!r}")
+    try:
+        t = Affine(*(float(v) for v in meta["city-to-svg"].split()))
+        to_city = t.inverse()
+        origin = tuple(float(v) for v in meta["origin"].split())
+        tracks: dict[str, Track] = {}
+        elements: list[MapElement] = []
+        pred_xy, pred_p = [], []
+        attention: dict[str, float] = {}
+        for p in d.paths:
+            cls, data = p.classes, p.data
+            if "map" in cls:
+                sp = p.subpaths[0]
+                xy = to_city.apply(np.concatenate([sp.points[:1, 0], sp.points[:, 3]]))
+                att = data.get("attention")
+                elements.append(MapElement(
+                    id=data["id"], kind=data["kind"], xy=xy, closed=sp.closed,
+                    turn_direction=data.get("turn-direction"),
+                    is_intersection=_opt_bool(data.get("is-intersection")),
+                    has_traffic_control=_opt_bool(data.get("has-traffic-control")),
+                    predecessors=tuple(data.get("predecessors", "").split()),
+                    successors=tuple(data.get("successors", "").split()),
+                    left_neighbor=data.get("left-neighbor"), right_neighbor=data.get("right-neighbor"),
+                    attrs={k[5:]: v for k, v in data.items() if k.startswith("attr-")},
+                    attention=float(att) if att is not None else None,
+                ))
+            elif "agent" in cls:
+                part = "future" if "future" in cls else "observed"
+                if part == "future" and not future:
+                    continue
+                tid = data["track-id"]
+                ts, xy = _floats(data.get("timestamps")), _xy(data.get("city-xy"))
+                if len(ts) != len(xy):
+                    raise InputError(f"{d.source}: track {tid}: {len(ts)} timestamps but {len(xy)} positions")
+                if "attention" in data:
+                    attention[tid] = float(data["attention"])
+                tr = tracks.get(tid)
+                if tr is None:
+                    tr = tracks[tid] = Track(tid, data.get("object-type", ""), data.get("role", "other"),
+                                             np.zeros(0), np.zeros((0, 2)), int(data.get("observed", 0)))
+                if part == "observed":
+                    tr.timestamps, tr.xy = np.concatenate([ts, tr.timestamps]), np.concatenate([xy, tr.xy])
+                else:
+                    tr.timestamps, tr.xy = np.concatenate([tr.timestamps, ts]), np.concatenate([tr.xy, xy])
+            elif "prediction" in cls:
+                pred_xy.append(_xy(data.get("city-xy")))
+                pred_p.append(float(data.get("probability", "nan")))
+        predictions = None
+        if pred_xy:
+            predictions = Prediction(np.stack(pred_xy), np.array(pred_p))
+        frames = _floats(meta.get("frame-timestamps"))
+        observed_frames = int(meta["observed-frames"])
+        if not future:
+            frames = frames[:observed_frames]
+        return Scene(
+            scene_id=meta["scene-id"], dataset=meta.get("dataset", ""), city=meta.get("city", ""),
+            observed_frames=observed_frames, frame_timestamps=frames,
+            tracks=list(tracks.values()), map=elements, origin=(origin[0], origin[1]),
+            heading=float(meta["heading"]), radius=float(meta["radius"]),
+            has_future=meta.get("has-future") == "true", predictions=predictions, attention=attention,
+        )
+    except (KeyError, ValueError, IndexError, ZeroDivisionError) as e:
+        raise InputError(f"{d.source}: broken scene metadata: {type(e).__name__}: {e}") from None
+
+
+def read(path: str | os.PathLike, future: bool = False) -> Scene:
+    """Read a scene file through :func:`svgkit.load`. The ground truth is read only with ``future=True``.
+
+    Raises InputError naming the file when it is not a (readable) scene.
+    """
+    from . import load
+
+    return from_drawing(load(path), future=future)
+
+
+def inspect_dict(scene: Scene) -> dict:
+    """The JSON object of ``svgkit inspect --json`` (city frame, metres, seconds)."""
+    return {
+        "scene_id": scene.scene_id,
+        "dataset": scene.dataset,
+        "city": scene.city,
+        "observed_frames": scene.observed_frames,
+        "has_future": scene.has_future,
+        "origin": list(scene.origin),
+        "heading": scene.heading,
+        "agents": [{
+            "track_id": t.track_id, "object_type": t.object_type, "role": t.role,
+            "observed": t.observed, "timestamps": t.timestamps.tolist(), "xy": t.xy.tolist(),
+        } for t in scene.tracks],
+        "lanes": [{
+            "id": m.id, "turn_direction": m.turn_direction, "is_intersection": m.is_intersection,
+            "has_traffic_control": m.has_traffic_control, "points": int(len(m.xy)),
+            "predecessors": list(m.predecessors), "successors": list(m.successors),
+        } for m in scene.lanes()],
+        "map_elements": {k: sum(m.kind == k for m in scene.map) for k in MAP_KINDS},
+    }
