@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -108,6 +109,95 @@ def tensorize(ctx: click.Context, inputs: tuple[str, ...], output: str, max_path
             report = batch.tensorize_files(paths, output, max_paths, max_commands, quantize,
                                            progress=bar.update, verbose=verbose)
     finish(ctx, report, report_path)
+
+
+class _LazyBar:
+    """A click progress bar created once the job knows how many inputs it has."""
+
+    def __init__(self, label: str) -> None:
+        self.label, self.bar = label, None
+
+    def total(self, n: int) -> None:
+        self.bar = click.progressbar(length=n, label=self.label, file=sys.stderr, show_pos=True, show_eta=True)
+        self.bar.__enter__()
+
+    def update(self, k: int) -> None:
+        if self.bar is not None:
+            self.bar.update(k)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.__exit__(None, None, None)
+
+
+def _shard(value: str) -> tuple[int, int]:
+    try:
+        i, n = (int(v) for v in value.split("/"))
+    except ValueError:
+        raise click.BadParameter(f"{value!r}: expected i/n, e.g. 0/4") from None
+    if not (n >= 1 and 0 <= i < n):
+        raise click.BadParameter(f"{value!r}: need 0 <= i < n")
+    return i, n
+
+
+@main.group()
+def convert() -> None:
+    """Convert datasets into scene SVGs (one file per sequence)."""
+
+
+@convert.command("argoverse")
+@click.argument("src", type=click.Path(exists=True, path_type=str), metavar="SRC")
+@click.argument("out", type=click.Path(path_type=str), metavar="OUT")
+@click.option("--maps", type=click.Path(exists=True, file_okay=False, path_type=str), default=None, metavar="DIR",
+              help="Argoverse 1 city maps: vector-map XMLs or lane centerline JSONs (also looked for in map_files/).")
+@click.option("--radius", type=float, default=150.0, show_default=True,
+              help="Keep map elements within this many metres of the focal agent.")
+@click.option("--workers", type=int, default=os.cpu_count() or 1, show_default=True, help="Worker processes.")
+@click.option("--shard", type=str, default="0/1", show_default=True, metavar="i/n",
+              help="Convert only every n-th input starting at the i-th (0-based), for job arrays.")
+@click.option("--force", is_flag=True, help="Convert even the inputs whose outputs are up to date.")
+@click.option("--report", "report_path", type=click.Path(path_type=str), default=None, metavar="FILE",
+              help="JSON report (default: OUT/convert-report.json).")
+@click.pass_context
+def convert_argoverse(ctx: click.Context, src: str, out: str, maps: str | None, radius: float, workers: int,
+                      shard: str, force: bool, report_path: str | None) -> None:
+    """Argoverse 1 CSVs or Argoverse 2 scenarios (auto-detected) -> scene SVGs in OUT."""
+    from svgkit.convert import run
+
+    bar = _LazyBar("converting")
+    try:
+        with library_errors():
+            report = run(src, out, maps=maps, radius=radius, workers=workers, shard=_shard(shard), force=force,
+                         report_path=report_path, progress=bar.update, on_total=bar.total)
+    finally:
+        bar.close()
+    finish(ctx, report)
+
+
+@main.command()
+@click.argument("files", nargs=-1, required=True, type=_PATHS, metavar="SCENE.svg...")
+@click.option("--json", "as_json", is_flag=True, help="One JSON object per scene per line (city frame, metres).")
+@click.option("--observed-only", is_flag=True, help="Leave out the ground-truth future.")
+@click.option("-v", "--verbose", is_flag=True, help="Tracebacks for unexpected errors.")
+@click.pass_context
+def inspect(ctx: click.Context, files: tuple[str, ...], as_json: bool, observed_only: bool, verbose: bool) -> None:
+    """Describe scene SVGs: tracks (every frame, city frame) and lanes."""
+    from svgkit import scene
+
+    with library_errors():
+        paths = batch.find_svgs(files)
+    report = batch.Report(verb="inspected")
+    for p, sc in batch.each(paths, lambda q: scene.read(q, future=not observed_only), report, verbose):
+        info = scene.inspect_dict(sc)
+        if as_json:
+            click.echo(json.dumps(info, separators=(",", ":")))
+            continue
+        roles = {r: sum(a["role"] == r for a in info["agents"]) for r in ("focal", "av", "other")}
+        click.echo(f"{p}: {info['dataset']} {info['city']} scene {info['scene_id']}: "
+                   f"{len(info['agents'])} tracks ({roles['focal']} focal, {roles['av']} AV, {roles['other']} other), "
+                   f"{len(info['lanes'])} lanes, {info['observed_frames']} observed frames, "
+                   f"future {'yes' if sc.has_future else 'no'}")
+    finish(ctx, report)
 
 
 if __name__ == "__main__":  # pragma: no cover

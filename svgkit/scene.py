@@ -25,7 +25,7 @@ Layout::
       <g id="agents">       one <path class="agent observed ROLE"> per track with observed
                             frames: data-track-id, data-object-type, data-role (focal | av |
                             other), data-observed (frames), data-timestamps (seconds) and
-                            data-city-xy ("x,y x,y ...", city frame, metres), exact
+                            data-city-xy ("x0 y0 x1 y1 ...", city frame, metres), exact
       <g id="ground-truth"> the future, one <path class="agent future ROLE"> per track with
                             future frames, the same attributes: read only on request
       <g id="predictions">  optional: <path class="prediction" data-mode data-probability
@@ -172,33 +172,33 @@ def _g(v: float) -> str:
 
 
 def _geometry(xy_svg: np.ndarray, closed: bool = False) -> str:
-    """Path data with Line commands, 4 decimals; a single point is a zero-length line."""
-    pts = xy_svg.tolist()
-    if len(pts) == 1:
-        pts = pts * 2
-    body = " L".join(f"{x:.4f} {y:.4f}" for x, y in pts)
-    return f"M{body}{'Z' if closed else ''}"
+    """Path data: ``M`` then every point (extra pairs after M are line-tos), 4 decimals.
+
+    A single point becomes a zero-length line so the path keeps a segment. Rounding to
+    1e-4 and writing repr gives the short decimal (k / 10**4 is correctly rounded).
+    """
+    if len(xy_svg) == 1:
+        xy_svg = np.repeat(xy_svg, 2, axis=0)
+    return "M" + " ".join(map(repr, np.round(xy_svg, 4).ravel().tolist())) + ("Z" if closed else "")
 
 
-def _exact_xy(xy: np.ndarray) -> str:
-    return " ".join(f"{_g(x)},{_g(y)}" for x, y in xy.tolist())
+def _exact(values: np.ndarray) -> str:
+    """Numbers with Python's round-trip repr: they read back bit for bit."""
+    return " ".join(map(repr, np.asarray(values, dtype=np.float64).ravel().tolist()))
 
 
-def _exact(values) -> str:
-    return " ".join(_g(v) for v in np.asarray(values).tolist())
+_ESCAPES = str.maketrans({"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;"})
 
 
 def _attr(name: str, value) -> str:
-    from xml.sax.saxutils import quoteattr
-
-    return f" {name}={quoteattr(str(value))}"
+    return f' {name}="{str(value).translate(_ESCAPES)}"'
 
 
 def _bool(v: bool | None) -> str | None:
     return None if v is None else ("true" if v else "false")
 
 
-def _map_path(m: MapElement, t: Affine) -> str:
+def _map_path(m: MapElement, xy_svg: np.ndarray) -> str:
     a = [_attr("class", f"map {m.kind}"), _attr("data-id", m.id), _attr("data-kind", m.kind)]
     for name, v in (("data-turn-direction", m.turn_direction),
                     ("data-is-intersection", _bool(m.is_intersection)),
@@ -214,7 +214,7 @@ def _map_path(m: MapElement, t: Affine) -> str:
         a.append(_attr(f"data-attr-{k}", v))
     if m.attention is not None:
         a.append(_attr("data-attention", _g(m.attention)))
-    return f'<path{"".join(a)} d="{_geometry(t.apply(m.xy), m.closed)}"/>'
+    return f'<path{"".join(a)} d="{_geometry(xy_svg, m.closed)}"/>'
 
 
 def _track_path(tr: Track, t: Affine, part: str, attention: float | None) -> str | None:
@@ -225,7 +225,7 @@ def _track_path(tr: Track, t: Affine, part: str, attention: float | None) -> str
     a = [_attr("class", f"agent {part} {tr.role}"), _attr("data-track-id", tr.track_id),
          _attr("data-object-type", tr.object_type), _attr("data-role", tr.role),
          _attr("data-observed", tr.observed), _attr("data-timestamps", _exact(ts)),
-         _attr("data-city-xy", _exact_xy(xy))]
+         _attr("data-city-xy", _exact(xy))]
     if attention is not None and part == "observed":
         a.append(_attr("data-attention", _g(attention)))
     return f'<path{"".join(a)} d="{_geometry(t.apply(xy))}"/>'
@@ -250,8 +250,15 @@ def to_svg(scene: Scene) -> str:
     out = ["".join(root), f"<title>{scene.dataset} {scene.city} {scene.scene_id}</title>",
            f"<style>{_STYLE}</style>", '<g id="map">']
     order = {k: i for i, k in enumerate(MAP_KINDS)}
-    for m in sorted(scene.map, key=lambda m: order.get(m.kind, len(order))):
-        out.append(_map_path(m, t))
+    elements = sorted(scene.map, key=lambda m: order.get(m.kind, len(order)))
+    if elements:
+        # One transform for the whole map, then a slice per element.
+        lens = [len(m.xy) for m in elements]
+        allxy = t.apply(np.concatenate([m.xy for m in elements]))
+        start = 0
+        for m, n in zip(elements, lens):
+            out.append(_map_path(m, allxy[start:start + n]))
+            start += n
     out.append('</g>\n<g id="agents">')
     role_order = {"other": 0, "av": 1, "focal": 2}  # the focal track is drawn last, on top
     tracks = sorted(scene.tracks, key=lambda tr: role_order.get(tr.role, 0))
@@ -270,7 +277,7 @@ def to_svg(scene: Scene) -> str:
         out.append(f'<g id="predictions"{_attr("data-model", pr.model)}>')
         for k, (xy, p) in enumerate(zip(pr.xy, pr.probabilities)):
             out.append(f'<path class="prediction"{_attr("data-mode", k)}{_attr("data-probability", _g(p))}'
-                       f'{_attr("data-city-xy", _exact_xy(np.asarray(xy)))} d="{_geometry(t.apply(np.asarray(xy)))}"/>')
+                       f'{_attr("data-city-xy", _exact(xy))} d="{_geometry(t.apply(np.asarray(xy)))}"/>')
         out.append("</g>")
     out.append("</svg>\n")
     return "\n".join(out)
@@ -294,7 +301,7 @@ def _floats(text: str | None) -> np.ndarray:
 def _xy(text: str | None) -> np.ndarray:
     if not text:
         return np.zeros((0, 2))
-    return np.array(text.replace(",", " ").split(), dtype=np.float64).reshape(-1, 2)
+    return np.array(text.split(), dtype=np.float64).reshape(-1, 2)
 
 
 def _opt_bool(v: str | None) -> bool | None:

@@ -1,0 +1,255 @@
+"""Argoverse 1.1 motion forecasting -> scene SVGs.
+
+Sequences are CSVs with the header ``TIMESTAMP,TRACK_ID,OBJECT_TYPE,X,Y,CITY_NAME``
+(seconds, UUID strings, ``AGENT`` | ``AV`` | ``OTHERS``, city-frame metres, ``PIT`` |
+``MIA``), one row per (timestamp, track). Frames are the sorted distinct timestamps; the
+first 20 are observed, the next 30 the future (test files hold only the 20). Real
+timestamps are kept as they are: they are not always 0.1 s apart.
+
+City maps come from the official vector-map XML
+(``pruned_argoverse_<CITY>_<ID>_vector_map.xml``: ``node`` elements with x/y, ``way``
+elements with ``lane_id``, ``tag`` k/v pairs and ``nd`` refs) or from a centerline JSON
+``{"city_name", "lanes": {"<lane_id>": [[x, y], ...]}}`` (``<CITY>_<ID>_lane_centerlines.json``),
+which has no lane attributes.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..frames import heading_from_track
+from ..scene import MapElement, Scene, Track
+from ..spatial import PolylineIndex
+
+OBSERVED = 20
+FUTURE = 30
+COLUMNS = ("TIMESTAMP", "TRACK_ID", "OBJECT_TYPE", "X", "Y", "CITY_NAME")
+ROLE = {"AGENT": "focal", "AV": "av"}
+
+_XML_NAME = re.compile(r"pruned_argoverse_([A-Za-z0-9]+)_(\d+)_vector_map\.xml$")
+_JSON_NAME = re.compile(r"([A-Za-z0-9]+)_(\d+)_lane_centerlines\.json$")
+
+
+@dataclass
+class CityMap:
+    """One city's lane centerlines and their spatial index. ``source`` is the file read."""
+
+    city: str
+    lanes: list[MapElement]
+    index: PolylineIndex
+    source: Path
+
+    def within(self, center: tuple[float, float], radius: float) -> list[MapElement]:
+        return [self.lanes[i] for i in self.index.query(center, radius)]
+
+
+def _tag_bool(v: str | None) -> bool | None:
+    if v is None or v == "None":
+        return None
+    return v.strip().lower() == "true"
+
+
+def read_vector_map_xml(path: Path, city: str) -> list[MapElement]:
+    """Lanes of an official Argoverse 1 vector map (``ArgoverseVectorMap`` XML), city frame, metres."""
+    from lxml import etree
+
+    nodes: dict[str, tuple[float, float]] = {}
+    lanes: list[MapElement] = []
+    try:
+        for _, el in etree.iterparse(str(path), events=("end",), tag=("node", "way"),
+                                     resolve_entities=False, no_network=True, huge_tree=True):
+            if el.tag == "node":
+                nodes[el.get("id")] = (float(el.get("x")), float(el.get("y")))
+            else:
+                tags: dict[str, list[str]] = {}
+                refs = []
+                for child in el:
+                    if child.tag == "tag":
+                        tags.setdefault(child.get("k"), []).append(child.get("v"))
+                    elif child.tag == "nd":
+                        refs.append(child.get("ref"))
+                lane_id = el.get("lane_id")
+                if lane_id is None or len(refs) < 1:
+                    raise InputError(f"{path}: <way> without lane_id or nodes (line {el.sourceline})")
+                one = {k: v[0] for k, v in tags.items()}
+                nb = {k: (None if one.get(k) in (None, "None") else one[k]) for k in ("l_neighbor_id", "r_neighbor_id")}
+                turn = one.get("turn_direction")
+                lanes.append(MapElement(
+                    id=lane_id, kind="centerline", xy=np.array([nodes[r] for r in refs], dtype=np.float64),
+                    turn_direction=None if turn is None else turn.upper(),
+                    is_intersection=_tag_bool(one.get("is_intersection")),
+                    has_traffic_control=_tag_bool(one.get("has_traffic_control")),
+                    predecessors=tuple(v for v in tags.get("predecessor", []) if v != "None"),
+                    successors=tuple(v for v in tags.get("successor", []) if v != "None"),
+                    left_neighbor=nb["l_neighbor_id"], right_neighbor=nb["r_neighbor_id"],
+                ))
+                el.clear()
+    except etree.XMLSyntaxError as e:
+        raise InputError(f"{path}: not a well-formed vector map: {e}") from None
+    except KeyError as e:
+        raise InputError(f"{path}: a way refers to node {e} that is not defined") from None
+    except (TypeError, ValueError) as e:
+        raise InputError(f"{path}: bad node coordinates: {e}") from None
+    if not lanes:
+        raise InputError(f"{path}: no lanes (<way lane_id=...>) in the vector map")
+    return lanes
+
+
+def read_centerline_json(path: Path) -> tuple[str, list[MapElement]]:
+    """Lanes of a centerline JSON (no attributes: they are None), city frame, metres."""
+    try:
+        j = json.loads(path.read_text())
+        city = str(j.get("city_name") or _JSON_NAME.search(path.name).group(1))
+        lanes = [MapElement(id=str(k), kind="centerline", xy=np.asarray(v, dtype=np.float64).reshape(-1, 2))
+                 for k, v in j["lanes"].items()]
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as e:
+        raise InputError(f"{path}: not a lane centerline JSON: {type(e).__name__}: {e}") from None
+    return city, lanes
+
+
+def find_maps(*folders: Path) -> dict[str, Path]:
+    """City code -> map file, from the vector-map XMLs and centerline JSONs in the folders.
+
+    The official XML wins over a JSON for the same city (it has the lane attributes).
+    """
+    found: dict[str, Path] = {}
+    for folder in folders:
+        if folder is None or not folder.is_dir():
+            continue
+        for p in sorted(folder.rglob("*")):
+            m = _XML_NAME.search(p.name)
+            if m:
+                found[m.group(1)] = p
+        for p in sorted(folder.rglob("*_lane_centerlines.json")):
+            m = _JSON_NAME.search(p.name)
+            if m and m.group(1) not in found:
+                found[m.group(1)] = p
+    return found
+
+
+def load_city_map(path: Path, city: str | None = None) -> CityMap:
+    """Read one city map file (XML or JSON) and index it."""
+    path = Path(path)
+    if path.suffix == ".xml":
+        m = _XML_NAME.search(path.name)
+        city = city or (m.group(1) if m else path.stem)
+        lanes = read_vector_map_xml(path, city)
+    else:
+        city, lanes = read_centerline_json(path)
+    return CityMap(city, lanes, PolylineIndex([lane.xy for lane in lanes]), path)
+
+
+def read_sequence(path: Path) -> dict[str, np.ndarray]:
+    """The CSV's columns as numpy arrays, checked. Raises InputError naming the file and the problem."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    try:
+        table = pacsv.read_csv(
+            str(path),
+            convert_options=pacsv.ConvertOptions(column_types={
+                "TIMESTAMP": pa.float64(), "X": pa.float64(), "Y": pa.float64(),
+                "TRACK_ID": pa.string(), "OBJECT_TYPE": pa.string(), "CITY_NAME": pa.string()}),
+        )
+    except FileNotFoundError as e:
+        raise InputError(f"{path}: cannot read: {e.strerror}") from None
+    except (pa.ArrowException, UnicodeDecodeError, ValueError, OSError) as e:
+        first = (str(e).splitlines() or [type(e).__name__])[0]
+        raise InputError(f"{path}: not a readable forecasting CSV: {first}") from None
+    try:
+        names = table.column_names
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a readable forecasting CSV: the header is not UTF-8 text") from None
+    missing = [c for c in COLUMNS if c not in names]
+    if missing:
+        raise InputError(f"{path}: missing columns {', '.join(missing)} (need {','.join(COLUMNS)})")
+    if table.num_rows == 0:
+        raise InputError(f"{path}: no rows")
+    cols = {c: table.column(c).to_numpy(zero_copy_only=False) for c in COLUMNS}
+    for c in ("TIMESTAMP", "X", "Y"):
+        bad = ~np.isfinite(cols[c].astype(np.float64))
+        if bad.any():
+            raise InputError(f"{path}: {int(bad.sum())} rows with a missing or NaN {c} (first at data row {int(np.argmax(bad)) + 1})")
+    for c in ("TRACK_ID", "OBJECT_TYPE", "CITY_NAME"):
+        if any(v is None for v in cols[c]):
+            raise InputError(f"{path}: empty {c} values")
+    return cols
+
+
+def convert(path: Path, maps: dict[str, CityMap], radius: float = 150.0) -> Scene:
+    """One Argoverse 1 sequence CSV -> Scene (map elements within ``radius`` m of the focal agent)."""
+    path = Path(path)
+    cols = read_sequence(path)
+    ts = cols["TIMESTAMP"]
+    frames = np.unique(ts)  # sorted distinct timestamps: the frame index is the rank
+    if len(frames) < OBSERVED:
+        raise InputError(f"{path}: {len(frames)} frames; at least {OBSERVED} observed frames are needed")
+    cities = np.unique(cols["CITY_NAME"])
+    if len(cities) != 1:
+        raise InputError(f"{path}: rows from several cities ({', '.join(map(str, cities))})")
+    city = str(cities[0])
+    if city not in maps:
+        known = ", ".join(sorted(maps)) or "none"
+        raise InputError(f"{path}: no map for city {city!r} (maps found for: {known}); pass --maps DIR")
+    frame_of = np.searchsorted(frames, ts)
+    ids, inverse = np.unique(cols["TRACK_ID"], return_inverse=True)
+    types = cols["OBJECT_TYPE"]
+    xy_all = np.stack([cols["X"], cols["Y"]], axis=1).astype(np.float64)
+    order = np.lexsort((frame_of, inverse))  # by track, then by frame
+    bounds = np.searchsorted(inverse[order], np.arange(len(ids) + 1))
+    tracks: list[Track] = []
+    for k, tid in enumerate(ids):
+        rows = order[bounds[k]:bounds[k + 1]]
+        f = frame_of[rows]
+        if len(np.unique(f)) != len(f):
+            raise InputError(f"{path}: track {tid} has two rows for one timestamp")
+        otype = str(types[rows[0]])
+        tracks.append(Track(
+            track_id=str(tid), object_type=otype, role=ROLE.get(otype, "other"),
+            timestamps=ts[rows].astype(np.float64), xy=xy_all[rows], observed=int((f < OBSERVED).sum()),
+        ))
+    focal = [t for t in tracks if t.role == "focal"]
+    if len(focal) != 1:
+        raise InputError(f"{path}: {'no AGENT track' if not focal else f'{len(focal)} AGENT tracks'}")
+    agent = focal[0]
+    if agent.observed < OBSERVED:
+        raise InputError(f"{path}: the AGENT has {agent.observed} of {OBSERVED} observed frames")
+    obs_xy = agent.xy[: agent.observed]
+    origin = (float(obs_xy[-1, 0]), float(obs_xy[-1, 1]))
+    heading = heading_from_track(obs_xy)
+    city_map = maps[city]
+    if heading is None:
+        heading = _lane_heading(city_map, origin)
+    # Others first, the focal track last: the order the file draws them in.
+    tracks.sort(key=lambda t: (t.role == "focal", t.role == "av"))
+    return Scene(
+        scene_id=path.stem, dataset="argoverse1", city=city, observed_frames=OBSERVED,
+        frame_timestamps=frames, tracks=tracks, map=city_map.within(origin, radius),
+        origin=origin, heading=heading, radius=radius, has_future=len(frames) > OBSERVED,
+    )
+
+
+def _lane_heading(city_map: CityMap, origin: tuple[float, float]) -> float:
+    """A parked AGENT has no heading from its positions: take the nearest lane's direction."""
+    near = city_map.index.query(origin, 10.0)
+    if len(near) == 0:
+        return 0.0
+    p = np.asarray(origin)
+    best, best_d = 0.0, np.inf
+    for i in near:
+        xy = city_map.lanes[i].xy
+        if len(xy) < 2:
+            continue
+        mids = (xy[1:] + xy[:-1]) / 2
+        j = int(np.argmin(np.hypot(*(mids - p).T)))
+        d = float(np.hypot(*(mids[j] - p)))
+        if d < best_d:
+            dx, dy = xy[j + 1] - xy[j]
+            best, best_d = float(np.arctan2(dy, dx)), d
+    return best
