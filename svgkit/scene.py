@@ -34,9 +34,9 @@ Layout::
 
 Frames are split into observed and future by frame index over the sequence's sorted
 distinct timestamps (Argoverse 1: 20 + 30, Argoverse 2: 50 + 60), not by time: real
-Argoverse 1 timestamps are not always 0.1 s apart. Timestamps and city coordinates are
-written with Python's round-trip repr, so they come back bit for bit; the drawn geometry
-has 4 decimals (0.1 mm).
+Argoverse 1 timestamps are not always 0.1 s apart. Timestamps and city coordinates in
+the metadata have 6 decimals (they come back to within 5e-7 s and 5e-7 m); the drawn
+geometry has 4 decimals (0.1 mm).
 """
 
 from __future__ import annotations
@@ -184,16 +184,26 @@ def _geometry(xy_svg: np.ndarray, closed: bool = False) -> str:
 
 
 def _exact(values: np.ndarray) -> str:
-    """Numbers with Python's round-trip repr: they read back bit for bit."""
+    """Metadata numbers with 6 decimals: micrometres and microseconds.
+
+    Twice as fast to write as the 17-digit round-trip repr, and finer than any sensor:
+    positions come back to 5e-7 m, timestamps to 5e-7 s.
+    """
     v = np.asarray(values, dtype=np.float64).ravel().tolist()
-    return ("%r " * len(v) % tuple(v))[:-1]
+    return ("%.6f " * len(v) % tuple(v))[:-1]
 
 
 _ESCAPES = str.maketrans({"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;"})
 
 
 def _attr(name: str, value) -> str:
+    """An escaped attribute: for text that comes from a dataset (ids, types, names)."""
     return f' {name}="{str(value).translate(_ESCAPES)}"'
+
+
+def _num(name: str, value: str) -> str:
+    """An attribute whose value svgkit formatted itself (numbers): nothing to escape."""
+    return f' {name}="{value}"'
 
 
 def _bool(v: bool | None) -> str | None:
@@ -226,8 +236,8 @@ def _track_path(tr: Track, t: Affine, part: str, attention: float | None) -> str
         return None
     a = [_attr("class", f"agent {part} {tr.role}"), _attr("data-track-id", tr.track_id),
          _attr("data-object-type", tr.object_type), _attr("data-role", tr.role),
-         _attr("data-observed", tr.observed), _attr("data-timestamps", _exact(ts)),
-         _attr("data-city-xy", _exact(xy))]
+         _num("data-observed", tr.observed), _num("data-timestamps", _exact(ts)),
+         _num("data-city-xy", _exact(xy))]
     if attention is not None and part == "observed":
         a.append(_attr("data-attention", _g(attention)))
     return f'<path{"".join(a)} d="{_geometry(t.apply(xy))}"/>'

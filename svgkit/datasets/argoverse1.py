@@ -146,39 +146,50 @@ def load_city_map(path: Path, city: str | None = None) -> CityMap:
 
 
 def read_sequence(path: Path) -> dict[str, np.ndarray]:
-    """The CSV's columns as numpy arrays, checked. Raises InputError naming the file and the problem."""
+    """The CSV's columns, checked: numbers as float64 arrays; ``TRACK_ID``, ``OBJECT_TYPE`` and
+    ``CITY_NAME`` as (codes [rows] int, values list) pairs under ``<name>`` and ``<name>_values``.
+
+    Raises InputError naming the file and the problem.
+    """
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
+    strings = ("TRACK_ID", "OBJECT_TYPE", "CITY_NAME")
     try:
         table = pacsv.read_csv(
             str(path),
+            # One file is small: threads cost more than they save (workers parallelize files).
+            read_options=pacsv.ReadOptions(use_threads=False),
             convert_options=pacsv.ConvertOptions(column_types={
                 "TIMESTAMP": pa.float64(), "X": pa.float64(), "Y": pa.float64(),
-                "TRACK_ID": pa.string(), "OBJECT_TYPE": pa.string(), "CITY_NAME": pa.string()}),
+                **{c: pa.dictionary(pa.int32(), pa.string()) for c in strings}}),
         )
+        names = table.column_names
     except FileNotFoundError as e:
         raise InputError(f"{path}: cannot read: {e.strerror}") from None
     except (pa.ArrowException, UnicodeDecodeError, ValueError, OSError) as e:
         first = (str(e).splitlines() or [type(e).__name__])[0]
         raise InputError(f"{path}: not a readable forecasting CSV: {first}") from None
-    try:
-        names = table.column_names
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a readable forecasting CSV: the header is not UTF-8 text") from None
     missing = [c for c in COLUMNS if c not in names]
     if missing:
         raise InputError(f"{path}: missing columns {', '.join(missing)} (need {','.join(COLUMNS)})")
     if table.num_rows == 0:
         raise InputError(f"{path}: no rows")
-    cols = {c: table.column(c).to_numpy(zero_copy_only=False) for c in COLUMNS}
+    cols: dict = {}
     for c in ("TIMESTAMP", "X", "Y"):
-        bad = ~np.isfinite(cols[c].astype(np.float64))
+        v = table.column(c).to_numpy(zero_copy_only=False).astype(np.float64)
+        bad = ~np.isfinite(v)
         if bad.any():
-            raise InputError(f"{path}: {int(bad.sum())} rows with a missing or NaN {c} (first at data row {int(np.argmax(bad)) + 1})")
-    for c in ("TRACK_ID", "OBJECT_TYPE", "CITY_NAME"):
-        if any(v is None for v in cols[c]):
-            raise InputError(f"{path}: empty {c} values")
+            raise InputError(f"{path}: {int(bad.sum())} rows with a missing or NaN {c} "
+                             f"(first at data row {int(np.argmax(bad)) + 1})")
+        cols[c] = v
+    for c in strings:
+        col = table.column(c)
+        if col.null_count:
+            raise InputError(f"{path}: {col.null_count} rows with an empty {c}")
+        col = col.unify_dictionaries().combine_chunks() if col.num_chunks > 1 else col.chunk(0)
+        cols[c] = col.indices.to_numpy(zero_copy_only=False).astype(np.int64)
+        cols[c + "_values"] = col.dictionary.to_pylist()
     return cols
 
 
@@ -190,29 +201,32 @@ def convert(path: Path, maps: dict[str, CityMap], radius: float = 150.0) -> Scen
     frames = np.unique(ts)  # sorted distinct timestamps: the frame index is the rank
     if len(frames) < OBSERVED:
         raise InputError(f"{path}: {len(frames)} frames; at least {OBSERVED} observed frames are needed")
-    cities = np.unique(cols["CITY_NAME"])
+    cities = sorted({cols["CITY_NAME_values"][k] for k in np.unique(cols["CITY_NAME"]).tolist()})
     if len(cities) != 1:
-        raise InputError(f"{path}: rows from several cities ({', '.join(map(str, cities))})")
-    city = str(cities[0])
+        raise InputError(f"{path}: rows from several cities ({', '.join(cities)})")
+    city = cities[0]
     if city not in maps:
         known = ", ".join(sorted(maps)) or "none"
         raise InputError(f"{path}: no map for city {city!r} (maps found for: {known}); pass --maps DIR")
     frame_of = np.searchsorted(frames, ts)
-    ids, inverse = np.unique(cols["TRACK_ID"], return_inverse=True)
-    types = cols["OBJECT_TYPE"]
-    xy_all = np.stack([cols["X"], cols["Y"]], axis=1).astype(np.float64)
-    order = np.lexsort((frame_of, inverse))  # by track, then by frame
-    bounds = np.searchsorted(inverse[order], np.arange(len(ids) + 1))
+    track_codes = cols["TRACK_ID"]
+    track_names = cols["TRACK_ID_values"]
+    type_codes, type_names = cols["OBJECT_TYPE"], cols["OBJECT_TYPE_values"]
+    xy_all = np.stack([cols["X"], cols["Y"]], axis=1)
+    order = np.lexsort((frame_of, track_codes))  # by track, then by frame
+    bounds = np.searchsorted(track_codes[order], np.arange(len(track_names) + 1))
     tracks: list[Track] = []
-    for k, tid in enumerate(ids):
+    for k, tid in enumerate(track_names):
         rows = order[bounds[k]:bounds[k + 1]]
+        if len(rows) == 0:
+            continue
         f = frame_of[rows]
-        if len(np.unique(f)) != len(f):
+        if (np.diff(f) == 0).any():
             raise InputError(f"{path}: track {tid} has two rows for one timestamp")
-        otype = str(types[rows[0]])
+        otype = type_names[type_codes[rows[0]]]
         tracks.append(Track(
-            track_id=str(tid), object_type=otype, role=ROLE.get(otype, "other"),
-            timestamps=ts[rows].astype(np.float64), xy=xy_all[rows], observed=int((f < OBSERVED).sum()),
+            track_id=tid, object_type=otype, role=ROLE.get(otype, "other"),
+            timestamps=ts[rows], xy=xy_all[rows], observed=int((f < OBSERVED).sum()),
         ))
     focal = [t for t in tracks if t.role == "focal"]
     if len(focal) != 1:
