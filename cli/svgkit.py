@@ -81,13 +81,24 @@ def normalize(ctx: click.Context, files: tuple[str, ...], output: str, precision
 @click.argument("file", type=_PATHS, metavar="FILE")
 @click.option("-o", "--output", required=True, type=click.Path(path_type=str), metavar="OUT.png", help="PNG to write.")
 @click.option("--size", type=int, default=None, help="Longer side in pixels (default: the SVG's own size).")
-@click.option("--background", default=None, help="Background color (default: transparent).")
-def render(file: str, output: str, size: int | None, background: str | None) -> None:
-    """Render an SVG to PNG with cairosvg; external resources are never fetched."""
+@click.option("--background", default=None, help="Background color (default: transparent; scene figures: white).")
+@click.option("--raw", is_flag=True, help="Scene files: render the file as it is, not as a figure.")
+def render(file: str, output: str, size: int | None, background: str | None, raw: bool) -> None:
+    """Render an SVG to PNG with cairosvg; external resources are never fetched.
+
+    A scene file becomes a paper figure: map, focal history, other agents, ground truth,
+    predictions with probabilities, attention as opacity, legend and scale bar.
+    """
     from svgkit.render import render_file
+    from svgkit.scene import is_scene_file
 
     with library_errors():
-        render_file(file, output, size=size, background=background)
+        if is_scene_file(file) and not raw:
+            from svgkit.figure import render_scene
+
+            render_scene(file, output, size=size or 800)
+        else:
+            render_file(file, output, size=size, background=background)
     click.echo(f"wrote {output}", err=True)
 
 

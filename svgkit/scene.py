@@ -324,6 +324,17 @@ def is_scene(drawing) -> bool:
     return "svgnet-scene" in drawing.data
 
 
+def is_scene_file(path: str | os.PathLike) -> bool:
+    """Cheap test on the file's head: does its root carry ``data-svgnet-scene``?"""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(16384)
+    except OSError:
+        return False
+    root = head.find(b"<svg")
+    return root >= 0 and b"data-svgnet-scene=" in head[root:head.find(b">", root) + 1 or None]
+
+
 def from_drawing(d, future: bool = False) -> Scene:
     """Build a Scene from a loaded scene drawing; the ground-truth future only if ``future``."""
     meta = d.data
