@@ -25,7 +25,8 @@ Layout::
       <g id="agents">       one <path class="agent observed ROLE"> per track with observed
                             frames: data-track-id, data-object-type, data-role (focal | av |
                             other), data-observed (frames), data-timestamps (seconds) and
-                            data-city-xy ("x0 y0 x1 y1 ...", city frame, metres), exact
+                            data-city-xy ("x0 y0 x1 y1 ...", city frame, metres), and
+                            data-attr-* (other source attributes)
       <g id="ground-truth"> the future, one <path class="agent future ROLE"> per track with
                             future frames, the same attributes: read only on request
       <g id="predictions">  optional: <path class="prediction" data-mode data-probability
@@ -64,6 +65,7 @@ class Track:
     timestamps : (T,) float64 seconds, increasing.
     xy : (T, 2) float64, city frame, metres.
     observed : how many of the first frames lie in the observation window.
+    attrs : other per-track attributes of the source (Argoverse 2 ``object_category``...).
     """
 
     track_id: str
@@ -72,6 +74,7 @@ class Track:
     timestamps: np.ndarray
     xy: np.ndarray
     observed: int
+    attrs: dict[str, str] = field(default_factory=dict)
 
     @property
     def future(self) -> int:
@@ -226,6 +229,8 @@ def _map_path(m: MapElement, xy_svg: np.ndarray) -> str:
         a.append(_attr(f"data-attr-{k}", v))
     if m.attention is not None:
         a.append(_attr("data-attention", _g(m.attention)))
+    if len(m.xy) == 1:
+        a.append(_num("data-points", "1"))  # drawn as a zero-length line; one point in truth
     return f'<path{"".join(a)} d="{_geometry(xy_svg, m.closed)}"/>'
 
 
@@ -238,6 +243,8 @@ def _track_path(tr: Track, t: Affine, part: str, attention: float | None) -> str
          _attr("data-object-type", tr.object_type), _attr("data-role", tr.role),
          _num("data-observed", tr.observed), _num("data-timestamps", _exact(ts)),
          _num("data-city-xy", _exact(xy))]
+    for k, v in tr.attrs.items():
+        a.append(_attr(f"data-attr-{k}", v))
     if attention is not None and part == "observed":
         a.append(_attr("data-attention", _g(attention)))
     return f'<path{"".join(a)} d="{_geometry(t.apply(xy))}"/>'
@@ -356,6 +363,8 @@ def from_drawing(d, future: bool = False) -> Scene:
             if "map" in cls:
                 sp = p.subpaths[0]
                 xy = to_city.apply(np.concatenate([sp.points[:1, 0], sp.points[:, 3]]))
+                if data.get("points") == "1":
+                    xy = xy[:1]
                 att = data.get("attention")
                 elements.append(MapElement(
                     id=data["id"], kind=data["kind"], xy=xy, closed=sp.closed,
@@ -381,7 +390,8 @@ def from_drawing(d, future: bool = False) -> Scene:
                 tr = tracks.get(tid)
                 if tr is None:
                     tr = tracks[tid] = Track(tid, data.get("object-type", ""), data.get("role", "other"),
-                                             np.zeros(0), np.zeros((0, 2)), int(data.get("observed", 0)))
+                                             np.zeros(0), np.zeros((0, 2)), int(data.get("observed", 0)),
+                                             {k[5:]: v for k, v in data.items() if k.startswith("attr-")})
                 if part == "observed":
                     tr.timestamps, tr.xy = np.concatenate([ts, tr.timestamps]), np.concatenate([xy, tr.xy])
                 else:
