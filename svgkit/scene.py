@@ -7,7 +7,9 @@ ground truth are in it.
 Frame (see :mod:`svgkit.frames`): SVG user space is the focal agent's frame in metres
 with y flipped: the origin is the focal agent's last observed position, +x its heading,
 up on screen its left. ``data-city-to-svg`` on the root holds the affine map from the
-dataset's city frame, so every coordinate goes back to the city frame.
+dataset's city frame. The layers are written in city coordinates inside groups whose
+``transform`` is that map, so any SVG reader (svgkit, a browser) places them in the
+focal frame, while the file's numbers stay the dataset's own.
 
 Layout::
 
@@ -16,7 +18,8 @@ Layout::
          data-city-to-svg="a b c d e f" data-origin="x y" data-heading=... data-radius=...
          data-has-future="true|false">
       <style>...</style>
-      <g id="map">          one <path class="map KIND"> per map element (Line commands),
+      <g id="map" transform="matrix(city-to-svg)">
+                            one <path class="map KIND"> per map element (Line commands),
                             data-id, data-kind (centerline | boundary | crosswalk |
                             drivable_area), and for lanes data-turn-direction,
                             data-is-intersection, data-has-traffic-control,
@@ -36,8 +39,8 @@ Layout::
 Frames are split into observed and future by frame index over the sequence's sorted
 distinct timestamps (Argoverse 1: 20 + 30, Argoverse 2: 50 + 60), not by time: real
 Argoverse 1 timestamps are not always 0.1 s apart. Timestamps and city coordinates in
-the metadata have 6 decimals (they come back to within 5e-7 s and 5e-7 m); the drawn
-geometry has 4 decimals (0.1 mm).
+the metadata have 6 decimals (they come back to within 5e-7 s and 5e-7 m); track paths
+draw exactly those numbers, map paths have 4 decimals (0.1 mm).
 """
 
 from __future__ import annotations
@@ -102,6 +105,8 @@ class MapElement:
     right_neighbor: str | None = None
     attrs: dict[str, str] = field(default_factory=dict)
     attention: float | None = None
+    # The element's SVG text, made once: a city map's lanes recur in thousands of scenes.
+    _svg: str | None = field(default=None, init=False, repr=False, compare=False)
 
 
 @dataclass
@@ -174,16 +179,16 @@ def _g(v: float) -> str:
     return s[:-2] if s.endswith(".0") else s
 
 
-def _geometry(xy_svg: np.ndarray, closed: bool = False) -> str:
-    """Path data: ``M`` then every point (extra pairs after M are line-tos), 4 decimals.
+def _geometry(xy: np.ndarray, closed: bool = False, fmt: str = "%.4f ") -> str:
+    """Path data: ``M`` then every point (extra pairs after M are line-tos).
 
     A single point becomes a zero-length line so the path keeps a segment. One ``%``
     format over the whole array runs in C: twice as fast as joining per-number strings.
     """
-    if len(xy_svg) == 1:
-        xy_svg = np.repeat(xy_svg, 2, axis=0)
-    v = xy_svg.ravel().tolist()
-    return "M" + ("%.4f " * len(v) % tuple(v))[:-1] + ("Z" if closed else "")
+    if len(xy) == 1:
+        xy = np.repeat(xy, 2, axis=0)
+    v = np.asarray(xy, dtype=np.float64).ravel().tolist()
+    return "M" + (fmt * len(v) % tuple(v))[:-1] + ("Z" if closed else "")
 
 
 def _exact(values: np.ndarray) -> str:
@@ -213,7 +218,10 @@ def _bool(v: bool | None) -> str | None:
     return None if v is None else ("true" if v else "false")
 
 
-def _map_path(m: MapElement, xy_svg: np.ndarray) -> str:
+def _map_path(m: MapElement) -> str:
+    """A map element in city coordinates (the map group carries the city -> SVG transform)."""
+    if m._svg is not None and m.attention is None:
+        return m._svg
     a = [_attr("class", f"map {m.kind}"), _attr("data-id", m.id), _attr("data-kind", m.kind)]
     for name, v in (("data-turn-direction", m.turn_direction),
                     ("data-is-intersection", _bool(m.is_intersection)),
@@ -227,76 +235,77 @@ def _map_path(m: MapElement, xy_svg: np.ndarray) -> str:
         a.append(_attr("data-successors", " ".join(m.successors)))
     for k, v in m.attrs.items():
         a.append(_attr(f"data-attr-{k}", v))
-    if m.attention is not None:
-        a.append(_attr("data-attention", _g(m.attention)))
     if len(m.xy) == 1:
         a.append(_num("data-points", "1"))  # drawn as a zero-length line; one point in truth
-    return f'<path{"".join(a)} d="{_geometry(xy_svg, m.closed)}"/>'
+    if m.attention is not None:
+        return f'<path{"".join(a)}{_num("data-attention", _g(m.attention))} d="{_geometry(m.xy, m.closed)}"/>'
+    m._svg = f'<path{"".join(a)} d="{_geometry(m.xy, m.closed)}"/>'
+    return m._svg
 
 
-def _track_path(tr: Track, t: Affine, part: str, attention: float | None) -> str | None:
+def _track_path(tr: Track, part: str, attention: float | None) -> str | None:
+    """A track's observed or future frames; the geometry is the city positions themselves."""
     sl = slice(0, tr.observed) if part == "observed" else slice(tr.observed, None)
     xy, ts = tr.xy[sl], tr.timestamps[sl]
     if len(ts) == 0:
         return None
+    city_xy = _exact(xy)
     a = [_attr("class", f"agent {part} {tr.role}"), _attr("data-track-id", tr.track_id),
          _attr("data-object-type", tr.object_type), _attr("data-role", tr.role),
          _num("data-observed", tr.observed), _num("data-timestamps", _exact(ts)),
-         _num("data-city-xy", _exact(xy))]
+         _num("data-city-xy", city_xy)]
     for k, v in tr.attrs.items():
         a.append(_attr(f"data-attr-{k}", v))
     if attention is not None and part == "observed":
-        a.append(_attr("data-attention", _g(attention)))
-    return f'<path{"".join(a)} d="{_geometry(t.apply(xy))}"/>'
+        a.append(_num("data-attention", _g(attention)))
+    d = f"M{city_xy} {city_xy}" if len(ts) == 1 else f"M{city_xy}"
+    return f'<path{"".join(a)} d="{d}"/>'
 
 
 def to_svg(scene: Scene) -> str:
     """The scene as SVG text in the format of the module docstring."""
     t = scene.city_to_svg
     r = scene.radius
+    matrix = " ".join(_g(v) for v in t)
     root = [
         '<svg xmlns="http://www.w3.org/2000/svg"',
         f' viewBox="{_g(-r)} {_g(-r)} {_g(2 * r)} {_g(2 * r)}" width="800" height="800"',
         _attr("data-svgnet-scene", FORMAT_VERSION), _attr("data-scene-id", scene.scene_id),
         _attr("data-dataset", scene.dataset), _attr("data-city", scene.city),
-        _attr("data-observed-frames", scene.observed_frames),
-        _attr("data-frame-timestamps", _exact(scene.frame_timestamps)),
-        _attr("data-city-to-svg", " ".join(_g(v) for v in t)),
-        _attr("data-origin", f"{_g(scene.origin[0])} {_g(scene.origin[1])}"),
-        _attr("data-heading", _g(scene.heading)), _attr("data-radius", _g(r)),
-        _attr("data-has-future", "true" if scene.has_future else "false"), ">",
+        _num("data-observed-frames", scene.observed_frames),
+        _num("data-frame-timestamps", _exact(scene.frame_timestamps)),
+        _num("data-city-to-svg", matrix),
+        _num("data-origin", f"{_g(scene.origin[0])} {_g(scene.origin[1])}"),
+        _num("data-heading", _g(scene.heading)), _num("data-radius", _g(r)),
+        _num("data-has-future", "true" if scene.has_future else "false"), ">",
     ]
+    # Map and tracks are written in city coordinates under the city -> SVG transform, so a
+    # lane's text is made once per city and a track's geometry is its metadata text.
+    city = f' transform="matrix({matrix})"'
     out = ["".join(root), f"<title>{scene.dataset} {scene.city} {scene.scene_id}</title>",
-           f"<style>{_STYLE}</style>", '<g id="map">']
+           f"<style>{_STYLE}</style>", f'<g id="map"{city}>']
     order = {k: i for i, k in enumerate(MAP_KINDS)}
-    elements = sorted(scene.map, key=lambda m: order.get(m.kind, len(order)))
-    if elements:
-        # One transform for the whole map, then a slice per element.
-        lens = [len(m.xy) for m in elements]
-        allxy = t.apply(np.concatenate([m.xy for m in elements]))
-        start = 0
-        for m, n in zip(elements, lens):
-            out.append(_map_path(m, allxy[start:start + n]))
-            start += n
-    out.append('</g>\n<g id="agents">')
+    out.extend(_map_path(m) for m in sorted(scene.map, key=lambda m: order.get(m.kind, len(order))))
+    out.append(f'</g>\n<g id="agents"{city}>')
     role_order = {"other": 0, "av": 1, "focal": 2}  # the focal track is drawn last, on top
     tracks = sorted(scene.tracks, key=lambda tr: role_order.get(tr.role, 0))
     for tr in tracks:
-        p = _track_path(tr, t, "observed", scene.attention.get(tr.track_id))
+        p = _track_path(tr, "observed", scene.attention.get(tr.track_id))
         if p:
             out.append(p)
-    out.append('</g>\n<g id="ground-truth" class="ground-truth">')
+    out.append(f'</g>\n<g id="ground-truth" class="ground-truth"{city}>')
     for tr in tracks:
-        p = _track_path(tr, t, "future", None)
+        p = _track_path(tr, "future", None)
         if p:
             out.append(p)
     out.append("</g>")
     if scene.predictions is not None:
         pr = scene.predictions
-        out.append(f'<g id="predictions"{_attr("data-model", pr.model)}>')
+        out.append(f'<g id="predictions"{_attr("data-model", pr.model)}{city}>')
         for k, (xy, p) in enumerate(zip(pr.xy, pr.probabilities)):
-            out.append(f'<path class="prediction"{_attr("data-mode", k)}{_attr("data-probability", _g(p))}'
-                       f'{_attr("data-city-xy", _exact(xy))} d="{_geometry(t.apply(np.asarray(xy)))}"/>')
+            cxy = _exact(xy)
+            out.append(f'<path class="prediction"{_num("data-mode", k)}{_num("data-probability", _g(p))}'
+                       f'{_num("data-city-xy", cxy)} d="M{cxy}"/>')
         out.append("</g>")
     out.append("</svg>\n")
     return "\n".join(out)
