@@ -1,0 +1,442 @@
+"""The sample cache: scene SVGs parsed once into memory-mapped ``.npy`` shards.
+
+Like black's cache, an entry is valid while its file's **(resolved path, mtime_ns, size)**
+is unchanged, under a folder named by ``DataConfig.cache_key()``; like nanoGPT's data, the
+samples are flat fixed-shape arrays read through ``np.memmap``: epochs never parse XML,
+RAM stays bounded (the OS pages the shards in and out), no pickles, no per-scene files.
+
+Why no sha256 in the key: checking the cache would then read every file on every run
+(a 200k-scene split is ~20 GB of XML), while a stat per file costs microseconds. A
+changed stat means re-parsing that one file (milliseconds), so touching a file without
+editing it costs one parse, never a wrong sample.
+
+Layout::
+
+    <data folder>/.svgnet-cache/<cfg key>/     (or <cache_dir>/<cfg key>-<data folder digest>/)
+        manifest.json                          format, config, fields, shards, files
+        shard-<token>/<field>.npy              one array per field, [rows, ...], np.lib.format
+        .lock                                  held while a build runs (flock)
+
+``manifest.json`` holds ``files``: for each resolved path its ``mtime_ns`` and ``size``,
+and either ``shard`` + ``row`` (+ ``scene_id``, ``city``) or ``error`` (the reason it
+failed: failed files are remembered too, and re-tried once their stat changes). Each
+shard holds up to :data:`SHARD_SIZE` samples; fields are the sample keys of
+:mod:`svgnet.data` (``path_cmd`` and ``path_kind`` stored as uint8) plus ``origin`` [2]
+and ``heading`` [] float64 (city frame, metres / radians).
+
+Invalidation is per file: a build re-parses only new or changed files and appends them
+in new shards; rows of changed or deleted files become dead. When dead rows exceed
+:data:`COMPACT_DEAD_SHARE` of all stored rows, or there are more than 8 shards beyond
+the ``ceil(live / SHARD_SIZE)`` needed, live rows are copied into fresh full shards
+(no re-parse). A different config or cache format gives
+another folder or a rebuild. Shards are written in a temporary folder then renamed, and
+the manifest last (temp file then ``os.replace``): a crash leaves the previous cache.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import multiprocessing as mp
+import os
+import secrets
+import shutil
+import sys
+import tempfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+import svgkit
+from svgkit.batch import Report, describe_error, find_svgs
+
+from .config import DataConfig
+from .data import SampleMeta, SceneDataset, collate, read_sample, sample_fields  # noqa: F401 (re-exported)
+
+FORMAT = 1
+#: Samples per shard (about 190 MB of arrays at the default config).
+SHARD_SIZE = 4096
+#: Compact when this share of stored rows belongs to changed or deleted files.
+COMPACT_DEAD_SHARE = 0.25
+CACHE_FOLDER = ".svgnet-cache"
+#: On-disk dtypes where they differ from the sample's (values fit: command ids 0..4, kinds 0..3).
+_STORE_DTYPE = {"path_cmd": np.dtype(np.uint8), "path_kind": np.dtype(np.uint8)}
+
+
+def store_fields(cfg: DataConfig) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """Shape (per sample) and on-disk dtype of every cached field."""
+    out = {k: (shape, _STORE_DTYPE.get(k, dt)) for k, (shape, dt) in sample_fields(cfg).items()}
+    out["origin"] = ((2,), np.dtype(np.float64))
+    out["heading"] = ((), np.dtype(np.float64))
+    return out
+
+
+def _fields_json(cfg: DataConfig) -> dict:
+    return {k: {"shape": list(s), "dtype": dt.str} for k, (s, dt) in store_fields(cfg).items()}
+
+
+# -- files and folders ---------------------------------------------------------------------
+
+def scene_files(files_or_folder) -> list[Path]:
+    """Resolved scene files: folders give every ``*.svg`` under them (not inside a cache)."""
+    items = [files_or_folder] if isinstance(files_or_folder, (str, os.PathLike)) else list(files_or_folder)
+    out, seen = [], set()
+    for p in find_svgs(items):
+        r = p.resolve()
+        if CACHE_FOLDER not in r.parts and r not in seen:
+            seen.add(r)
+            out.append(r)
+    return out
+
+
+def cache_folder(files: list[Path], cfg: DataConfig, cache_dir: str | os.PathLike | None = None) -> Path:
+    """The cache folder of these files under ``cfg``: one per (data folder, config key).
+
+    The data folder is the files' deepest common folder.
+    """
+    key = cfg.cache_key()
+    root = Path(os.path.commonpath([str(p.parent) for p in files]))
+    if cache_dir is None:
+        return root / CACHE_FOLDER / key
+    return Path(cache_dir) / f"{key}-{hashlib.sha256(str(root).encode()).hexdigest()[:8]}"
+
+
+def _stat(p: Path) -> tuple[int, int] | None:
+    try:
+        st = p.stat()
+    except OSError:
+        return None
+    return st.st_mtime_ns, st.st_size
+
+
+def _write_json_atomic(path: Path, obj) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(obj, fh, separators=(",", ":"))
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+class _Lock:
+    """An exclusive flock on ``<folder>/.lock`` while a build runs (no-op without fcntl)."""
+
+    def __init__(self, folder: Path):
+        self.path = folder / ".lock"
+
+    def __enter__(self):
+        self.fh = open(self.path, "a")
+        try:
+            import fcntl
+
+            fcntl.flock(self.fh, fcntl.LOCK_EX)
+        except ImportError:
+            pass
+        return self
+
+    def __exit__(self, *exc):
+        self.fh.close()  # closing releases the lock
+
+
+# -- the index -----------------------------------------------------------------------------
+
+@dataclass
+class CacheIndex:
+    """Where each sample of a dataset lives in the cache.
+
+    folder : the cache folder. files : the sample files, dataset order (failures left out).
+    shards : shard folder names; ``shard[i]``, ``row[i]`` locate sample i.
+    failures : (file, reason) of the files that could not be read.
+    parsed_files : the files this build parsed (new or changed); reused : how many files
+        were taken from the cache as they were. compacted : the build rewrote the shards.
+    """
+
+    folder: Path
+    cfg: DataConfig
+    files: list[str]
+    shards: list[str]
+    shard: np.ndarray
+    row: np.ndarray
+    scene_ids: list[str]
+    cities: list[str]
+    failures: list[tuple[str, str]] = field(default_factory=list)
+    parsed_files: list[str] = field(default_factory=list)
+    reused: int = 0
+    compacted: bool = False
+
+    def __len__(self) -> int:
+        return len(self.files)
+
+    def locate(self, i: int) -> tuple[int, int]:
+        return int(self.shard[i]), int(self.row[i])
+
+    def open(self) -> list[dict[str, np.memmap]]:
+        """Every shard's fields as read-only memmaps, in ``shards`` order."""
+        return [{k: np.load(self.folder / s / f"{k}.npy", mmap_mode="r") for k in store_fields(self.cfg)}
+                for s in self.shards]
+
+    def meta(self, i: int) -> SampleMeta:
+        s, r = self.locate(i)
+        d = self.folder / self.shards[s]
+        origin = np.load(d / "origin.npy", mmap_mode="r")[r]
+        heading = np.load(d / "heading.npy", mmap_mode="r")[r]
+        return SampleMeta(self.scene_ids[i], self.files[i], self.cities[i],
+                          (float(origin[0]), float(origin[1])), float(heading))
+
+
+# -- parsing (in worker processes when workers > 1) ----------------------------------------
+
+_WORKER: dict = {}
+
+
+def _init_worker(cfg: DataConfig) -> None:
+    _WORKER["cfg"] = cfg
+    _WORKER["fields"] = store_fields(cfg)
+
+
+def _parse(path: str):
+    """(path, arrays in on-disk dtypes, scene id, city) or (path, None, reason, None)."""
+    try:
+        arrays, meta = read_sample(path, _WORKER["cfg"], future=True)
+    except Exception as e:  # one bad file never stops the build
+        return path, None, describe_error(path, e), None
+    arrays["origin"] = np.array(meta.origin)
+    arrays["heading"] = np.array(meta.heading)
+    out = {k: np.asarray(arrays[k], dtype=dt) for k, (_, dt) in _WORKER["fields"].items()}
+    return path, out, meta.scene_id, meta.city
+
+
+class _ShardWriter:
+    """Fills memmapped shards of up to SHARD_SIZE rows, each in a temporary folder renamed when done."""
+
+    def __init__(self, folder: Path, fields: dict, expected: int):
+        self.folder, self.fields, self.left = folder, fields, expected
+        self.done: dict[str, int] = {}  # shard name -> rows
+        self.cur = None
+
+    def _open(self) -> None:
+        self.name = f"shard-{secrets.token_hex(6)}"
+        self.tmp = Path(tempfile.mkdtemp(dir=self.folder, prefix=".tmp-shard-"))
+        cap = max(1, min(SHARD_SIZE, self.left))
+        self.cur = {k: np.lib.format.open_memmap(self.tmp / f"{k}.npy", mode="w+", dtype=dt, shape=(cap, *s))
+                    for k, (s, dt) in self.fields.items()}
+        self.cap, self.rows = cap, 0
+
+    def add(self, arrays: dict[str, np.ndarray]) -> tuple[str, int]:
+        if self.cur is None:
+            self._open()
+        for k, mm in self.cur.items():
+            mm[self.rows] = arrays[k]
+        where = (self.name, self.rows)
+        self.rows += 1
+        self.left -= 1
+        if self.rows == self.cap:
+            self.close()
+        return where
+
+    def skip(self) -> None:
+        """One expected sample failed: the next shard can be smaller."""
+        self.left -= 1
+
+    def close(self) -> None:
+        if self.cur is None:
+            return
+        for mm in self.cur.values():
+            mm.flush()
+        self.cur = None
+        os.rename(self.tmp, self.folder / self.name)
+        self.done[self.name] = self.rows
+
+    def abort(self) -> None:
+        if self.cur is not None:
+            self.cur = None
+            shutil.rmtree(self.tmp, ignore_errors=True)
+
+
+def _results(todo: list[str], cfg: DataConfig, workers: int):
+    """Parse results in ``todo`` order, over a fork pool when workers > 1."""
+    workers = max(1, min(workers, len(todo)))
+    if workers == 1:
+        _init_worker(cfg)
+        yield from map(_parse, todo)
+        return
+    method = "fork" if "fork" in mp.get_all_start_methods() and sys.platform != "darwin" else "spawn"
+    with mp.get_context(method).Pool(workers, initializer=_init_worker, initargs=(cfg,)) as pool:
+        yield from pool.imap(_parse, todo, chunksize=8)
+
+
+# -- building ------------------------------------------------------------------------------
+
+def _read_manifest(folder: Path, cfg: DataConfig) -> dict | None:
+    try:
+        m = json.loads((folder / "manifest.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if (m.get("format") != FORMAT or m.get("key") != cfg.cache_key() or m.get("fields") != _fields_json(cfg)
+            or not all((folder / s).is_dir() for s in m.get("shards", {}))):
+        return None
+    return m
+
+
+def _compact(folder: Path, fields: dict, shards: dict[str, int], files: dict[str, dict]) -> dict[str, int]:
+    """Copy every live row into fresh full shards, in path order; rewrites the entries' places."""
+    live = sorted(p for p, e in files.items() if "shard" in e)
+    old = {s: {k: np.load(folder / s / f"{k}.npy", mmap_mode="r") for k in fields} for s in shards}
+    w = _ShardWriter(folder, fields, len(live))
+    try:
+        for p in live:
+            e = files[p]
+            src = old[e["shard"]]
+            e["shard"], e["row"] = w.add({k: src[k][e["row"]] for k in fields})
+        w.close()
+    except BaseException:
+        w.abort()
+        raise
+    return w.done
+
+
+def build_cache(files, cfg: DataConfig, cache_dir: str | os.PathLike | None = None,
+                progress: Callable[[int], None] | None = None, workers: int = 1,
+                on_total: Callable[[int], None] | None = None) -> CacheIndex:
+    """Bring the cache of ``files`` under ``cfg`` up to date and index it.
+
+    Parameters
+    ----------
+    files : scene SVG files and/or folders (every ``*.svg`` under them), or one of either.
+    cache_dir : root for caches; default ``<data folder>/.svgnet-cache`` (see
+        :func:`cache_folder`).
+    progress : called with the number of files just finished: once with the count taken
+        from the cache, then 1 per parsed file. ``on_total`` once with the file count.
+    workers : parsing processes (fork where available); 1 parses in this process.
+
+    Returns
+    -------
+    CacheIndex : the samples in ``files`` order (sorted for a folder); files that failed
+        are in ``failures`` with their reasons, never raised.
+
+    Raises
+    ------
+    svgkit.InputError : an input does not exist, or the cache folder cannot be created.
+    """
+    paths = scene_files(files)
+    if not paths:
+        raise svgkit.InputError(f"{files}: no scene files (*.svg)")
+    folder = cache_folder(paths, cfg, cache_dir)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise svgkit.InputError(f"{folder}: cannot create the cache folder: {e.strerror or e}; "
+                                "pass cache_dir") from None
+    fields = store_fields(cfg)
+    if on_total is not None:
+        on_total(len(paths))
+    with _Lock(folder):
+        m = _read_manifest(folder, cfg)
+        shards: dict[str, int] = dict(m["shards"]) if m else {}
+        old_files: dict[str, dict] = m["files"] if m else {}
+        entries: dict[str, dict] = {}
+        todo: list[str] = []
+        for p in paths:
+            name, st = str(p), _stat(p)
+            e = old_files.get(name)
+            if st is None:
+                entries[name] = {"mtime_ns": -1, "size": -1, "error": f"{name}: cannot read"}
+            elif e is not None and (e["mtime_ns"], e["size"]) == st:
+                entries[name] = e
+            else:
+                entries[name] = {"mtime_ns": st[0], "size": st[1]}
+                todo.append(name)
+        reused = len(paths) - len(todo)
+        # Entries of files this build was not asked about stay while their files do.
+        for name, e in old_files.items():
+            if name not in entries and _stat(Path(name)) == (e["mtime_ns"], e["size"]):
+                entries[name] = e
+        if progress is not None and reused:
+            progress(reused)
+        w = _ShardWriter(folder, fields, len(todo))
+        try:
+            for name, arrays, sid, city in _results(todo, cfg, workers):
+                e = entries[name]
+                if arrays is None:
+                    e["error"] = sid
+                    w.skip()
+                else:
+                    e["shard"], e["row"] = w.add(arrays)
+                    e["scene_id"], e["city"] = sid, city
+                if progress is not None:
+                    progress(1)
+            w.close()
+        except BaseException:
+            w.abort()
+            raise
+        shards.update(w.done)
+        live = sum("shard" in e for e in entries.values())
+        stored = sum(shards.values())
+        compacted = False
+        if stored and ((stored - live) > COMPACT_DEAD_SHARE * stored
+                       or len(shards) > math.ceil(live / SHARD_SIZE) + 8):
+            shards = _compact(folder, fields, shards, entries)
+            compacted = True
+        used = {e["shard"] for e in entries.values() if "shard" in e}
+        shards = {s: n for s, n in shards.items() if s in used}
+        _write_json_atomic(folder / "manifest.json", {
+            "format": FORMAT, "key": cfg.cache_key(), "config": asdict(cfg), "fields": _fields_json(cfg),
+            "shard_size": SHARD_SIZE, "shards": shards, "files": entries,
+        })
+        # Shards no longer referenced (and temporaries of a crashed build) go last.
+        for d in folder.iterdir():
+            if d.is_dir() and d.name not in shards and (d.name.startswith("shard-") or d.name.startswith(".tmp-")):
+                shutil.rmtree(d, ignore_errors=True)
+
+    order = list(shards)
+    pos = {s: i for i, s in enumerate(order)}
+    ok = [str(p) for p in paths if "shard" in entries[str(p)]]
+    return CacheIndex(
+        folder=folder, cfg=cfg, files=ok, shards=order,
+        shard=np.array([pos[entries[p]["shard"]] for p in ok], dtype=np.int64),
+        row=np.array([entries[p]["row"] for p in ok], dtype=np.int64),
+        scene_ids=[entries[p]["scene_id"] for p in ok], cities=[entries[p].get("city", "") for p in ok],
+        failures=[(str(p), entries[str(p)]["error"]) for p in paths if "error" in entries[str(p)]],
+        parsed_files=todo, reused=reused, compacted=compacted,
+    )
+
+
+# -- the CLI's entry point -----------------------------------------------------------------
+
+@dataclass
+class CacheReport(Report):
+    """A :class:`svgkit.batch.Report` of a cache build: done = parsed now, skipped = up to date."""
+
+    cache_dir: str = ""
+    samples: int = 0
+
+    def summary(self) -> str:
+        return f"{super().summary()}; {self.samples:,} samples in {self.cache_dir}"
+
+    def as_dict(self) -> dict:
+        d = super().as_dict()
+        d.update(cache_dir=self.cache_dir, samples=self.samples)
+        return d
+
+
+def cache_command(data, cfg: DataConfig, workers: int = 1, progress: Callable[[int], None] | None = None,
+                  cache_dir: str | os.PathLike | None = None,
+                  on_total: Callable[[int], None] | None = None) -> CacheReport:
+    """``svgnet cache DATA``: build or update the cache of a folder (or files); returns its report.
+
+    ``done``: files parsed now; ``skipped``: files already cached ("up to date");
+    ``failed``: files that cannot be read, also those remembered from an earlier build,
+    so the exit code stays 1 while any file is broken.
+    """
+    index = build_cache(data, cfg, cache_dir, progress=progress, workers=workers, on_total=on_total)
+    fresh = set(index.parsed_files)
+    return CacheReport(
+        done=[f for f in index.files if f in fresh],
+        skipped=[(f, "up to date") for f in index.files if f not in fresh],
+        failed=sorted(index.failures), verb="cached", cache_dir=str(index.folder), samples=len(index),
+    )

@@ -1,0 +1,89 @@
+"""Checkpoints: ``{model, optimizer, config, data_config, train_config, epoch, metrics}``.
+
+Written to a temporary file and ``os.replace``d, so a crash never leaves half a file;
+read with ``torch.load(weights_only=True)``, so a checkpoint cannot run code. Configs are
+stored as plain dicts and rebuilt into their dataclasses.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import asdict, fields
+from pathlib import Path
+
+import torch
+
+from svgkit.errors import InputError
+
+from .config import DataConfig, ModelConfig, TrainConfig
+
+
+def _plain(cfg) -> dict:
+    d = asdict(cfg)
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+
+
+def _rebuild(cls, d: dict):
+    names = {f.name: f for f in fields(cls)}
+    unknown = set(d) - set(names)
+    if unknown:
+        raise InputError(f"unknown {cls.__name__} fields {sorted(unknown)} (a newer svgnet wrote this checkpoint?)")
+    kw = {}
+    for k, v in d.items():
+        kw[k] = tuple(v) if isinstance(v, list) else v
+    return cls(**kw)
+
+
+def save(path: str | os.PathLike, *, model: torch.nn.Module, model_config: ModelConfig, data_config: DataConfig,
+         train_config: TrainConfig | None = None, optimizer: torch.optim.Optimizer | None = None,
+         scheduler=None, epoch: int = 0, metrics: dict | None = None, model_kind: str = "svgnet",
+         extra: dict | None = None) -> None:
+    """Save a checkpoint atomically."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    state = {
+        "format": 1,
+        "model_kind": model_kind,
+        "model": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+        "model_config": _plain(model_config),
+        "data_config": _plain(data_config),
+        "train_config": _plain(train_config) if train_config is not None else None,
+        "optimizer": optimizer.state_dict() if optimizer is not None else None,
+        "scheduler": scheduler.state_dict() if scheduler is not None else None,
+        "epoch": epoch,
+        "metrics": metrics or {},
+        "extra": extra or {},
+    }
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    try:
+        torch.save(state, tmp)
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def load(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> dict:
+    """Read a checkpoint safely; configs come back as dataclasses.
+
+    Raises InputError naming the file when it is missing, corrupt, or not a checkpoint.
+    """
+    p = Path(path)
+    try:
+        state = torch.load(p, map_location=map_location, weights_only=True)
+    except FileNotFoundError:
+        raise InputError(f"{p}: no such checkpoint") from None
+    except Exception as e:  # torch raises many types for damaged or foreign files
+        raise InputError(f"{p}: not a readable checkpoint: {type(e).__name__}: {str(e).splitlines()[0][:200]}") from None
+    if not isinstance(state, dict) or state.get("format") != 1 or "model" not in state:
+        raise InputError(f"{p}: not an svgnet checkpoint")
+    try:
+        state["model_config"] = _rebuild(ModelConfig, state["model_config"])
+        state["data_config"] = _rebuild(DataConfig, state["data_config"])
+        if state.get("train_config") is not None:
+            state["train_config"] = _rebuild(TrainConfig, state["train_config"])
+    except (TypeError, InputError) as e:
+        raise InputError(f"{p}: {e}") from None
+    return state

@@ -1,0 +1,298 @@
+"""Scene SVGs -> fixed-shape samples in the focal frame; the dataset and its collate.
+
+Every SVG comes in through svgkit: ``svgkit.load`` parses it, ``svgkit.scene.from_drawing``
+reads the tracks, the map paths are tensorized by ``Drawing.to_tensors``. No second parser.
+
+Frames (see :mod:`svgkit.frames`). The **focal frame**: origin at the focal agent's last
+observed position, +x along its heading, +y to its left, metres. A scene's SVG user space
+is the focal frame with y flipped, so map geometry is mapped by ``(x, y) -> (x, -y)``;
+tracks are mapped from their exact city coordinates (metadata, 6 decimals) through
+``scene.city_to_svg`` and the same flip.
+
+Shape letters: ``P`` map rows (``cfg.max_paths``), ``S`` commands per row
+(``cfg.max_commands``), ``T`` observed steps (``cfg.t_obs``), ``N`` other agents
+(``cfg.max_agents``), ``H`` future steps (``cfg.t_pred``), ``B`` batch.
+
+A sample (:func:`load_sample`), focal frame, metres:
+
+=================  ===================  ==================================================
+key                shape, dtype         meaning
+=================  ===================  ==================================================
+``path_cmd``       [P, S] int64         svgkit command ids (M=0 L=1 C=2 Z=3); END=4 pads
+``path_args``      [P, S, 4, 2] f32     slots start, control 1, control 2, end; 0 unused
+``path_arg_mask``  [P, S, 4] bool       which slots a command uses
+``path_cmd_mask``  [P, S] bool          real commands (not END)
+``path_mask``      [P] bool             rows that hold a map path
+``path_kind``      [P] int64            index into ``config.PATH_KINDS`` (0 on padding)
+``hist``           [T, 2] f32           focal agent's last T observed frames; hist[-1] = 0
+``hist_mask``      [T] bool             frames where the focal agent was seen
+``agents``         [N, T, 2] f32        other agents on the same frames, nearest first
+``agents_mask``    [N, T] bool          frames where each agent was seen
+``agents_valid``   [N] bool             rows that hold an agent
+``future``         [H, 2] f32           focal agent's next H frames (0 when unknown)
+``future_mask``    [H] bool             frames with ground truth (all False: test split)
+=================  ===================  ==================================================
+
+Masked entries are 0 (``path_cmd`` padding is END, svgkit's pad token). Map rows are the
+map paths nearest to the origin (distance of their nearest point) within
+``cfg.path_radius``, nearest first; a path longer than S commands takes several
+consecutive rows (svgkit splits it), and rows beyond P are dropped. Other agents are the
+``cfg.max_agents`` tracks seen in the observed window nearest to the origin at the last
+observed frame (at their last observed position when absent from it). All tracks are
+aligned on the scene's frame index (``data-frame-timestamps``), not on time.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, replace
+
+import numpy as np
+import torch
+
+import svgkit
+from svgkit import scene as svgscene
+
+from .config import PATH_KINDS, DataConfig
+
+_KIND_INDEX = {k: i for i, k in enumerate(PATH_KINDS)}
+_FLIP = svgkit.Affine(1.0, 0.0, 0.0, -1.0, 0.0, 0.0)  # SVG user space <-> focal frame
+_FRAME_TOLERANCE_S = 5e-3  # a track's timestamp matches a frame within this (frames are ~0.1 s apart)
+
+#: The sample's tensor keys, in order.
+KEYS = ("path_cmd", "path_args", "path_arg_mask", "path_cmd_mask", "path_mask", "path_kind",
+        "hist", "hist_mask", "agents", "agents_mask", "agents_valid", "future", "future_mask")
+
+
+def sample_fields(cfg: DataConfig) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """Shape and dtype of every sample key for ``cfg`` (see the module docstring)."""
+    P, S, T, N, H = cfg.max_paths, cfg.max_commands, cfg.t_obs, cfg.max_agents, cfg.t_pred
+    f32, i64, b = np.dtype(np.float32), np.dtype(np.int64), np.dtype(bool)
+    return {
+        "path_cmd": ((P, S), i64), "path_args": ((P, S, 4, 2), f32), "path_arg_mask": ((P, S, 4), b),
+        "path_cmd_mask": ((P, S), b), "path_mask": ((P,), b), "path_kind": ((P,), i64),
+        "hist": ((T, 2), f32), "hist_mask": ((T,), b),
+        "agents": ((N, T, 2), f32), "agents_mask": ((N, T), b), "agents_valid": ((N,), b),
+        "future": ((H, 2), f32), "future_mask": ((H,), b),
+    }
+
+
+@dataclass(frozen=True)
+class SampleMeta:
+    """What a sample needs besides its tensors.
+
+    scene_id, path : the scene's id and its file.
+    city : the dataset's city name ("" when unknown).
+    origin : (x, y) city frame, metres: the focal agent's last observed position.
+    heading : radians, counter-clockwise from the city +x axis: the focal frame's +x.
+    """
+
+    scene_id: str
+    path: str
+    city: str
+    origin: tuple[float, float]
+    heading: float
+
+    def to_city(self, xy: np.ndarray) -> np.ndarray:
+        """Focal-frame points ``[..., 2]`` (metres) -> city frame (metres), e.g. predictions.
+
+        >>> m = SampleMeta("s", "s.svg", "", (10.0, 5.0), math.pi / 2)
+        >>> m.to_city(np.array([[1.0, 0.0], [0.0, 0.0]])).round(9).tolist()
+        [[10.0, 6.0], [10.0, 5.0]]
+        """
+        xy = np.asarray(xy, dtype=np.float64)
+        c, s = math.cos(self.heading), math.sin(self.heading)
+        x, y = xy[..., 0], xy[..., 1]
+        return np.stack([self.origin[0] + c * x - s * y, self.origin[1] + s * x + c * y], axis=-1)
+
+
+def _frame_index(ts: np.ndarray, frames: np.ndarray) -> np.ndarray:
+    """Each timestamp's frame index in ``frames`` (sorted seconds); -1 where none is near."""
+    if len(frames) == 0:
+        return np.full(len(ts), -1, dtype=np.int64)
+    i = np.searchsorted(frames, ts)
+    lo, hi = np.clip(i - 1, 0, len(frames) - 1), np.clip(i, 0, len(frames) - 1)
+    i = np.where(np.abs(frames[lo] - ts) <= np.abs(frames[hi] - ts), lo, hi)
+    return np.where(np.abs(frames[i] - ts) <= _FRAME_TOLERANCE_S, i, -1)
+
+
+def _map_rows(d: svgkit.Drawing, cfg: DataConfig) -> dict[str, np.ndarray]:
+    """The nearest map paths as command tensors in the focal frame, plus their kinds."""
+    maps = [p for p in d.paths if "map" in p.classes and p.data.get("kind") in _KIND_INDEX]
+    P, S = cfg.max_paths, cfg.max_commands
+    if maps:
+        # Nearest point of every path to the origin (SVG user space and the focal frame
+        # differ by a flip: the same distances), one reduceat over all points.
+        pts = np.concatenate([sp.points.reshape(-1, 2) for p in maps for sp in p.subpaths])
+        counts = np.array([sum(sp.points.shape[0] * 4 for sp in p.subpaths) for p in maps])
+        d2 = np.einsum("ij,ij->i", pts, pts)
+        near = np.sqrt(np.minimum.reduceat(d2, np.cumsum(counts) - counts))
+        order = np.argsort(near, kind="stable")
+        order = order[near[order] <= cfg.path_radius][:P]
+        maps = [maps[i] for i in order]
+    x, y, w, h = d.viewbox
+    focal = replace(d, paths=maps, warnings=[]).transformed(_FLIP, (x, -(y + h), w, h))
+    t = focal.to_tensors(max_paths=P, max_commands=S)
+    kind = np.zeros(P, dtype=np.int64)
+    rows = t.path_mask
+    kind[rows] = [_KIND_INDEX[maps[i].data["kind"]] for i in t.path_index[rows].tolist()]
+    return {
+        "path_cmd": t.commands.astype(np.int64),
+        "path_args": np.where(t.arg_mask[..., None], t.args, 0).astype(np.float32),
+        "path_arg_mask": t.arg_mask,
+        "path_cmd_mask": t.command_mask,
+        "path_mask": t.path_mask,
+        "path_kind": kind,
+    }
+
+
+def _place(xy: np.ndarray, idx: np.ndarray, start: int, length: int) -> tuple[np.ndarray, np.ndarray]:
+    """Points on frames ``idx`` -> ([length, 2] on frames start..start+length-1, mask)."""
+    out = np.zeros((length, 2), dtype=np.float32)
+    mask = np.zeros(length, dtype=bool)
+    k = idx - start
+    keep = (idx >= 0) & (k >= 0) & (k < length)
+    out[k[keep]] = xy[keep]
+    mask[k[keep]] = True
+    return out, mask
+
+
+def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True
+                ) -> tuple[dict[str, np.ndarray], SampleMeta]:
+    """One scene file -> (sample arrays, metadata); see the module docstring for the arrays.
+
+    Parameters
+    ----------
+    path : a scene SVG (see :mod:`svgkit.scene`).
+    future : read the ground truth (``future``, ``future_mask``); without it, or in a
+        test-split scene, they are zeros and False.
+
+    Raises
+    ------
+    svgkit.InputError : naming the file: not SVG, not a scene, no focal track, or fewer
+        observed focal frames than ``cfg.t_obs``.
+    """
+    name = str(path)
+    d = svgkit.load(path)
+    scene = svgscene.from_drawing(d, future=future)
+    focal = next((t for t in scene.tracks if t.role == "focal"), None)
+    if focal is None:
+        raise svgkit.InputError(f"{name}: no focal track")
+    T, H, N = cfg.t_obs, cfg.t_pred, cfg.max_agents
+    F = scene.observed_frames
+    start = F - T  # the history window: frames start .. F - 1
+    frames = scene.frame_timestamps
+    to_focal = _FLIP @ scene.city_to_svg  # city -> focal frame
+
+    def frame_xy(tr: svgscene.Track) -> tuple[np.ndarray, np.ndarray]:
+        return _frame_index(tr.timestamps, frames), to_focal.apply(tr.xy) if len(tr.xy) else tr.xy
+
+    f_idx, f_xy = frame_xy(focal)
+    n_obs = int(((f_idx >= max(start, 0)) & (f_idx < F)).sum())
+    if start < 0 or n_obs < T:
+        raise svgkit.InputError(f"{name}: the focal track has {n_obs} observed frames; "
+                                f"the data config needs t_obs = {T}")
+    hist, hist_mask = _place(f_xy, f_idx, start, T)
+    fut, fut_mask = _place(f_xy, f_idx, F, H)
+    if not future:
+        fut[:], fut_mask[:] = 0.0, False
+
+    # Other agents seen in the window, by distance at their last observed frame in it.
+    cands: list[tuple[float, np.ndarray, np.ndarray]] = []
+    for tr in scene.tracks:
+        if tr is focal or len(tr.timestamps) == 0:
+            continue
+        idx, xy = frame_xy(tr)
+        a, m = _place(xy, idx, start, T)
+        if m.any():
+            last = a[np.nonzero(m)[0][-1]]
+            cands.append((float(np.hypot(last[0], last[1])), a, m))
+    cands.sort(key=lambda c: c[0])  # stable: ties keep document order
+    agents = np.zeros((N, T, 2), dtype=np.float32)
+    agents_mask = np.zeros((N, T), dtype=bool)
+    for n, (_, a, m) in enumerate(cands[:N]):
+        agents[n], agents_mask[n] = a, m
+    agents_valid = agents_mask.any(axis=1)
+
+    out = _map_rows(d, cfg)
+    out.update(hist=hist, hist_mask=hist_mask, agents=agents, agents_mask=agents_mask,
+               agents_valid=agents_valid, future=fut, future_mask=fut_mask)
+    meta = SampleMeta(scene.scene_id, name, scene.city, (float(scene.origin[0]), float(scene.origin[1])),
+                      float(scene.heading))
+    return {k: out[k] for k in KEYS}, meta
+
+
+def load_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True) -> dict[str, np.ndarray]:
+    """One scene file -> sample arrays (the keys of the module docstring, focal frame, metres).
+
+    The metadata (scene id, file, origin and heading to map predictions back to the city
+    frame) comes from :func:`read_sample`. Raises svgkit.InputError naming the file.
+    """
+    return read_sample(path, cfg, future)[0]
+
+
+def collate(batch: list[dict[str, torch.Tensor]]) -> dict[str, torch.Tensor]:
+    """Stack samples into a batch: every key gets a leading ``B``.
+
+    >>> b = collate([{"hist": torch.zeros(20, 2)}, {"hist": torch.ones(20, 2)}])
+    >>> tuple(b["hist"].shape)
+    (2, 20, 2)
+    """
+    return {k: torch.stack([s[k] for s in batch]) for k in batch[0]}
+
+
+class SceneDataset(torch.utils.data.Dataset):
+    """Scene SVGs as a torch Dataset, read from the memory-mapped cache (:mod:`svgnet.cache`).
+
+    The cache is built (or brought up to date) when the dataset is made; after that no
+    XML is parsed: ``__getitem__`` copies one row out of each field's memory-mapped shard.
+
+    Parameters
+    ----------
+    files_or_folder : a folder (every ``*.svg`` under it), one file, or a list of both.
+    cfg : the data config; its ``cache_key()`` names the cache folder.
+    cache_dir : where caches live; default ``<data folder>/.svgnet-cache/``.
+    workers : processes for building the cache. progress : see :func:`svgnet.cache.build_cache`.
+
+    Items are dicts of torch tensors with the keys and shapes of :func:`load_sample`; use
+    :func:`collate` as the DataLoader's ``collate_fn``. Files that failed are skipped and
+    listed in ``failures`` as ``(file, reason)``; ``meta(i)`` gives item i's
+    :class:`SampleMeta`.
+    """
+
+    def __init__(self, files_or_folder, cfg: DataConfig, cache_dir: str | os.PathLike | None = None,
+                 workers: int = 1, progress=None):
+        from .cache import build_cache
+
+        self.cfg = cfg
+        self.index = build_cache(files_or_folder, cfg, cache_dir, progress=progress, workers=workers)
+        self.failures = self.index.failures
+        self._dtypes = {k: dt for k, (_, dt) in sample_fields(cfg).items()}
+        self._views: list[dict[str, np.ndarray]] | None = None
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def _shards(self) -> list[dict[str, np.ndarray]]:
+        if self._views is None:
+            # Plain ndarray views of the memmaps: the same pages, cheaper to index.
+            self._views = [{k: v.view(np.ndarray) for k, v in s.items()} for s in self.index.open()]
+        return self._views
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"index {i} out of range for {len(self)} samples")
+        shard, row = self.index.locate(i)
+        arrays = self._shards()[shard]
+        return {k: torch.from_numpy(arrays[k][row].astype(dt)) for k, dt in self._dtypes.items()}
+
+    def meta(self, i: int) -> SampleMeta:
+        """Item i's scene id, file, city, and focal origin and heading (city frame)."""
+        return self.index.meta(i)
+
+    def __getstate__(self):
+        # Memmaps are reopened in each process (a pickled memmap would copy the data).
+        state = self.__dict__.copy()
+        state["_views"] = None
+        return state

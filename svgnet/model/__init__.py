@@ -1,0 +1,27 @@
+"""SVG-Net and its baseline; one file per part, in dependency order:
+
+layers.py (residual MLP, transformer) -> embedding.py (SVG commands) -> path_encoder.py
+(scene encoder) -> history.py (history encoders) -> decoder.py -> svgnet.py (SVGNet,
+Prediction). lstm.py is the LSTM ED baseline with the same interface.
+"""
+
+from __future__ import annotations
+
+from torch import nn
+
+from ..config import ModelConfig
+from .lstm import LSTMBaseline
+from .svgnet import INPUTS, Prediction, SVGNet
+
+#: Model names the CLI accepts -> classes built from a ModelConfig.
+MODELS = {"svgnet": SVGNet, "lstm": LSTMBaseline}
+
+
+def build_model(name: str, config: ModelConfig) -> nn.Module:
+    """``MODELS[name](config)``, with a readable error for an unknown name."""
+    if name not in MODELS:
+        raise ValueError(f"model {name!r}; choose one of {sorted(MODELS)}")
+    return MODELS[name](config)
+
+
+__all__ = ["INPUTS", "MODELS", "LSTMBaseline", "Prediction", "SVGNet", "build_model"]

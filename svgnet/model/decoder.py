@@ -1,0 +1,53 @@
+"""Decoder: relate the latents, read out the main agent, predict its future.
+
+Letters: ``B`` batch, ``L`` tokens (= P paths + N agents + 1 main agent), ``Z`` = d_z,
+``T`` observed steps, ``H`` predicted steps, ``K`` modes.
+
+    R = Transformer(P_hat (+) X_agents (+) X_main)          n_layers_dec layers, width d_z, FF d_f
+    Y = MLP(Residual_3(R_main) (+) speed_profiler(X_main))   the paper's equation (3)
+
+The transformer has no positional encoding, so it is equivariant to the order of the paths
+and of the agents; the main agent is read out from its own (last) token, so the prediction
+is invariant to that order. Padding tokens are masked as keys. The speed profiler is a
+3-layer perceptron (hidden speed_hidden = 64) over the main agent's flattened history
+features (history.history_features). The final MLP has hidden widths head_hidden =
+(128, 128) and outputs K x H x 2 coordinates (in units of COORD_SCALE_M, scaled back to
+metres here) plus K mode logits when K > 1.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from ..config import ModelConfig
+from .history import history_features
+from .layers import COORD_SCALE_M, Transformer, mlp, residual_mlp
+
+
+class Decoder(nn.Module):
+    def __init__(self, config: ModelConfig):
+        super().__init__()
+        self.modes, self.t_pred = config.modes, config.t_pred
+        self.transformer = Transformer(config.d_z, config.n_heads, config.d_f, config.n_layers_dec,
+                                       config.dropout, config.shared_layers)
+        self.residual = residual_mlp(config.d_z, config.n_res_dec, config.dropout)
+        h = config.speed_hidden
+        self.speed_profiler = mlp([3 * config.t_obs, h, h, h])
+        n_logits = config.modes if config.modes > 1 else 0
+        self.head = mlp([config.d_z + h, *config.head_hidden, config.modes * config.d_out + n_logits])
+
+    def forward(self, tokens: torch.Tensor, key_mask: torch.Tensor, hist: torch.Tensor,
+                hist_mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]:
+        """tokens [B, L, Z] (main agent last), key_mask [B, L], hist [B, T, 2], hist_mask [B, T]
+        -> traj [B, K, H, 2] metres, logits [B, K] or None, attention of the main token [B, L]."""
+        B = tokens.shape[0]
+        r, weights = self.transformer(tokens, key_mask)                       # [B, L, Z], [B, L, L]
+        r_main = self.residual(r[:, -1])                                      # [B, Z]
+        speed = F.relu(self.speed_profiler(history_features(hist, hist_mask)))  # [B, 3T] -> [B, h]
+        out = self.head(torch.cat([r_main, speed], dim=-1))                   # [B, K*H*2 (+ K)]
+        K, H = self.modes, self.t_pred
+        traj = out[:, : K * H * 2].view(B, K, H, 2) * COORD_SCALE_M           # [B, K, H, 2]
+        logits = out[:, K * H * 2:] if K > 1 else None                        # [B, K]
+        return traj, logits, weights[:, -1]                                   # attention: [B, L]

@@ -1,0 +1,255 @@
+"""Training SVG-Net (or the LSTM baseline) on folders of scene SVGs.
+
+Single process (device picked automatically: CUDA, then MPS, then CPU)::
+
+    svgnet train scenes/train --val scenes/val --out runs/svgnet --preset cpu
+
+Several GPUs or machines with torch.distributed (DDP), one process per device::
+
+    torchrun --nproc_per_node=4 -m cli.svgnet train scenes/train --val scenes/val --out runs/ddp
+
+Each process takes ``--batch-size`` samples per step, so the effective batch is
+``batch_size x world_size``; the learning rate is not rescaled (say so when comparing
+runs). On CPUs DDP uses gloo, on CUDA nccl. Rank 0 alone logs, evaluates and writes
+checkpoints; the seed of rank r is ``seed + r``.
+
+The loop is the paper's: AdamW, lr decayed by 0.9 every 2.5 epochs (per step, so
+fractional epochs decay on time), MSE (K = 1) or winner-takes-all (K > 1). Logs go to
+``OUT/log.csv`` (and TensorBoard when installed); ``OUT/last.pt`` after every epoch and
+``OUT/best.pt`` whenever the validation FDE (minFDE for K > 1) improves; ``--resume``
+continues from ``OUT/last.pt``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import random
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.distributed as dist
+from torch.utils.data import DataLoader, DistributedSampler
+
+from svgkit.errors import InputError
+
+from . import checkpoint
+from .cache import SceneDataset
+from .config import PRESETS, DataConfig, ModelConfig, TrainConfig
+from .data import collate
+from .device import pick_device
+from .losses import loss as loss_fn
+from .metrics import MetricSum
+from .model import MODELS, build_model
+from .progress import Progress
+
+
+def seed_everything(seed: int) -> torch.Generator:
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    torch.manual_seed(seed)
+    g = torch.Generator()
+    g.manual_seed(seed)
+    return g
+
+
+def to_device(batch: dict, device: torch.device) -> dict:
+    return {k: v.to(device, non_blocking=True) if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
+
+
+@torch.no_grad()
+def validate(model: torch.nn.Module, loader: DataLoader, device: torch.device, modes: int) -> dict[str, float]:
+    """The metrics of :mod:`svgnet.metrics` over a loader (summed across ranks under DDP)."""
+    model.eval()
+    acc = MetricSum(modes=modes, device=device)
+    total, n = 0.0, 0
+    for batch in loader:
+        batch = to_device(batch, device)
+        pred = model(batch)
+        loss, _ = loss_fn(pred, batch)
+        total += float(loss) * len(batch["hist"])
+        n += len(batch["hist"])
+        acc.update(pred, batch)
+    if dist.is_available() and dist.is_initialized():
+        acc.all_reduce()
+        t = torch.tensor([total, n], dtype=torch.float64, device=device)
+        dist.all_reduce(t)
+        total, n = float(t[0]), int(t[1])
+    out = acc.compute()
+    out["loss"] = total / max(n, 1)
+    return out
+
+
+def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.PathLike | None = None,
+          model_kind: str = "svgnet", preset: str = "paper", model_overrides: dict | None = None,
+          data_config: DataConfig | None = None, train_config: TrainConfig | None = None,
+          resume: bool = False, device: str | None = None, workers: int = 0,
+          init_scene_encoder: str | None = None, freeze_scene_encoder: bool = False,
+          log=print) -> dict:
+    """Train a model; returns the best validation metrics. See the module docstring."""
+    tc = train_config or TrainConfig()
+    dc = data_config or DataConfig()
+    if model_kind not in MODELS:
+        raise InputError(f"unknown model {model_kind!r} (one of {', '.join(MODELS)})")
+    if preset not in PRESETS:
+        raise InputError(f"unknown preset {preset!r} (one of {', '.join(PRESETS)})")
+    mc = replace(ModelConfig(t_obs=dc.t_obs, t_pred=dc.t_pred, max_commands=dc.max_commands),
+                 **PRESETS[preset], **(model_overrides or {}))
+    out = Path(out)
+
+    distributed = int(os.environ.get("WORLD_SIZE", "1")) > 1
+    rank = 0
+    if distributed:
+        backend = "nccl" if torch.cuda.is_available() else "gloo"
+        dist.init_process_group(backend)
+        rank = dist.get_rank()
+        if torch.cuda.is_available():
+            local = int(os.environ.get("LOCAL_RANK", "0"))
+            torch.cuda.set_device(local)
+            device = device or f"cuda:{local}"
+    is_main = rank == 0
+    dev = pick_device(device)
+    gen = seed_everything(tc.seed + rank)
+
+    train_set = SceneDataset(data, dc)
+    if len(train_set) == 0:
+        raise InputError(f"{data}: no usable scenes")
+    val_set = SceneDataset(val, dc) if val is not None else None
+    sampler = DistributedSampler(train_set, seed=tc.seed) if distributed else None
+    train_loader = DataLoader(train_set, batch_size=tc.batch_size, shuffle=sampler is None, sampler=sampler,
+                              collate_fn=collate, num_workers=workers, generator=gen, drop_last=len(train_set) > tc.batch_size)
+    val_loader = None
+    if val_set is not None and len(val_set):
+        vs = DistributedSampler(val_set, shuffle=False) if distributed else None
+        val_loader = DataLoader(val_set, batch_size=max(tc.batch_size, 64), sampler=vs, collate_fn=collate,
+                                num_workers=workers)
+
+    model = build_model(model_kind, mc).to(dev)
+    if init_scene_encoder:
+        _load_scene_encoder(model, init_scene_encoder, freeze_scene_encoder)
+    n_params = sum(p.numel() for p in model.parameters())
+    if is_main:
+        log(f"{model_kind}: {n_params:,} parameters on {dev}; {len(train_set):,} training scenes"
+            + (f", {len(val_set):,} validation scenes" if val_set is not None else ""))
+    params = [p for p in model.parameters() if p.requires_grad]
+    optimizer = torch.optim.AdamW(params, lr=tc.lr, weight_decay=tc.weight_decay)
+    steps_per_epoch = max(1, len(train_loader))
+    scheduler = torch.optim.lr_scheduler.LambdaLR(
+        optimizer, lambda step: tc.lr_decay ** math.floor(step / steps_per_epoch / tc.lr_decay_every))
+    start_epoch, best = 0, None
+    if resume and (out / "last.pt").exists():
+        state = checkpoint.load(out / "last.pt", map_location=dev)
+        if state["model_config"] != mc or state["data_config"] != dc:
+            raise InputError(f"{out / 'last.pt'}: a checkpoint of another config; use another --out or no --resume")
+        model.load_state_dict(state["model"])
+        if state["optimizer"] is not None:
+            optimizer.load_state_dict(state["optimizer"])
+        if state["scheduler"] is not None:
+            scheduler.load_state_dict(state["scheduler"])
+        start_epoch = state["epoch"]
+        best = state["extra"].get("best")
+        if is_main:
+            log(f"resumed from {out / 'last.pt'} at epoch {start_epoch}")
+    ddp_model = torch.nn.parallel.DistributedDataParallel(model) if distributed else model
+
+    use_amp = dev.type == "cuda"
+    amp_dtype = torch.bfloat16 if use_amp and torch.cuda.is_bf16_supported() else torch.float16
+    scaler = torch.amp.GradScaler("cuda", enabled=use_amp and amp_dtype == torch.float16)
+    score_key = "FDE" if mc.modes == 1 else "minFDE"
+    writer = _tensorboard(out) if is_main else None
+    log_path = out / "log.csv"
+    deadline = time.monotonic() + tc.max_minutes * 60 if tc.max_minutes else None
+    out.mkdir(parents=True, exist_ok=True)
+    stopped = False
+    for epoch in range(start_epoch, tc.epochs):
+        if sampler is not None:
+            sampler.set_epoch(epoch)
+        ddp_model.train()
+        bar = Progress(steps_per_epoch, f"epoch {epoch + 1}/{tc.epochs}") if is_main else None
+        t0, seen, running = time.monotonic(), 0, 0.0
+        for batch in train_loader:
+            batch = to_device(batch, dev)
+            with torch.autocast(dev.type, dtype=amp_dtype, enabled=use_amp):
+                pred = ddp_model(batch)
+                loss, parts = loss_fn(pred, batch)
+            optimizer.zero_grad(set_to_none=True)
+            scaler.scale(loss).backward()
+            scaler.unscale_(optimizer)
+            torch.nn.utils.clip_grad_norm_(params, 5.0)
+            scaler.step(optimizer)
+            scaler.update()
+            scheduler.step()
+            seen += len(batch["hist"])
+            running = 0.9 * running + 0.1 * loss.item() if seen > len(batch["hist"]) else loss.item()
+            if bar is not None:
+                bar.update(1, loss=running)
+            if deadline is not None and time.monotonic() > deadline:
+                stopped = True
+                break
+        if bar is not None:
+            bar.close()
+        elapsed = time.monotonic() - t0
+        metrics = validate(model, val_loader, dev, mc.modes) if val_loader is not None else {}
+        if is_main:
+            row = {"epoch": epoch + 1, "train_loss": running, "lr": scheduler.get_last_lr()[0],
+                   "samples_per_s": seen * (dist.get_world_size() if distributed else 1) / max(elapsed, 1e-9),
+                   **{f"val_{k}": v for k, v in metrics.items()}}
+            _append_csv(log_path, row)
+            if writer is not None:
+                for k, v in row.items():
+                    writer.add_scalar(k, v, epoch + 1)
+            log(" ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()))
+            score = metrics.get(score_key, -running)
+            improved = best is None or score < best
+            if improved:
+                best = score
+            common = dict(model=model, model_config=mc, data_config=dc, train_config=tc, optimizer=optimizer,
+                          scheduler=scheduler, epoch=epoch + 1, metrics=metrics, model_kind=model_kind,
+                          extra={"best": best, "score": score_key})
+            checkpoint.save(out / "last.pt", **common)
+            if improved:
+                checkpoint.save(out / "best.pt", **common)
+        if stopped:
+            if is_main:
+                log(f"stopped after {tc.max_minutes} minutes (--max-minutes)")
+            break
+    if writer is not None:
+        writer.close()
+    if distributed:
+        dist.barrier()
+        dist.destroy_process_group()
+    return {"best": best, "score": score_key, "parameters": n_params}
+
+
+def _load_scene_encoder(model: torch.nn.Module, path: str, freeze: bool) -> None:
+    """Copy the path (scene) encoder's weights from a pretraining or training checkpoint."""
+    state = checkpoint.load(path)
+    prefix = "path_encoder."
+    weights = {k[len(prefix):]: v for k, v in state["model"].items() if k.startswith(prefix)}
+    if not weights or not hasattr(model, "path_encoder"):
+        raise InputError(f"{path}: has no scene encoder weights to initialize from")
+    model.path_encoder.load_state_dict(weights)
+    if freeze:
+        for p in model.path_encoder.parameters():
+            p.requires_grad_(False)
+
+
+def _append_csv(path: Path, row: dict) -> None:
+    new = not path.exists()
+    with open(path, "a", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(row))
+        if new:
+            w.writeheader()
+        w.writerow(row)
+
+
+def _tensorboard(out: Path):
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except Exception:  # tensorboard is optional
+        return None
+    return SummaryWriter(str(out / "tb"))
