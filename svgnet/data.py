@@ -86,6 +86,8 @@ class SampleMeta:
     city : the dataset's city name ("" when unknown).
     origin : (x, y) city frame, metres: the focal agent's last observed position.
     heading : radians, counter-clockwise from the city +x axis: the focal frame's +x.
+    path_ids, agent_ids : the map element id of each path row and the track id of each
+        agent slot (for attention); empty when read back from the cache.
     """
 
     scene_id: str
@@ -93,6 +95,8 @@ class SampleMeta:
     city: str
     origin: tuple[float, float]
     heading: float
+    path_ids: tuple[str, ...] = ()
+    agent_ids: tuple[str, ...] = ()
 
     def to_city(self, xy: np.ndarray) -> np.ndarray:
         """Focal-frame points ``[..., 2]`` (metres) -> city frame (metres), e.g. predictions.
@@ -117,8 +121,8 @@ def _frame_index(ts: np.ndarray, frames: np.ndarray) -> np.ndarray:
     return np.where(np.abs(frames[i] - ts) <= _FRAME_TOLERANCE_S, i, -1)
 
 
-def _map_rows(d: svgkit.Drawing, cfg: DataConfig) -> dict[str, np.ndarray]:
-    """The nearest map paths as command tensors in the focal frame, plus their kinds."""
+def _map_rows(d: svgkit.Drawing, cfg: DataConfig) -> tuple[tuple[str, ...], dict[str, np.ndarray]]:
+    """The nearest map paths as command tensors in the focal frame with their kinds, and each row's element id."""
     maps = [p for p in d.paths if "map" in p.classes and p.data.get("kind") in _KIND_INDEX]
     P, S = cfg.max_paths, cfg.max_commands
     if maps:
@@ -137,7 +141,8 @@ def _map_rows(d: svgkit.Drawing, cfg: DataConfig) -> dict[str, np.ndarray]:
     kind = np.zeros(P, dtype=np.int64)
     rows = t.path_mask
     kind[rows] = [_KIND_INDEX[maps[i].data["kind"]] for i in t.path_index[rows].tolist()]
-    return {
+    ids = tuple(maps[i].data.get("id", "") for i in t.path_index[rows].tolist())
+    return ids, {
         "path_cmd": t.commands.astype(np.int64),
         "path_args": np.where(t.arg_mask[..., None], t.args, 0).astype(np.float32),
         "path_arg_mask": t.arg_mask,
@@ -199,7 +204,7 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True
         fut[:], fut_mask[:] = 0.0, False
 
     # Other agents seen in the window, by distance at their last observed frame in it.
-    cands: list[tuple[float, np.ndarray, np.ndarray]] = []
+    cands: list[tuple[float, np.ndarray, np.ndarray, str]] = []
     for tr in scene.tracks:
         if tr is focal or len(tr.timestamps) == 0:
             continue
@@ -207,19 +212,19 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True
         a, m = _place(xy, idx, start, T)
         if m.any():
             last = a[np.nonzero(m)[0][-1]]
-            cands.append((float(np.hypot(last[0], last[1])), a, m))
+            cands.append((float(np.hypot(last[0], last[1])), a, m, tr.track_id))
     cands.sort(key=lambda c: c[0])  # stable: ties keep document order
     agents = np.zeros((N, T, 2), dtype=np.float32)
     agents_mask = np.zeros((N, T), dtype=bool)
-    for n, (_, a, m) in enumerate(cands[:N]):
+    for n, (_, a, m, _) in enumerate(cands[:N]):
         agents[n], agents_mask[n] = a, m
     agents_valid = agents_mask.any(axis=1)
 
-    out = _map_rows(d, cfg)
+    path_ids, out = _map_rows(d, cfg)
     out.update(hist=hist, hist_mask=hist_mask, agents=agents, agents_mask=agents_mask,
                agents_valid=agents_valid, future=fut, future_mask=fut_mask)
     meta = SampleMeta(scene.scene_id, name, scene.city, (float(scene.origin[0]), float(scene.origin[1])),
-                      float(scene.heading))
+                      float(scene.heading), path_ids, tuple(c[3] for c in cands[:N]))
     return {k: out[k] for k in KEYS}, meta
 
 

@@ -1,0 +1,91 @@
+"""``svgnet predict``: run a checkpoint on scene SVGs and write the prediction into them.
+
+For each scene the K predicted futures (city frame, metres) and their probabilities go
+into the file's ``<g id="predictions">`` layer, and the decoder's attention of the focal
+agent becomes ``data-attention`` on the map elements and agents it attended to (weights
+normalized to sum to 1 over the real tokens), so ``svgkit render`` draws the paper's
+qualitative figures. The file is rewritten atomically (or written to ``out``).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from svgkit import scene as svgscene
+from svgkit.batch import Report, describe_error, find_svgs
+
+from . import checkpoint
+from .data import read_sample
+from .device import pick_device
+from .model import build_model
+
+
+def load_model(path: str | os.PathLike, device: torch.device):
+    state = checkpoint.load(path, map_location=device)
+    model = build_model(state["model_kind"], state["model_config"])
+    try:
+        model.load_state_dict(state["model"])
+    except RuntimeError as e:
+        from svgkit.errors import InputError
+
+        raise InputError(f"{path}: weights do not fit its model config: {str(e).splitlines()[0]}") from None
+    return model.to(device).eval(), state
+
+
+@torch.no_grad()
+def predict_file(path: Path, model, state: dict, device: torch.device, out: Path | None = None) -> dict:
+    """Predict one scene and write it back; returns the JSON-ready result."""
+    dc = state["data_config"]
+    arrays, meta = read_sample(path, dc, future=False)
+    batch = {k: torch.from_numpy(np.asarray(v))[None].to(device) for k, v in arrays.items()}
+    pred = model(batch)
+    traj = pred.traj[0].float().cpu().numpy()  # [K, H, 2] focal frame
+    probs = pred.probs[0].cpu().numpy() if pred.probs is not None else np.ones(len(traj)) / len(traj)
+    city = meta.to_city(traj)  # [K, H, 2]
+    scene = svgscene.read(path, future=True)
+    scene.predictions = svgscene.Prediction(city, probs, model=f"{state['model_kind']}")
+    if pred.attention is not None:
+        parts = pred.split_attention()
+        pa = parts["paths"][0].cpu().numpy() if "paths" in parts else np.zeros(0)
+        aa = parts["agents"][0].cpu().numpy() if "agents" in parts else np.zeros(0)
+        by_id: dict[str, float] = {}
+        for pid, w in zip(meta.path_ids, pa):
+            by_id[pid] = by_id.get(pid, 0.0) + float(w)  # a long path split into rows: one weight
+        for m in scene.map:
+            if m.id in by_id:
+                m.attention = by_id[m.id]
+        scene.attention = {tid: float(w) for tid, w in zip(meta.agent_ids, aa)}
+    target = out / path.name if out is not None else path
+    svgscene.write(scene, target)
+    return {"scene_id": meta.scene_id, "file": str(target), "modes": [
+        {"probability": float(p), "xy": c.tolist()} for p, c in zip(probs, city)]}
+
+
+def predict(files, checkpoint_path: str | os.PathLike, *, out: str | os.PathLike | None = None,
+            png: bool = False, device: str | None = None, on_result=None) -> Report:
+    """Predict every scene in ``files`` (files or folders); one bad file never stops the rest."""
+    dev = pick_device(device)
+    model, state = load_model(checkpoint_path, dev)
+    paths = find_svgs(files)
+    out_dir = Path(out) if out is not None else None
+    report = Report(verb="predicted")
+    for p in paths:
+        try:
+            result = predict_file(p, model, state, dev, out_dir)
+            if png:
+                from svgkit.figure import render_scene
+
+                png_path = Path(result["file"]).with_suffix(".png")
+                render_scene(result["file"], png_path)
+                result["png"] = str(png_path)
+        except Exception as e:
+            report.failed.append((str(p), describe_error(str(p), e)))
+            continue
+        report.done.append(str(p))
+        if on_result is not None:
+            on_result(result)
+    return report
