@@ -2,7 +2,15 @@
 
 from __future__ import annotations
 
+import json
+import os
+import sys
+
 import click
+
+from ._report import error, finish, library_errors
+
+_PATH = click.Path(exists=True, path_type=str)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -13,14 +21,155 @@ def main() -> None:
 @main.command()
 def info() -> None:
     """Print the versions and the device SVG-Net would run on."""
+    import torch
+
     import svgkit
     import svgnet
     from svgnet.device import pick_device
 
-    import torch
-
     click.echo(f"svgnet {svgnet.__version__}, svgkit {svgkit.__version__}, torch {torch.__version__}")
     click.echo(f"device: {pick_device()}")
+
+
+def _data_config(t_obs: int, t_pred: int, max_paths: int, max_agents: int):
+    from svgnet.config import DataConfig
+
+    return DataConfig(t_obs=t_obs, t_pred=t_pred, max_paths=max_paths, max_agents=max_agents)
+
+
+_DATA_OPTIONS = [
+    click.option("--t-obs", type=int, default=20, show_default=True, help="Observed steps (Argoverse 2: 50)."),
+    click.option("--t-pred", type=int, default=30, show_default=True, help="Predicted steps (Argoverse 2: 60)."),
+    click.option("--max-paths", type=int, default=64, show_default=True, help="Map paths per scene, nearest first."),
+    click.option("--max-agents", type=int, default=16, show_default=True, help="Other agents per scene, nearest first."),
+]
+
+
+def data_options(f):
+    for opt in reversed(_DATA_OPTIONS):
+        f = opt(f)
+    return f
+
+
+@main.command()
+@click.argument("data", type=_PATH, metavar="DATA")
+@data_options
+@click.option("--workers", type=int, default=os.cpu_count() or 1, show_default=True, help="Parsing processes.")
+@click.pass_context
+def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int, max_agents: int, workers: int) -> None:
+    """Build (or bring up to date) the tensor cache of a folder of scene SVGs."""
+    from svgnet.cache import cache_command
+
+    from .svgkit import _LazyBar
+
+    bar = _LazyBar("caching")
+    try:
+        with library_errors():
+            report = cache_command(data, _data_config(t_obs, t_pred, max_paths, max_agents), workers=workers,
+                                   progress=bar.update, on_total=bar.total)
+    finally:
+        bar.close()
+    finish(ctx, report)
+
+
+@main.command()
+@click.argument("data", type=_PATH, metavar="DATA")
+@click.option("--val", type=_PATH, default=None, metavar="VAL", help="Validation scenes (metrics every epoch).")
+@click.option("--out", required=True, type=click.Path(path_type=str), metavar="RUN", help="Run folder.")
+@click.option("--model", "model_kind", type=click.Choice(["svgnet", "lstm"]), default="svgnet", show_default=True)
+@click.option("--preset", type=click.Choice(["paper", "cpu"]), default="paper", show_default=True,
+              help="paper: the paper's sizes; cpu: narrower and shallower, for CPUs.")
+@click.option("--modes", type=int, default=1, show_default=True, help="K predicted trajectories.")
+@click.option("--inputs", type=click.Choice(["history", "history+scene", "history+scene+agents"]),
+              default="history+scene+agents", show_default=True, help="Input ablation.")
+@click.option("--epochs", type=int, default=20, show_default=True)
+@click.option("--batch-size", type=int, default=32, show_default=True, help="Per process (DDP: times the world size).")
+@click.option("--lr", type=float, default=1e-4, show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--max-minutes", type=float, default=None, help="Stop after this much training time.")
+@click.option("--resume", is_flag=True, help="Continue from RUN/last.pt.")
+@click.option("--device", default=None, help="cpu, cuda, cuda:1, mps (default: automatic).")
+@click.option("--init-scene-encoder", type=_PATH, default=None, metavar="CKPT", help="Scene encoder weights to start from.")
+@click.option("--freeze-scene-encoder", is_flag=True, help="Keep the initialized scene encoder fixed.")
+@data_options
+def train(data: str, val: str | None, out: str, model_kind: str, preset: str, modes: int, inputs: str, epochs: int,
+          batch_size: int, lr: float, seed: int, max_minutes: float | None, resume: bool, device: str | None,
+          init_scene_encoder: str | None, freeze_scene_encoder: bool,
+          t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
+    """Train SVG-Net (or the LSTM baseline) on a folder of scene SVGs.
+
+    Multi-GPU / multi-node: torchrun --nproc_per_node=N -m cli.svgnet train ...
+    """
+    from svgnet.config import TrainConfig
+    from svgnet.train import train as run
+
+    with library_errors():
+        result = run(data, out, val=val, model_kind=model_kind, preset=preset,
+                     model_overrides={"modes": modes, "inputs": inputs},
+                     data_config=_data_config(t_obs, t_pred, max_paths, max_agents),
+                     train_config=TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed,
+                                              max_minutes=max_minutes),
+                     resume=resume, device=device, init_scene_encoder=init_scene_encoder,
+                     freeze_scene_encoder=freeze_scene_encoder, log=lambda m: click.echo(m, err=True))
+    click.echo(json.dumps(result))
+
+
+@main.command("eval")
+@click.argument("data", type=_PATH, metavar="DATA")
+@click.option("--checkpoint", "checkpoints", multiple=True, type=_PATH, metavar="CKPT", help="Checkpoint(s) to evaluate.")
+@click.option("--baseline", "baselines", multiple=True, type=click.Choice(["cv", "nn"]), help="Baseline(s) to evaluate.")
+@click.option("--train", "train_data", type=_PATH, default=None, metavar="DATA", help="Training scenes (for nn).")
+@click.option("--modes", type=int, default=1, show_default=True, help="K for the nn baseline.")
+@click.option("--json", "as_json", is_flag=True, help="One JSON object per predictor instead of a table.")
+@click.option("--device", default=None)
+@data_options
+def evaluate(data: str, checkpoints: tuple[str, ...], baselines: tuple[str, ...], train_data: str | None, modes: int,
+             as_json: bool, device: str | None, t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
+    """ADE, FDE, MR (and minADE/minFDE/MR/brier-minFDE for K > 1) on a folder of scenes."""
+    from svgnet.evaluate import evaluate as run, markdown
+
+    if not checkpoints and not baselines:
+        raise click.UsageError("give --checkpoint and/or --baseline")
+    rows = []
+    with library_errors():
+        for c in checkpoints:
+            rows.append(run(data, checkpoint_path=c, device=device))
+        for b in baselines:
+            rows.append(run(data, baseline=b, train_data=train_data, modes=modes, device=device,
+                            data_config=_data_config(t_obs, t_pred, max_paths, max_agents)))
+    if as_json:
+        for r in rows:
+            click.echo(json.dumps(r))
+    else:
+        click.echo(markdown(rows))
+
+
+@main.command()
+@click.argument("files", nargs=-1, required=True, type=_PATH, metavar="SCENE.svg...")
+@click.option("--checkpoint", type=_PATH, default=None, metavar="CKPT",
+              help="Default: the bundled example model (examples/model/svgnet-sim.pt).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=str), default=None, metavar="DIR",
+              help="Write the predicted scenes here instead of rewriting the inputs.")
+@click.option("--png", is_flag=True, help="Also render each scene with its prediction to a PNG beside it.")
+@click.option("--device", default=None)
+@click.pass_context
+def predict(ctx: click.Context, files: tuple[str, ...], checkpoint: str | None, out: str | None, png: bool,
+            device: str | None) -> None:
+    """Predict the focal agent's future in scene SVGs; write it (and attention) into the files."""
+    from pathlib import Path
+
+    from svgnet.predict import predict as run
+
+    if checkpoint is None:
+        bundled = Path(__file__).resolve().parent.parent / "examples" / "model" / "svgnet-sim.pt"
+        if not bundled.exists():
+            error(f"no --checkpoint given and no bundled model at {bundled}")
+            sys.exit(2)
+        checkpoint = str(bundled)
+    with library_errors():
+        report = run(files, checkpoint, out=out, png=png, device=device,
+                     on_result=lambda r: click.echo(json.dumps(r, separators=(",", ":"))))
+    finish(ctx, report)
 
 
 if __name__ == "__main__":  # pragma: no cover
