@@ -211,5 +211,34 @@ def inspect(ctx: click.Context, files: tuple[str, ...], as_json: bool, observed_
     finish(ctx, report)
 
 
+@main.group()
+def simulate() -> None:
+    """Generate datasets with a simulator."""
+
+
+@simulate.command("sumo")
+@click.argument("out", type=click.Path(path_type=str), metavar="OUT")
+@click.option("--scenes", type=int, required=True, help="Number of sequences to write.")
+@click.option("--network", type=click.Choice(["grid", "spider", "random"]), default="grid", show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True, help="Same seed, same bytes.")
+@click.option("--workers", type=int, default=1, show_default=True, help="Parallel simulations.")
+@click.pass_context
+def simulate_sumo(ctx: click.Context, out: str, scenes: int, network: str, seed: int, workers: int) -> None:
+    """Simulate traffic with Eclipse SUMO into an Argoverse-1-format dataset (CSVs + vector map).
+
+    Convert it like real data: svgkit convert argoverse OUT/data SCENES --maps OUT/map_files
+    """
+    from svgkit.datasets.sumo import simulate as run
+
+    bar = _LazyBar("simulating")
+    bar.total(scenes)
+    try:
+        with library_errors():
+            report = run(out, scenes, network=network, seed=seed, workers=workers, progress=bar.update)
+    finally:
+        bar.close()
+    finish(ctx, report)
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()
