@@ -7,14 +7,15 @@ stored as plain dicts and rebuilt into their dataclasses.
 
 from __future__ import annotations
 
+import io
 import os
-import tempfile
 from dataclasses import asdict, fields
 from pathlib import Path
 
 import torch
 
 from svgkit.errors import InputError
+from svgkit.write import write_atomic
 
 from .config import DataConfig, ModelConfig, TrainConfig
 
@@ -41,7 +42,6 @@ def save(path: str | os.PathLike, *, model: torch.nn.Module, model_config: Model
          extra: dict | None = None) -> None:
     """Save a checkpoint atomically."""
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
     state = {
         "format": 1,
         "model_kind": model_kind,
@@ -55,14 +55,9 @@ def save(path: str | os.PathLike, *, model: torch.nn.Module, model_config: Model
         "metrics": metrics or {},
         "extra": extra or {},
     }
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
-    try:
-        torch.save(state, tmp)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    buf = io.BytesIO()
+    torch.save(state, buf)
+    write_atomic(target, buf.getvalue())
 
 
 def load(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> dict:

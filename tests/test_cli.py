@@ -89,3 +89,14 @@ def test_tensorize_folder(tmp_path):
 def test_missing_input_is_a_clean_error(tmp_path):
     r = run("parse", tmp_path / "nothing-here")
     assert r.exit_code == 1 and "no such file" in r.output
+
+
+def test_written_files_get_ordinary_permissions(tmp_path):
+    import os
+
+    from svgkit.write import write_atomic
+
+    write_atomic(tmp_path / "x.svg", "<svg/>")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (tmp_path / "x.svg").stat().st_mode & 0o777 == 0o666 & ~umask
