@@ -145,6 +145,34 @@ def evaluate(data: str, checkpoints: tuple[str, ...], baselines: tuple[str, ...]
 
 
 @main.command()
+@click.argument("data", type=_PATH, metavar="DATA")
+@click.option("--val", type=_PATH, required=True, metavar="VAL", help="Validation scenes the rows are compared on.")
+@click.option("--out", required=True, type=click.Path(path_type=str), metavar="DIR", help="Runs and the table.")
+@click.option("--rows", default="history,history+scene,history+scene+agents", show_default=True,
+              help="Comma-separated rows: history, history+scene, history+scene+agents, mlp-path-encoder, "
+                   "transformer-history, shared-layers.")
+@click.option("--preset", type=click.Choice(["paper", "cpu"]), default="cpu", show_default=True)
+@click.option("--epochs", type=int, default=20, show_default=True)
+@click.option("--batch-size", type=int, default=32, show_default=True)
+@click.option("--lr", type=float, default=1e-4, show_default=True)
+@click.option("--max-minutes", type=float, default=None, help="Training time per row.")
+@data_options
+def ablate(data: str, val: str, out: str, rows: str, preset: str, epochs: int, batch_size: int, lr: float,
+           max_minutes: float | None, t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
+    """Train and evaluate the paper's ablation rows on the same data and budget; writes DIR/ablation.md."""
+    from svgnet.ablate import ablate as run
+    from svgnet.config import TrainConfig
+    from svgnet.evaluate import markdown
+
+    with library_errors():
+        results = run(data, val, out, rows=tuple(r.strip() for r in rows.split(",") if r.strip()), preset=preset,
+                      data_config=_data_config(t_obs, t_pred, max_paths, max_agents),
+                      train_config=TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, max_minutes=max_minutes),
+                      log=lambda m: click.echo(m, err=True))
+    click.echo(markdown(results))
+
+
+@main.command()
 @click.argument("files", nargs=-1, required=True, type=_PATH, metavar="SCENE.svg...")
 @click.option("--checkpoint", type=_PATH, default=None, metavar="CKPT",
               help="Default: the bundled example model (examples/model/svgnet-sim.pt).")

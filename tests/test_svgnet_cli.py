@@ -97,3 +97,14 @@ def test_ddp_two_cpu_processes_with_gloo(scenes, tmp_path):
     res = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-3000:]
     assert (run / "best.pt").exists()
+
+
+def test_ablate_writes_a_table(scenes, tmp_path):
+    out = tmp_path / "abl"
+    r = invoke("ablate", scenes, "--val", scenes, "--out", out, "--rows", "history,history+scene+agents",
+               "--epochs", 1, "--batch-size", 5)
+    assert r.exit_code == 0, r.output
+    table = (out / "ablation.md").read_text()
+    assert "| history |" in table and "| history+scene+agents |" in table and "FDE" in table
+    r = invoke("ablate", scenes, "--val", scenes, "--out", out, "--rows", "bogus")
+    assert r.exit_code == 1 and "unknown ablation rows" in r.output

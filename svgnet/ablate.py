@@ -1,0 +1,55 @@
+"""The paper's ablations as configs (Tables II and III): train and evaluate chosen rows.
+
+Each row is a named set of ModelConfig overrides trained by the same loop on the same
+data and budget, then evaluated on the validation scenes; the table goes to
+``OUT/ablation.md`` (and ``OUT/ablation.json``). The rasterized-scene + ResNet-18 row of
+Table III is not implemented yet.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from svgkit.errors import InputError
+
+from .config import DataConfig, TrainConfig
+from .evaluate import evaluate, markdown
+from .train import train
+
+#: Row name -> ModelConfig overrides.
+ROWS: dict[str, dict] = {
+    # Table II: inputs.
+    "history": {"inputs": "history"},
+    "history+scene": {"inputs": "history+scene"},
+    "history+scene+agents": {"inputs": "history+scene+agents"},
+    # Table III: encoders.
+    "mlp-path-encoder": {"path_encoder": "mlp"},
+    "transformer-history": {"history_encoder": "transformer"},
+    "shared-layers": {"shared_layers": True},
+}
+DEFAULT_ROWS = ("history", "history+scene", "history+scene+agents")
+
+
+def ablate(data: str | os.PathLike, val: str | os.PathLike, out: str | os.PathLike, *,
+           rows: tuple[str, ...] = DEFAULT_ROWS, preset: str = "cpu", data_config: DataConfig | None = None,
+           train_config: TrainConfig | None = None, log=print) -> list[dict]:
+    """Train and evaluate each row; returns the result rows (also written under ``out``)."""
+    unknown = [r for r in rows if r not in ROWS]
+    if unknown:
+        raise InputError(f"unknown ablation rows {unknown}; choose from {', '.join(ROWS)}")
+    out = Path(out)
+    results = []
+    for name in rows:
+        run = out / name.replace("+", "_")
+        log(f"== {name}")
+        train(data, run, val=val, preset=preset, model_overrides=ROWS[name], data_config=data_config,
+              train_config=train_config, log=log)
+        r = evaluate(val, checkpoint_path=run / "best.pt")
+        r["model"] = name
+        results.append(r)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "ablation.md").write_text(markdown(results) + "\n")
+        (out / "ablation.json").write_text(json.dumps(results, indent=1))
+    return results
