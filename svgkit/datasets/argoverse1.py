@@ -214,20 +214,21 @@ def convert(path: Path, maps: dict[str, CityMap], radius: float = 150.0) -> Scen
     type_codes, type_names = cols["OBJECT_TYPE"], cols["OBJECT_TYPE_values"]
     xy_all = np.stack([cols["X"], cols["Y"]], axis=1)
     order = np.lexsort((frame_of, track_codes))  # by track, then by frame
-    bounds = np.searchsorted(track_codes[order], np.arange(len(track_names) + 1))
+    codes, frames_sorted = track_codes[order], frame_of[order]
+    dup = (codes[1:] == codes[:-1]) & (frames_sorted[1:] == frames_sorted[:-1])
+    if dup.any():
+        raise InputError(f"{path}: track {track_names[codes[int(np.argmax(dup))]]} has two rows for one timestamp")
+    # Whole-array work per sequence, then one small object per track.
+    starts = np.flatnonzero(np.r_[True, codes[1:] != codes[:-1]])
+    observed = np.add.reduceat((frames_sorted < OBSERVED).astype(np.int64), starts)
+    ts_parts = np.split(ts[order], starts[1:])
+    xy_parts = np.split(xy_all[order], starts[1:])
     tracks: list[Track] = []
-    for k, tid in enumerate(track_names):
-        rows = order[bounds[k]:bounds[k + 1]]
-        if len(rows) == 0:
-            continue
-        f = frame_of[rows]
-        if (np.diff(f) == 0).any():
-            raise InputError(f"{path}: track {tid} has two rows for one timestamp")
-        otype = type_names[type_codes[rows[0]]]
-        tracks.append(Track(
-            track_id=tid, object_type=otype, role=ROLE.get(otype, "other"),
-            timestamps=ts[rows], xy=xy_all[rows], observed=int((f < OBSERVED).sum()),
-        ))
+    for k, start in enumerate(starts.tolist()):
+        tid = track_names[codes[start]]
+        otype = type_names[type_codes[order[start]]]
+        tracks.append(Track(track_id=tid, object_type=otype, role=ROLE.get(otype, "other"),
+                            timestamps=ts_parts[k], xy=xy_parts[k], observed=int(observed[k])))
     focal = [t for t in tracks if t.role == "focal"]
     if len(focal) != 1:
         raise InputError(f"{path}: {'no AGENT track' if not focal else f'{len(focal)} AGENT tracks'}")
