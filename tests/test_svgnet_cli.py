@@ -16,7 +16,7 @@ from cli.svgnet import main
 from conftest import SHARED
 
 AV1 = SHARED / "data" / "argoverse1"
-pytestmark = pytest.mark.skipif(not AV1.is_dir(), reason="shared Argoverse 1 data not present")
+needs_av1 = pytest.mark.skipif(not AV1.is_dir(), reason="shared Argoverse 1 data not present")
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -35,6 +35,7 @@ def invoke(*args):
     return r
 
 
+@needs_av1
 def test_cache_train_eval_predict(scenes, tmp_path):
     r = invoke("cache", scenes, "--workers", 1)
     assert r.exit_code == 0, r.output
@@ -61,6 +62,7 @@ def test_cache_train_eval_predict(scenes, tmp_path):
     assert (pred / "2645.png").read_bytes()[:4] == b"\x89PNG"
 
 
+@needs_av1
 def test_multi_mode_training_and_metrics(scenes, tmp_path):
     run = tmp_path / "k6"
     r = invoke("train", scenes, "--out", run, "--preset", "cpu", "--epochs", 1, "--batch-size", 5, "--modes", 6,
@@ -70,6 +72,7 @@ def test_multi_mode_training_and_metrics(scenes, tmp_path):
     assert {"minADE", "minFDE", "MR", "brier-minFDE"} <= set(row)
 
 
+@needs_av1
 def test_bad_inputs_are_clear_errors(scenes, tmp_path):
     empty = tmp_path / "empty"
     empty.mkdir()
@@ -88,6 +91,7 @@ def test_bad_inputs_are_clear_errors(scenes, tmp_path):
     assert r.exit_code == 1 and "broken.svg" in r.output and "5 predicted, 1 failed" in r.output
 
 
+@needs_av1
 def test_ddp_two_cpu_processes_with_gloo(scenes, tmp_path):
     run = tmp_path / "ddp"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
@@ -99,6 +103,7 @@ def test_ddp_two_cpu_processes_with_gloo(scenes, tmp_path):
     assert (run / "best.pt").exists()
 
 
+@needs_av1
 def test_ablate_writes_a_table(scenes, tmp_path):
     out = tmp_path / "abl"
     r = invoke("ablate", scenes, "--val", scenes, "--out", out, "--rows", "history,history+scene+agents",
@@ -108,3 +113,21 @@ def test_ablate_writes_a_table(scenes, tmp_path):
     assert "| history |" in table and "| history+scene+agents |" in table and "FDE" in table
     r = invoke("ablate", scenes, "--val", scenes, "--out", out, "--rows", "bogus")
     assert r.exit_code == 1 and "unknown ablation rows" in r.output
+
+
+def test_bundled_model_predicts_the_bundled_scenes(tmp_path):
+    """The README's first command: the default checkpoint on examples/scenes."""
+    from svgkit import scene
+
+    r = invoke("predict", REPO / "examples" / "scenes", "--out", tmp_path, "--png")
+    assert r.exit_code == 0, r.output
+    outs = sorted(tmp_path.glob("*.svg"))
+    assert len(outs) == 4 and all(p.with_suffix(".png").exists() for p in outs)
+    # A trained model: the prediction ends near the ground truth for most example scenes.
+    import numpy as np
+
+    errs = []
+    for p in outs:
+        s = scene.read(p, future=True)
+        errs.append(float(np.hypot(*(s.predictions.xy[0, -1] - s.focal.xy[-1]))))
+    assert sorted(errs)[2] < 5.0, errs  # three of the four within 5 m at 3 s
