@@ -42,6 +42,18 @@ def sync(device) -> None:
         torch.cuda.synchronize()
 
 
+def timed(fn, device, repeat: int, warmup: int) -> float:
+    """Seconds per call of ``fn`` after ``warmup`` untimed calls."""
+    for _ in range(warmup):
+        fn()
+    sync(device)
+    t = time.perf_counter()
+    for _ in range(repeat):
+        fn()
+    sync(device)
+    return (time.perf_counter() - t) / repeat
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--device", default=None)
@@ -75,21 +87,8 @@ def main() -> None:
         model.eval()
         with torch.no_grad():
             b1, b64 = batch(dc, 1, dev), batch(dc, 64, dev)
-            for _ in range(3):
-                model(b1)
-            sync(dev)
-            t = time.perf_counter()
-            for _ in range(20):
-                model(b1)
-            sync(dev)
-            lat = (time.perf_counter() - t) / 20 * 1e3
-            model(b64)
-            sync(dev)
-            t = time.perf_counter()
-            for _ in range(3):
-                model(b64)
-            sync(dev)
-            thr = 3 * 64 / (time.perf_counter() - t)
+            lat = timed(lambda: model(b1), dev, repeat=20, warmup=3) * 1e3
+            thr = 64 / timed(lambda: model(b64), dev, repeat=3, warmup=1)
         print(f"{preset:6s} {n:>10,} params: train {train_sps:8.1f} samples/s (batch 32), "
               f"latency {lat:7.2f} ms (batch 1), inference {thr:8.1f} scenes/s (batch 64)")
 
