@@ -82,3 +82,19 @@ def load(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> d
     except (TypeError, InputError) as e:
         raise InputError(f"{p}: {e}") from None
     return state
+
+
+def load_model(path: str | os.PathLike, device: str | torch.device = "cpu"):
+    """The model a checkpoint describes, with its weights, in eval mode: ``(model, state)``.
+
+    Raises InputError naming the file when the weights do not fit the stored config.
+    """
+    from .model import build_model
+
+    state = load(path, map_location=device)
+    model = build_model(state["model_kind"], state["model_config"])
+    try:
+        model.load_state_dict(state["model"])
+    except RuntimeError as e:
+        raise InputError(f"{path}: weights do not fit its model config: {str(e).splitlines()[0]}") from None
+    return model.to(device).eval(), state

@@ -15,13 +15,12 @@ from torch.utils.data import DataLoader
 
 from svgkit.errors import InputError
 
-from . import checkpoint
 from .baselines import ConstantVelocity, NearestNeighbour
 from .cache import SceneDataset
 from .config import DataConfig
 from .data import collate
 from .device import pick_device
-from .model import build_model
+from .checkpoint import load_model
 from .train import validate
 
 
@@ -31,15 +30,9 @@ def evaluate(data: str | os.PathLike, *, checkpoint_path: str | os.PathLike | No
     """Metrics of one predictor on ``data``; returns ``{"model": name, "scenes": n, <metrics>}``."""
     dev = pick_device(device)
     if checkpoint_path is not None:
-        state = checkpoint.load(checkpoint_path, map_location=dev)
-        dc = state["data_config"]
-        mc = state["model_config"]
-        model = build_model(state["model_kind"], mc)
-        try:
-            model.load_state_dict(state["model"])
-        except RuntimeError as e:
-            raise InputError(f"{checkpoint_path}: weights do not fit the model: {str(e).splitlines()[0]}") from None
-        name, modes = f"{state['model_kind']} ({checkpoint_path})", mc.modes
+        model, state = load_model(checkpoint_path, dev)
+        dc, modes = state["data_config"], state["model_config"].modes
+        name = f"{state['model_kind']} ({checkpoint_path})"
     elif baseline is not None:
         dc = data_config or DataConfig()
         if baseline == "cv":

@@ -18,22 +18,9 @@ import torch
 from svgkit import scene as svgscene
 from svgkit.batch import Report, describe_error, find_svgs
 
-from . import checkpoint
+from .checkpoint import load_model
 from .data import read_sample
 from .device import pick_device
-from .model import build_model
-
-
-def load_model(path: str | os.PathLike, device: torch.device):
-    state = checkpoint.load(path, map_location=device)
-    model = build_model(state["model_kind"], state["model_config"])
-    try:
-        model.load_state_dict(state["model"])
-    except RuntimeError as e:
-        from svgkit.errors import InputError
-
-        raise InputError(f"{path}: weights do not fit its model config: {str(e).splitlines()[0]}") from None
-    return model.to(device).eval(), state
 
 
 @torch.no_grad()
