@@ -42,3 +42,22 @@ def library_errors() -> Iterator[None]:
     except SvgkitError as e:
         error(str(e))
         sys.exit(1)
+
+
+class LazyBar:
+    """A click progress bar created once the job knows how many inputs it has."""
+
+    def __init__(self, label: str) -> None:
+        self.label, self.bar = label, None
+
+    def total(self, n: int) -> None:
+        self.bar = click.progressbar(length=n, label=self.label, file=sys.stderr, show_pos=True, show_eta=True)
+        self.bar.__enter__()
+
+    def update(self, k: int) -> None:
+        if self.bar is not None:
+            self.bar.update(k)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.__exit__(None, None, None)

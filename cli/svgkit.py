@@ -13,7 +13,7 @@ import svgkit
 from svgkit import batch
 from svgkit.write import drawing_to_dict, write_atomic
 
-from ._report import finish, library_errors
+from ._report import LazyBar, finish, library_errors
 
 _PATHS = click.Path(exists=False, dir_okay=True, path_type=str)
 
@@ -122,25 +122,6 @@ def tensorize(ctx: click.Context, inputs: tuple[str, ...], output: str, max_path
     finish(ctx, report, report_path)
 
 
-class _LazyBar:
-    """A click progress bar created once the job knows how many inputs it has."""
-
-    def __init__(self, label: str) -> None:
-        self.label, self.bar = label, None
-
-    def total(self, n: int) -> None:
-        self.bar = click.progressbar(length=n, label=self.label, file=sys.stderr, show_pos=True, show_eta=True)
-        self.bar.__enter__()
-
-    def update(self, k: int) -> None:
-        if self.bar is not None:
-            self.bar.update(k)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.__exit__(None, None, None)
-
-
 def _shard(value: str) -> tuple[int, int]:
     try:
         i, n = (int(v) for v in value.split("/"))
@@ -175,7 +156,7 @@ def convert_argoverse(ctx: click.Context, src: str, out: str, maps: str | None, 
     """Argoverse 1 CSVs or Argoverse 2 scenarios (auto-detected) -> scene SVGs in OUT."""
     from svgkit.convert import run
 
-    bar = _LazyBar("converting")
+    bar = LazyBar("converting")
     try:
         with library_errors():
             report = run(src, out, maps=maps, radius=radius, workers=workers, shard=_shard(shard), force=force,
@@ -230,7 +211,7 @@ def simulate_sumo(ctx: click.Context, out: str, scenes: int, network: str, seed:
     """
     from svgkit.datasets.sumo import simulate as run
 
-    bar = _LazyBar("simulating")
+    bar = LazyBar("simulating")
     bar.total(scenes)
     try:
         with library_errors():

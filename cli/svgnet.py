@@ -8,7 +8,7 @@ import sys
 
 import click
 
-from ._report import error, finish, library_errors
+from ._report import LazyBar, error, finish, library_errors
 
 _PATH = click.Path(exists=True, path_type=str)
 
@@ -60,9 +60,7 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
     """Build (or bring up to date) the tensor cache of a folder of scene SVGs."""
     from svgnet.cache import cache_command
 
-    from .svgkit import _LazyBar
-
-    bar = _LazyBar("caching")
+    bar = LazyBar("caching")
     try:
         with library_errors():
             report = cache_command(data, _data_config(t_obs, t_pred, max_paths, max_agents), workers=workers,
