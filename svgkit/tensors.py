@@ -108,8 +108,9 @@ def _command_stream(paths: list[Path]) -> tuple[np.ndarray, np.ndarray, np.ndarr
     cmds[z_rows] = CMD_Z
     args[z_rows, 0] = pts[(np.cumsum(ns) - 1)[is_closed], 3]
     args[z_rows, 3] = args[m_rows[is_closed], 3]
-    per_path = np.array([sum(1 + len(sp.kinds) + sp.closed for sp in p.subpaths) for p in paths], dtype=np.int64)
-    bounds = np.concatenate([[0], np.cumsum(per_path)])
+    # Each path's rows are the sum of its subpaths' sizes, already computed above.
+    n_subs = np.array([len(p.subpaths) for p in paths], dtype=np.int64)
+    bounds = np.concatenate([[0], np.cumsum(sizes)[np.cumsum(n_subs) - 1]]) if len(paths) else np.zeros(1, np.int64)
     return cmds, args, bounds
 
 
