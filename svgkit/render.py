@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
+
 from .errors import InputError
 
 
@@ -68,3 +70,26 @@ def render_file(src: str | os.PathLike, out: str | os.PathLike, size: int | None
     except InputError as e:
         raise InputError(f"{p}: {e}") from None
     write_atomic(out, png)
+
+
+def rasterize(svg: str | bytes, size: int, background: str = "white", gray: bool = False) -> np.ndarray:
+    """Render SVG text into a square pixel array: ``[size, size, 3]`` uint8 RGB, or
+    ``[size, size]`` uint8 ink (0 = background, 255 = black) with ``gray=True``.
+
+    The viewBox is fitted into the square, centred (SVG's default ``xMidYMid meet``).
+    The input rasters of the CNN baselines (glyphs, icons, scene maps) are made here.
+    """
+    import io
+
+    from PIL import Image  # cairosvg's own dependency; deferred like cairosvg
+
+    png = render_png(svg, width=size, height=size, background=background)
+    img = Image.open(io.BytesIO(png)).convert("RGB")
+    if img.size != (size, size):  # cairosvg keeps the aspect ratio of a non-square root
+        canvas = Image.new("RGB", (size, size), background)
+        canvas.paste(img, ((size - img.size[0]) // 2, (size - img.size[1]) // 2))
+        img = canvas
+    rgb = np.asarray(img, dtype=np.uint8)
+    if not gray:
+        return rgb
+    return (255 - np.asarray(img.convert("L"), dtype=np.uint8)).astype(np.uint8)
