@@ -24,6 +24,9 @@ class DataConfig:
     max_commands : commands per path row (S); longer paths are split by svgkit.
     max_agents : other agents kept (N), the nearest at the last observed step first.
     path_radius : map paths farther than this (metres) from the focal agent are dropped.
+    raster : side in pixels of a cairosvg raster of those map paths (the square of half side
+        ``path_radius`` around the focal agent, SVG y-down) stored as ``raster`` [3, R, R]
+        uint8 for the rasterized-scene ablation; 0 (the default) stores none.
     """
 
     t_obs: int = 20
@@ -32,10 +35,42 @@ class DataConfig:
     max_commands: int = 16
     max_agents: int = 16
     path_radius: float = 60.0
+    raster: int = 0
 
     def cache_key(self) -> str:
         """Changes whenever a field changes: part of the cache's identity."""
-        return hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[:16]
+        d = asdict(self)
+        if not d["raster"]:
+            del d["raster"]  # added later: caches built before it existed stay valid
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class SvgConfig:
+    """How any SVG (an icon, a font glyph) becomes the scene encoder's tensors.
+
+    The drawing is normalized (:meth:`svgkit.Drawing.normalized`, aspect kept) into a
+    square of side ``box`` centred on the origin, so its coordinates span the same range as
+    a scene's map paths in metres (``[-50, 50]`` for the default 100 against a 60 m path
+    radius): a scene encoder pretrained on icons sees familiar numbers. SVG y-down.
+
+    max_paths, max_commands : rows (P) and commands per row (S), as for scenes; longer
+        paths are split into rows by svgkit. Keep ``max_commands`` equal to the scenes'
+        (16) to transfer the encoder, whose position embedding has that size.
+    fit : "viewbox" (the drawing's own frame: glyph size and baseline are kept) or
+        "bbox" (the geometry's bounding box fills the square).
+    raster : side in pixels of a cairosvg raster stored as ``raster`` [1, R, R] uint8 ink
+        (the CNN baselines); 0 stores none.
+    """
+
+    max_paths: int = 32
+    max_commands: int = 16
+    box: float = 100.0
+    fit: str = "viewbox"
+    raster: int = 0
+
+    def cache_key(self) -> str:
+        return "svg-" + hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[:12]
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,8 @@ key                shape, dtype         meaning
 ``agents_valid``   [N] bool             rows that hold an agent
 ``future``         [H, 2] f32           focal agent's next H frames (0 when unknown)
 ``future_mask``    [H] bool             frames with ground truth (all False: test split)
+``raster``         [3, R, R] uint8      only when ``cfg.raster`` = R > 0: the same map
+                                        paths rendered by cairosvg (RGB, SVG y-down)
 =================  ===================  ==================================================
 
 Masked entries are 0 (``path_cmd`` padding is END, svgkit's pad token). Map rows are the
@@ -53,6 +55,7 @@ import torch
 
 import svgkit
 from svgkit import scene as svgscene
+from svgkit.render import rasterize
 
 from .config import PATH_KINDS, DataConfig
 
@@ -60,7 +63,7 @@ _KIND_INDEX = {k: i for i, k in enumerate(PATH_KINDS)}
 _FLIP = svgkit.Affine(1.0, 0.0, 0.0, -1.0, 0.0, 0.0)  # SVG user space <-> focal frame
 _FRAME_TOLERANCE_S = 5e-3  # a track's timestamp matches a frame within this (frames are ~0.1 s apart)
 
-#: The sample's tensor keys, in order.
+#: The sample's tensor keys, in order (``raster`` follows when the config asks for it).
 KEYS = ("path_cmd", "path_args", "path_arg_mask", "path_cmd_mask", "path_mask", "path_kind",
         "hist", "hist_mask", "agents", "agents_mask", "agents_valid", "future", "future_mask")
 
@@ -75,6 +78,7 @@ def sample_fields(cfg: DataConfig) -> dict[str, tuple[tuple[int, ...], np.dtype]
         "hist": ((T, 2), f32), "hist_mask": ((T,), b),
         "agents": ((N, T, 2), f32), "agents_mask": ((N, T), b), "agents_valid": ((N,), b),
         "future": ((H, 2), f32), "future_mask": ((H,), b),
+        **({"raster": ((3, cfg.raster, cfg.raster), np.dtype(np.uint8))} if cfg.raster else {}),
     }
 
 
@@ -136,8 +140,10 @@ def _map_rows(d: svgkit.Drawing, cfg: DataConfig) -> tuple[tuple[str, ...], dict
         order = order[near[order] <= cfg.path_radius][:P]
         maps = [maps[i] for i in order]
     x, y, w, h = d.viewbox
-    focal = replace(d, paths=maps, warnings=[]).transformed(_FLIP, (x, -(y + h), w, h))
+    nearby = replace(d, paths=maps, warnings=[])
+    focal = nearby.transformed(_FLIP, (x, -(y + h), w, h))
     t = focal.to_tensors(max_paths=P, max_commands=S)
+    extra = {"raster": _raster(nearby, cfg)} if cfg.raster else {}
     kind = np.zeros(P, dtype=np.int64)
     rows = t.path_mask
     kind[rows] = [_KIND_INDEX[maps[i].data["kind"]] for i in t.path_index[rows].tolist()]
@@ -149,7 +155,34 @@ def _map_rows(d: svgkit.Drawing, cfg: DataConfig) -> tuple[tuple[str, ...], dict
         "path_cmd_mask": t.command_mask,
         "path_mask": t.path_mask,
         "path_kind": kind,
+        **extra,
     }
+
+
+#: Raster channel (R, G, B) and stroke width in metres of each map kind: one colour channel per
+#: kind so the CNN can tell them apart; drivable area filled.
+_RASTER_STYLE = {
+    "centerline": svgkit.PathStyle(fill="none", stroke="#ff0000", stroke_width=1.0),
+    "boundary": svgkit.PathStyle(fill="none", stroke="#00ff00", stroke_width=0.5),
+    "crosswalk": svgkit.PathStyle(fill="#0000ff"),
+    "drivable_area": svgkit.PathStyle(fill="#000080"),
+}
+_RASTER_ORDER = ("drivable_area", "crosswalk", "boundary", "centerline")  # painted bottom to top
+
+
+def _raster(nearby: svgkit.Drawing, cfg: DataConfig) -> np.ndarray:
+    """The map paths rasterized: [3, R, R] uint8, SVG user space (focal frame, y down),
+    the square of half side ``cfg.path_radius`` around the focal agent, black background.
+
+    One merged path per kind keeps cairosvg's per-element cost out of it (~5x faster than
+    rendering each map element with its own style).
+    """
+    r = cfg.path_radius
+    merged = [svgkit.Path([sp for p in nearby.paths if p.data.get("kind") == kind for sp in p.subpaths],
+                          _RASTER_STYLE[kind]) for kind in _RASTER_ORDER]
+    square = svgkit.Drawing([p for p in merged if p.subpaths], (-r, -r, 2 * r, 2 * r), cfg.raster, cfg.raster)
+    rgb = rasterize(square.to_svg(precision=2), cfg.raster, background="black")
+    return np.ascontiguousarray(rgb.transpose(2, 0, 1))
 
 
 def _place(xy: np.ndarray, idx: np.ndarray, start: int, length: int) -> tuple[np.ndarray, np.ndarray]:
@@ -225,7 +258,7 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True
                agents_valid=agents_valid, future=fut, future_mask=fut_mask)
     meta = SampleMeta(scene.scene_id, name, scene.city, (float(scene.origin[0]), float(scene.origin[1])),
                       float(scene.heading), path_ids, tuple(c[3] for c in cands[:N]))
-    return {k: out[k] for k in KEYS}, meta
+    return {k: out[k] for k in sample_fields(cfg)}, meta
 
 
 def load_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True) -> dict[str, np.ndarray]:
@@ -252,11 +285,14 @@ class SceneDataset(torch.utils.data.Dataset):
 
     The cache is built (or brought up to date) when the dataset is made; after that no
     XML is parsed: ``__getitem__`` copies one row out of each field's memory-mapped shard.
+    With an :class:`~svgnet.config.SvgConfig` the files are any SVGs (icons, glyphs) and
+    the items have the keys of :mod:`svgnet.svgdata`; ``info(i)`` gives their labels.
 
     Parameters
     ----------
     files_or_folder : a folder (every ``*.svg`` under it), one file, or a list of both.
-    cfg : the data config; its ``cache_key()`` names the cache folder.
+    cfg : the data config (DataConfig: scenes; SvgConfig: any SVG); its ``cache_key()``
+        names the cache folder.
     cache_dir : where caches live; default ``<data folder>/.svgnet-cache/``.
     workers : processes for building the cache. progress : see :func:`svgnet.cache.build_cache`.
 
@@ -266,14 +302,14 @@ class SceneDataset(torch.utils.data.Dataset):
     :class:`SampleMeta`.
     """
 
-    def __init__(self, files_or_folder, cfg: DataConfig, cache_dir: str | os.PathLike | None = None,
+    def __init__(self, files_or_folder, cfg, cache_dir: str | os.PathLike | None = None,
                  workers: int = 1, progress=None):
-        from .cache import build_cache
+        from .cache import build_cache, item_fields
 
         self.cfg = cfg
         self.index = build_cache(files_or_folder, cfg, cache_dir, progress=progress, workers=workers)
         self.failures = self.index.failures
-        self._dtypes = {k: dt for k, (_, dt) in sample_fields(cfg).items()}
+        self._dtypes = {k: dt for k, (_, dt) in item_fields(cfg).items()}
         self._views: list[dict[str, np.ndarray]] | None = None
 
     def __len__(self) -> int:
@@ -294,7 +330,13 @@ class SceneDataset(torch.utils.data.Dataset):
 
     def meta(self, i: int) -> SampleMeta:
         """Item i's scene id, file, city, and focal origin and heading (city frame)."""
+        if not isinstance(self.cfg, DataConfig):
+            raise TypeError("meta() is for scene datasets; SVG datasets have info()")
         return self.index.meta(i)
+
+    def info(self, i: int) -> dict[str, str]:
+        """Item i's root ``data-*`` attributes (SVG datasets; {} for scenes)."""
+        return self.index.infos[i]
 
     def __getstate__(self):
         # Memmaps are reopened in each process (a pickled memmap would copy the data).

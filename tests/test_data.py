@@ -364,3 +364,25 @@ def test_missing_input_and_empty_folder(tmp_path):
         svgcache.build_cache(tmp_path / "nope", CFG)
     with pytest.raises(svgkit.InputError, match="no scene files"):
         SceneDataset(tmp_path, CFG)
+
+
+# -- the rasterized scene (the raster + ResNet-18 ablation's input) ------------------------
+
+def test_raster_draws_the_centerlines_around_the_focal_agent(scene_files, samples):
+    cfg = replace(CFG, raster=64)
+    p = scene_files[0]
+    arrays, _ = read_sample(p, cfg)
+    r = arrays["raster"]
+    assert r.shape == (3, 64, 64) and r.dtype == np.uint8
+    assert set(arrays) == set(KEYS) | {"raster"}
+    assert r[0].max() > 100 and r[0].mean() > 1  # centerlines in red (1 m lines, 1.9 m pixels)
+    # The focal agent drives on a lane: some centerline passes within 3 m (~1.6 px) of the centre.
+    assert r[0, 30:34, 30:34].max() > 0
+    # Map paths in the raster = the paths the encoder sees: nothing drawn outside them.
+    again = read_sample(p, replace(cfg, max_paths=1))[0]["raster"]
+    assert again[0].sum() < r[0].sum()
+
+
+def test_raster_field_only_changes_the_key_when_used():
+    assert DataConfig().cache_key() == DataConfig(raster=0).cache_key() != DataConfig(raster=32).cache_key()
+    assert "raster" not in sample_fields(CFG) and sample_fields(replace(CFG, raster=8))["raster"][0] == (3, 8, 8)
