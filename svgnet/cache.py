@@ -1,7 +1,7 @@
-"""The sample cache: scene SVGs parsed once into memory-mapped ``.npy`` shards.
+"""The sample cache: scene SVGs (or any SVGs) parsed once into memory-mapped ``.npy`` shards.
 
 Like black's cache, an entry is valid while its file's **(resolved path, mtime_ns, size)**
-is unchanged, under a folder named by ``DataConfig.cache_key()``; like nanoGPT's data, the
+is unchanged, under a folder named by the config's ``cache_key()``; like nanoGPT's data, the
 samples are flat fixed-shape arrays read through ``np.memmap``: epochs never parse XML,
 RAM stays bounded (the OS pages the shards in and out), no pickles, no per-scene files.
 
@@ -18,11 +18,14 @@ Layout::
         .lock                                  held while a build runs (flock)
 
 ``manifest.json`` holds ``files``: for each resolved path its ``mtime_ns`` and ``size``,
-and either ``shard`` + ``row`` (+ ``scene_id``, ``city``) or ``error`` (the reason it
-failed: failed files are remembered too, and re-tried once their stat changes). Each
-shard holds up to :data:`SHARD_SIZE` samples; fields are the sample keys of
-:mod:`svgnet.data` (``path_cmd`` and ``path_kind`` stored as uint8) plus ``origin`` [2]
-and ``heading`` [] float64 (city frame, metres / radians).
+and either ``shard`` + ``row`` (+ ``scene_id``, ``city``; for SVG datasets ``info``, the
+root's ``data-*`` attributes) or ``error`` (the reason it failed: failed files are
+remembered too, and re-tried once their stat changes). Each shard holds up to
+:data:`SHARD_SIZE` samples. The config says what a sample is: a
+:class:`~svgnet.config.DataConfig` caches scenes (the sample keys of :mod:`svgnet.data`
+plus ``origin`` [2] and ``heading`` [] float64, city frame, metres / radians), an
+:class:`~svgnet.config.SvgConfig` caches any SVG (the keys of :mod:`svgnet.svgdata`:
+icons, glyphs). ``path_cmd`` and ``path_kind`` are stored as uint8.
 
 Invalidation is per file: a build re-parses only new or changed files and appends them
 in new shards; rows of changed or deleted files become dead. When dead rows exceed
@@ -53,8 +56,9 @@ import numpy as np
 import svgkit
 from svgkit.batch import Report, describe_error, find_svgs
 
-from .config import DataConfig
+from .config import DataConfig, SvgConfig
 from .data import SampleMeta, SceneDataset, collate, read_sample, sample_fields  # noqa: F401 (re-exported)
+from .svgdata import read_svg, svg_fields
 
 FORMAT = 1
 #: Samples per shard (about 190 MB of arrays at the default config).
@@ -66,15 +70,24 @@ CACHE_FOLDER = ".svgnet-cache"
 _STORE_DTYPE = {"path_cmd": np.dtype(np.uint8), "path_kind": np.dtype(np.uint8)}
 
 
-def store_fields(cfg: DataConfig) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+Config = DataConfig | SvgConfig
+
+
+def item_fields(cfg: Config) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """Shape and dtype of every key of a dataset item under ``cfg`` (scene or SVG sample)."""
+    return svg_fields(cfg) if isinstance(cfg, SvgConfig) else sample_fields(cfg)
+
+
+def store_fields(cfg: Config) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
     """Shape (per sample) and on-disk dtype of every cached field."""
-    out = {k: (shape, _STORE_DTYPE.get(k, dt)) for k, (shape, dt) in sample_fields(cfg).items()}
-    out["origin"] = ((2,), np.dtype(np.float64))
-    out["heading"] = ((), np.dtype(np.float64))
+    out = {k: (shape, _STORE_DTYPE.get(k, dt)) for k, (shape, dt) in item_fields(cfg).items()}
+    if isinstance(cfg, DataConfig):
+        out["origin"] = ((2,), np.dtype(np.float64))
+        out["heading"] = ((), np.dtype(np.float64))
     return out
 
 
-def _fields_json(cfg: DataConfig) -> dict:
+def _fields_json(cfg: Config) -> dict:
     return {k: {"shape": list(s), "dtype": dt.str} for k, (s, dt) in store_fields(cfg).items()}
 
 
@@ -92,7 +105,7 @@ def scene_files(files_or_folder) -> list[Path]:
     return out
 
 
-def cache_folder(files: list[Path], cfg: DataConfig, cache_dir: str | os.PathLike | None = None) -> Path:
+def cache_folder(files: list[Path], cfg: Config, cache_dir: str | os.PathLike | None = None) -> Path:
     """The cache folder of these files under ``cfg``: one per (data folder, config key).
 
     The data folder is the files' deepest common folder.
@@ -150,6 +163,8 @@ class CacheIndex:
     """Where each sample of a dataset lives in the cache.
 
     folder : the cache folder. files : the sample files, dataset order (failures left out).
+    scene_ids, cities : of scenes ("" for SVG datasets); infos : the root ``data-*``
+        attributes of SVG datasets ({} for scenes).
     shards : shard folder names; ``shard[i]``, ``row[i]`` locate sample i.
     failures : (file, reason) of the files that could not be read.
     parsed_files : the files this build parsed (new or changed); reused : how many files
@@ -157,13 +172,14 @@ class CacheIndex:
     """
 
     folder: Path
-    cfg: DataConfig
+    cfg: Config
     files: list[str]
     shards: list[str]
     shard: np.ndarray
     row: np.ndarray
     scene_ids: list[str]
     cities: list[str]
+    infos: list[dict[str, str]] = field(default_factory=list)
     failures: list[tuple[str, str]] = field(default_factory=list)
     parsed_files: list[str] = field(default_factory=list)
     reused: int = 0
@@ -194,21 +210,27 @@ class CacheIndex:
 _WORKER: dict = {}
 
 
-def _init_worker(cfg: DataConfig) -> None:
+def _init_worker(cfg: Config) -> None:
     _WORKER["cfg"] = cfg
     _WORKER["fields"] = store_fields(cfg)
 
 
 def _parse(path: str):
-    """(path, arrays in on-disk dtypes, scene id, city) or (path, None, reason, None)."""
+    """(path, arrays in on-disk dtypes, manifest entry fields) or (path, None, reason)."""
+    cfg = _WORKER["cfg"]
     try:
-        arrays, meta = read_sample(path, _WORKER["cfg"], future=True)
+        if isinstance(cfg, SvgConfig):
+            arrays, info = read_svg(path, cfg)
+            about = {"info": info}
+        else:
+            arrays, meta = read_sample(path, cfg, future=True)
+            arrays["origin"] = np.array(meta.origin)
+            arrays["heading"] = np.array(meta.heading)
+            about = {"scene_id": meta.scene_id, "city": meta.city}
     except Exception as e:  # one bad file never stops the build
-        return path, None, describe_error(path, e), None
-    arrays["origin"] = np.array(meta.origin)
-    arrays["heading"] = np.array(meta.heading)
+        return path, None, describe_error(path, e)
     out = {k: np.asarray(arrays[k], dtype=dt) for k, (_, dt) in _WORKER["fields"].items()}
-    return path, out, meta.scene_id, meta.city
+    return path, out, about
 
 
 class _ShardWriter:
@@ -258,7 +280,7 @@ class _ShardWriter:
             shutil.rmtree(self.tmp, ignore_errors=True)
 
 
-def _results(todo: list[str], cfg: DataConfig, workers: int):
+def _results(todo: list[str], cfg: Config, workers: int):
     """Parse results in ``todo`` order, over a fork pool when workers > 1."""
     workers = max(1, min(workers, len(todo)))
     if workers == 1:
@@ -272,7 +294,7 @@ def _results(todo: list[str], cfg: DataConfig, workers: int):
 
 # -- building ------------------------------------------------------------------------------
 
-def _read_manifest(folder: Path, cfg: DataConfig) -> dict | None:
+def _read_manifest(folder: Path, cfg: Config) -> dict | None:
     try:
         m = json.loads((folder / "manifest.json").read_text())
     except (OSError, ValueError):
@@ -300,7 +322,7 @@ def _compact(folder: Path, fields: dict, shards: dict[str, int], files: dict[str
     return w.done
 
 
-def build_cache(files, cfg: DataConfig, cache_dir: str | os.PathLike | None = None,
+def build_cache(files, cfg: Config, cache_dir: str | os.PathLike | None = None,
                 progress: Callable[[int], None] | None = None, workers: int = 1,
                 on_total: Callable[[int], None] | None = None) -> CacheIndex:
     """Bring the cache of ``files`` under ``cfg`` up to date and index it.
@@ -360,14 +382,14 @@ def build_cache(files, cfg: DataConfig, cache_dir: str | os.PathLike | None = No
             progress(reused)
         w = _ShardWriter(folder, fields, len(todo))
         try:
-            for name, arrays, sid, city in _results(todo, cfg, workers):
+            for name, arrays, about in _results(todo, cfg, workers):
                 e = entries[name]
                 if arrays is None:
-                    e["error"] = sid
+                    e["error"] = about
                     w.skip()
                 else:
                     e["shard"], e["row"] = w.add(arrays)
-                    e["scene_id"], e["city"] = sid, city
+                    e.update(about)
                 if progress is not None:
                     progress(1)
             w.close()
@@ -400,7 +422,8 @@ def build_cache(files, cfg: DataConfig, cache_dir: str | os.PathLike | None = No
         folder=folder, cfg=cfg, files=ok, shards=order,
         shard=np.array([pos[entries[p]["shard"]] for p in ok], dtype=np.int64),
         row=np.array([entries[p]["row"] for p in ok], dtype=np.int64),
-        scene_ids=[entries[p]["scene_id"] for p in ok], cities=[entries[p].get("city", "") for p in ok],
+        scene_ids=[entries[p].get("scene_id", "") for p in ok], cities=[entries[p].get("city", "") for p in ok],
+        infos=[entries[p].get("info", {}) for p in ok],
         failures=[(str(p), entries[str(p)]["error"]) for p in paths if "error" in entries[str(p)]],
         parsed_files=todo, reused=reused, compacted=compacted,
     )
@@ -424,7 +447,7 @@ class CacheReport(Report):
         return d
 
 
-def cache_command(data, cfg: DataConfig, workers: int = 1, progress: Callable[[int], None] | None = None,
+def cache_command(data, cfg: Config, workers: int = 1, progress: Callable[[int], None] | None = None,
                   cache_dir: str | os.PathLike | None = None,
                   on_total: Callable[[int], None] | None = None) -> CacheReport:
     """``svgnet cache DATA``: build or update the cache of a folder (or files); returns its report.

@@ -1,0 +1,91 @@
+"""Any SVG file (an icon, a font glyph) -> the scene encoder's fixed-shape tensors.
+
+The same path as a scene's map: ``svgkit.load`` parses the file, the drawing is normalized
+(see :class:`svgnet.config.SvgConfig`: a square of side ``box`` centred on the origin, SVG
+y-down, aspect kept) and ``Drawing.to_tensors`` makes the command rows. The keys are the
+path keys of a scene sample (:mod:`svgnet.data`), so :class:`svgnet.model.SVGNet`'s path
+encoder reads either; every path gets kind 0.
+
+=================  ===================  ==================================================
+key                shape, dtype         meaning
+=================  ===================  ==================================================
+``path_cmd``       [P, S] int64         svgkit command ids (M=0 L=1 C=2 Z=3); END=4 pads
+``path_args``      [P, S, 4, 2] f32     slots start, control 1, control 2, end; 0 unused
+``path_arg_mask``  [P, S, 4] bool       which slots a command uses
+``path_cmd_mask``  [P, S] bool          real commands (not END)
+``path_mask``      [P] bool             rows that hold a path
+``path_kind``      [P] int64            0
+``raster``         [1, R, R] uint8      only when ``cfg.raster`` = R > 0: cairosvg ink
+=================  ===================  ==================================================
+
+The file's root ``data-*`` attributes come back as the sample's *info* (strings): a glyph
+file's ``char``, ``font-family`` and ``font-style`` (see :mod:`svgkit.fonts`) are its label
+and its split key.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import replace
+
+import numpy as np
+
+import svgkit
+from svgkit.render import rasterize
+
+from .config import SvgConfig
+
+#: The sample's tensor keys, in order (``raster`` follows when the config asks for it).
+KEYS = ("path_cmd", "path_args", "path_arg_mask", "path_cmd_mask", "path_mask", "path_kind")
+
+
+def svg_fields(cfg: SvgConfig) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """Shape and dtype of every sample key for ``cfg``."""
+    P, S = cfg.max_paths, cfg.max_commands
+    f32, i64, b = np.dtype(np.float32), np.dtype(np.int64), np.dtype(bool)
+    out = {"path_cmd": ((P, S), i64), "path_args": ((P, S, 4, 2), f32), "path_arg_mask": ((P, S, 4), b),
+           "path_cmd_mask": ((P, S), b), "path_mask": ((P,), b), "path_kind": ((P,), i64)}
+    if cfg.raster:
+        out["raster"] = ((1, cfg.raster, cfg.raster), np.dtype(np.uint8))
+    return out
+
+
+def normalize(d: svgkit.Drawing, cfg: SvgConfig) -> svgkit.Drawing:
+    """``d`` in the config's frame: the square ``[-box/2, box/2]^2``, SVG y-down."""
+    h = cfg.box / 2
+    n = d.normalized(box=cfg.box, fit=cfg.fit)
+    return n.transformed(svgkit.Affine(1.0, 0.0, 0.0, 1.0, -h, -h), (-h, -h, cfg.box, cfg.box))
+
+
+def read_svg(path: str | os.PathLike, cfg: SvgConfig) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """One SVG file -> (sample arrays, the root's ``data-*`` attributes).
+
+    Raises svgkit.InputError naming the file: not SVG, or no geometry to encode.
+    """
+    name = str(path)
+    d = svgkit.load(path)
+    if not d.paths:
+        raise svgkit.InputError(f"{name}: no geometry (no visible path or shape)")
+    n = normalize(d, cfg)
+    t = n.to_tensors(max_paths=cfg.max_paths, max_commands=cfg.max_commands)
+    out = {
+        "path_cmd": t.commands.astype(np.int64),
+        "path_args": np.where(t.arg_mask[..., None], t.args, 0).astype(np.float32),
+        "path_arg_mask": t.arg_mask,
+        "path_cmd_mask": t.command_mask,
+        "path_mask": t.path_mask,
+        "path_kind": np.zeros(cfg.max_paths, dtype=np.int64),
+    }
+    if cfg.raster:
+        # The normalized drawing, black on white, so every file is drawn the same way
+        # whatever its own colours (icons often use currentColor or strokes only).
+        ink = replace(n, width=cfg.raster, height=cfg.raster, preserve_aspect_ratio=None,
+                      paths=[replace(p, style=_ink(p.style)) for p in n.paths])
+        out["raster"] = rasterize(ink.to_svg(precision=3), cfg.raster, gray=True)[None]
+    return out, dict(d.data)
+
+
+def _ink(style: svgkit.PathStyle) -> svgkit.PathStyle:
+    fill = "none" if style.fill == "none" else "black"
+    stroke = "none" if style.stroke == "none" else "black"
+    return replace(style, fill=fill, stroke=stroke, fill_opacity=1.0, stroke_opacity=1.0, opacity=1.0)
