@@ -215,3 +215,14 @@ def test_overfits_one_batch(modes):
     last = loss(model(batch), batch)[1]["mse"]
     print(f"\nK={modes}: mse {first:.3f} -> {last:.4f} m^2")
     assert last < first / 10
+
+
+def test_resnet18_is_torchvisions_layout():
+    from svgnet.model.resnet import ResNet18
+
+    m = ResNet18()
+    assert sum(p.numel() for p in m.parameters()) == 11_689_512  # torchvision.models.resnet18()
+    keys = m.state_dict().keys()
+    assert len(keys) == 122 and {"layer2.0.downsample.0.weight", "layer4.1.bn2.running_var", "fc.bias"} <= set(keys)
+    assert ResNet18(1, 0)(torch.zeros(2, 1, 32, 32)).shape == (2, 512)
+    assert ResNet18(3, 62)(torch.zeros(1, 3, 64, 64)).shape == (1, 62)
