@@ -1,5 +1,9 @@
 """Checkpoints: ``{model, optimizer, config, data_config, train_config, epoch, metrics}``.
 
+``data_config`` is a :class:`DataConfig` (scenes) or an :class:`SvgConfig` (icons, glyphs:
+pretraining and classification); ``data_kind`` says which. Settings a model has beyond
+:class:`ModelConfig` (a class head's size, a decoder's) go in ``extra``.
+
 Written to a temporary file and ``os.replace``d, so a crash never leaves half a file;
 read with ``torch.load(weights_only=True)``, so a checkpoint cannot run code. Configs are
 stored as plain dicts and rebuilt into their dataclasses.
@@ -17,7 +21,9 @@ import torch
 from svgkit.errors import InputError
 from svgkit.write import write_atomic
 
-from .config import DataConfig, ModelConfig, TrainConfig
+from .config import DataConfig, ModelConfig, SvgConfig, TrainConfig
+
+_DATA_KINDS = {"scene": DataConfig, "svg": SvgConfig}
 
 
 def _plain(cfg) -> dict:
@@ -36,7 +42,8 @@ def _rebuild(cls, d: dict):
     return cls(**kw)
 
 
-def save(path: str | os.PathLike, *, model: torch.nn.Module, model_config: ModelConfig, data_config: DataConfig,
+def save(path: str | os.PathLike, *, model: torch.nn.Module, model_config: ModelConfig,
+         data_config: DataConfig | SvgConfig,
          train_config: TrainConfig | None = None, optimizer: torch.optim.Optimizer | None = None,
          scheduler=None, epoch: int = 0, metrics: dict | None = None, model_kind: str = "svgnet",
          extra: dict | None = None) -> None:
@@ -48,6 +55,7 @@ def save(path: str | os.PathLike, *, model: torch.nn.Module, model_config: Model
         "model": {k: v.detach().cpu() for k, v in model.state_dict().items()},
         "model_config": _plain(model_config),
         "data_config": _plain(data_config),
+        "data_kind": "svg" if isinstance(data_config, SvgConfig) else "scene",
         "train_config": _plain(train_config) if train_config is not None else None,
         "optimizer": optimizer.state_dict() if optimizer is not None else None,
         "scheduler": scheduler.state_dict() if scheduler is not None else None,
@@ -76,7 +84,10 @@ def load(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> d
         raise InputError(f"{p}: not an svgnet checkpoint")
     try:
         state["model_config"] = _rebuild(ModelConfig, state["model_config"])
-        state["data_config"] = _rebuild(DataConfig, state["data_config"])
+        kind = state.get("data_kind", "scene")
+        if kind not in _DATA_KINDS:
+            raise InputError(f"unknown data kind {kind!r}")
+        state["data_config"] = _rebuild(_DATA_KINDS[kind], state["data_config"])
         if state.get("train_config") is not None:
             state["train_config"] = _rebuild(TrainConfig, state["train_config"])
     except (TypeError, InputError) as e:

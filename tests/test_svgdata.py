@@ -81,3 +81,16 @@ def test_cache_of_svg_files_keeps_info_and_skips_bad_files(tmp_path):
     assert again.parsed_files == [] and again.infos[1]["char"] == "B"  # reused, labels kept
     with pytest.raises(TypeError):
         ds.meta(0)
+
+
+def test_checkpoint_keeps_an_svg_data_config(tmp_path):
+    import torch
+
+    from svgnet import checkpoint
+    from svgnet.config import ModelConfig
+
+    cfg = SvgConfig(max_paths=4, raster=8)
+    checkpoint.save(tmp_path / "c.pt", model=torch.nn.Linear(2, 2), model_config=ModelConfig(), data_config=cfg,
+                    extra={"classes": "AB"})
+    state = checkpoint.load(tmp_path / "c.pt")
+    assert state["data_config"] == cfg and state["extra"]["classes"] == "AB"
