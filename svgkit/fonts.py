@@ -1,0 +1,522 @@
+"""Font glyphs -> one SVG file per glyph, with fontTools (TrueType, CFF OpenType, WOFF, WOFF2, collections).
+
+The contract: for every usable font face, :func:`extract_fonts` (and :func:`extract_glyphs` for one
+font file) writes ``OUT/<slug>/<name>.svg`` for each requested character (default
+:data:`DEFAULT_CHARS`, the 62 characters ``0-9 a-z A-Z``), where
+
+- ``<slug>`` is ``face_slug(family, style)``, e.g. ``dejavu-sans-bold``: ASCII, lower case, ``-``
+  between words; family and style come from the ``name`` table, typographic names (nameID 16/17)
+  first, else nameID 1/2;
+- ``<name>`` is ``char_file_name(c)``: ``digit-0``, ``lower-a``, ``upper-A``, else ``u0021``, so
+  ``a`` and ``A`` never collide on a case-insensitive file system;
+- each file is one ``<svg>`` with one ``<path d>``, the glyph's outline as the font draws it
+  (TrueType quadratics stay ``Q``; svgkit makes them exact cubics), in **font units** with the y
+  axis flipped for SVG: ``x_svg = x_font``, ``y_svg = ascender - y_font``, where ascender and
+  descender are the ``hhea`` table's (required in every TrueType/OpenType font, and what most
+  renderers use for the line box). The baseline is at ``y = ascender``, the top of the line box at
+  0. The viewBox is the advance box ``0 0 advance (ascender - descender)``, grown outwards just
+  enough (to whole font units) to hold an outline that reaches past it (italic overhangs,
+  negative side bearings, the rare descender below the line box: :func:`glyph_box`), so the
+  whole glyph is always in view; ``width``/``height`` are the viewBox's size;
+- the root carries ``data-char``, ``data-codepoint`` (decimal), ``data-glyph-name``,
+  ``data-font-family``, ``data-font-style``, ``data-font-file`` (the file's name, no folder),
+  ``data-font-number`` (collections only: the face's index), ``data-units-per-em``,
+  ``data-ascender``, ``data-descender`` and ``data-advance`` (all font units);
+- files are written atomically, and every file loads with :func:`svgkit.load` as one path with
+  no warnings.
+
+A face is used whole or not at all, so every extracted family has the full character set. It
+is **skipped** (reported with the reason, not an error) when it
+
+- has a symbol cmap (platform 3, encoding 0) or no Unicode cmap at all;
+- lacks any requested character (the message lists them) or maps one to ``.notdef``;
+- draws any of them as an empty outline (no contours, or a zero-area box);
+- is a symbol or placeholder font in disguise: most letters are drawn by glyphs whose names
+  (``post`` table or CFF charset) belong to other characters (``a`` -> ``alpha``, as in Symbol
+  fonts), or the characters share so few outlines that fewer than half are distinct
+  (a font that draws every letter as the same box);
+- has no usable metrics (``hhea`` ascender <= descender, or an advance width <= 0);
+- has the same family and style as a face already extracted in the same run (the first file, in
+  sorted order, wins).
+
+A file that fontTools cannot read (not a font, truncated, corrupt tables) **fails** with a
+:class:`FontError` naming it; the batch goes on with the other files. A collection (``.ttc``,
+``.otc``) is read face by face, and one unreadable face fails the file.
+
+Resuming: a glyph file that exists and is at least as new as its font file is left as it is
+(``force=True`` rewrites it); a font whose files are all up to date still counts as extracted.
+Variable fonts give their default instance.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import string
+import unicodedata
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterable
+from xml.sax.saxutils import quoteattr
+
+from .batch import Report, describe_error
+from .errors import InputError
+
+__all__ = [
+    "DEFAULT_CHARS", "FONT_SUFFIXES", "FontError", "Glyph", "Face", "FontResult", "FontReport",
+    "char_file_name", "face_slug", "check_chars", "find_fonts", "read_faces", "glyph_box", "glyph_svg",
+    "write_face", "extract_glyphs", "extract_fonts",
+]
+
+#: The characters extracted unless asked otherwise: ``0-9``, ``a-z``, ``A-Z`` (62).
+DEFAULT_CHARS = string.digits + string.ascii_lowercase + string.ascii_uppercase
+
+#: File name endings (any case) that :func:`find_fonts` picks up in folders.
+FONT_SUFFIXES = (".ttf", ".otf", ".ttc", ".otc", ".woff", ".woff2")
+
+_SVG_NS = "http://www.w3.org/2000/svg"
+
+
+class FontError(InputError):
+    """A font file that cannot be read. The message names the file and the problem."""
+
+
+@dataclass(frozen=True)
+class Glyph:
+    """One character's outline. ``path_data`` is SVG ``d`` in font units, y flipped (see module doc)."""
+
+    char: str
+    glyph_name: str
+    advance: int
+    path_data: str
+    bounds: tuple[float, float, float, float]  # xMin, yMin, xMax, yMax of the outline, font units, y up
+
+
+@dataclass
+class Face:
+    """One font face as read, before anything is written.
+
+    source : the file, plus ``#n`` for face n of a collection; names the face in reports.
+    font_number : the face's index in a collection, None for a single font file.
+    ascender, descender, units_per_em : ``hhea`` ascender and descender, ``head`` unitsPerEm.
+    glyphs : the requested characters' outlines, in request order (empty when ``problem`` is set
+        before drawing).
+    problem : why the face is not usable, or None.
+    """
+
+    path: Path
+    source: str
+    font_number: int | None
+    family: str
+    style: str
+    units_per_em: int
+    ascender: int
+    descender: int
+    glyphs: list[Glyph] = field(default_factory=list)
+    problem: str | None = None
+
+    @property
+    def slug(self) -> str:
+        return face_slug(self.family, self.style, fallback=self.path.stem)
+
+
+@dataclass
+class FontResult:
+    """What happened to one face: written to ``folder``, or skipped with ``skipped`` as the reason."""
+
+    source: str
+    family: str
+    style: str
+    folder: Path | None = None
+    written: int = 0
+    up_to_date: int = 0
+    skipped: str | None = None
+
+    def as_dict(self) -> dict:
+        return {"source": self.source, "family": self.family, "style": self.style,
+                "folder": None if self.folder is None else str(self.folder), "written": self.written,
+                "up_to_date": self.up_to_date, "skipped": self.skipped}
+
+
+@dataclass
+class FontReport(Report):
+    """A :class:`~svgkit.batch.Report` over font faces, plus glyph file counts.
+
+    ``done`` holds the faces extracted (or already up to date), ``skipped`` the unusable faces
+    with reasons, ``failed`` the unreadable files; ``fonts`` one :class:`FontResult` per face.
+    """
+
+    verb: str = "extracted"
+    fonts: list[FontResult] = field(default_factory=list)
+
+    @property
+    def glyphs_written(self) -> int:
+        return sum(r.written for r in self.fonts)
+
+    @property
+    def glyphs_up_to_date(self) -> int:
+        return sum(r.up_to_date for r in self.fonts)
+
+    @property
+    def families(self) -> int:
+        return len({r.family for r in self.fonts if r.skipped is None})
+
+    def summary(self) -> str:
+        w, u = self.glyphs_written, self.glyphs_up_to_date
+        return (f"{len(self.done):,} fonts extracted ({self.families:,} families), "
+                f"{w + u:,} glyph files ({w:,} written, {u:,} up to date), "
+                f"{len(self.skipped):,} skipped, {len(self.failed):,} failed")
+
+    def as_dict(self) -> dict:
+        out = super().as_dict()
+        out.update(glyphs_written=self.glyphs_written, glyphs_up_to_date=self.glyphs_up_to_date,
+                   families=self.families, fonts=[r.as_dict() for r in self.fonts])
+        return out
+
+
+def char_file_name(char: str) -> str:
+    """The file name stem for one character, distinct from every other's even ignoring case.
+
+    Examples
+    --------
+    >>> [char_file_name(c) for c in "0aA"]
+    ['digit-0', 'lower-a', 'upper-A']
+    >>> char_file_name("!"), char_file_name("é")
+    ('u0021', 'u00e9')
+    """
+    if char in string.digits:
+        return f"digit-{char}"
+    if char in string.ascii_lowercase:
+        return f"lower-{char}"
+    if char in string.ascii_uppercase:
+        return f"upper-{char}"
+    return f"u{ord(char):04x}"
+
+
+def face_slug(family: str, style: str, fallback: str = "font") -> str:
+    """A folder name for a face: ASCII, lower case, words joined by ``-``.
+
+    Accents are dropped (NFKD); a name with no ASCII letters or digits left uses ``fallback``
+    (the font file's stem) instead.
+
+    Examples
+    --------
+    >>> face_slug("DejaVu Sans", "Bold")
+    'dejavu-sans-bold'
+    >>> face_slug("Noto Sans", "Condensed ExtraBold Italic")
+    'noto-sans-condensed-extrabold-italic'
+    >>> face_slug("明朝", "", fallback="MyFont-W3")
+    'myfont-w3'
+    """
+    def slug(text: str) -> str:
+        text = unicodedata.normalize("NFKD", text).encode("ascii", "ignore").decode()
+        return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-")
+
+    return slug(f"{family} {style}") or slug(fallback) or "font"
+
+
+def check_chars(chars: str) -> str:
+    """The characters to extract, duplicates removed, order kept.
+
+    Raises
+    ------
+    InputError : empty, or a whitespace or control character (those have no outline).
+
+    Examples
+    --------
+    >>> check_chars("abca")
+    'abc'
+    """
+    out = "".join(dict.fromkeys(chars))
+    if not out:
+        raise InputError("no characters to extract")
+    bad = [c for c in out if c.isspace() or unicodedata.category(c).startswith("C")]
+    if bad:
+        raise InputError(f"characters without an outline cannot be extracted: {', '.join(repr(c) for c in bad)}")
+    return out
+
+
+def find_fonts(inputs: Iterable[str | os.PathLike]) -> list[Path]:
+    """Files named directly plus every font file (:data:`FONT_SUFFIXES`) under named folders.
+
+    Sorted within each folder, no duplicates (a symbolic link to a file already listed is left
+    out). Raises InputError for an input that does not exist.
+    """
+    out: list[Path] = []
+    seen: set[Path] = set()  # resolved paths
+    for item in inputs:
+        p = Path(item)
+        if p.is_dir():
+            found = sorted(q for q in p.rglob("*") if q.suffix.lower() in FONT_SUFFIXES and q.is_file())
+        elif p.exists():
+            found = [p]
+        else:
+            raise InputError(f"{p}: no such file or folder")
+        for q in found:
+            key = q.resolve()
+            if key not in seen:
+                seen.add(key)
+                out.append(q)
+    return out
+
+
+# --- reading ---------------------------------------------------------------------------------
+
+def _number(v: float) -> str:
+    """Font units as short SVG numbers: integers without a point, others exact."""
+    f = float(v)
+    return str(int(f)) if f.is_integer() else repr(f)
+
+
+def _claimed_char(glyph_name: str) -> str | None:
+    """The character a glyph's name stands for (AGL names, ``uniXXXX``, ``uXXXX``), or None.
+
+    Suffixes (``a.sc``) are dropped; ligature names (``f_i``) and meaningless names (``glyph12``,
+    ``cid00042``) claim nothing.
+    """
+    from fontTools import agl
+
+    base = glyph_name.split(".", 1)[0]
+    if not base or "_" in base:
+        return None
+    u = agl.toUnicode(base)
+    return u if len(u) == 1 else None
+
+
+def _impostor_letters(chars: str, names: dict[str, str]) -> list[tuple[str, str]]:
+    """Characters whose glyph name belongs to another character (case ignored)."""
+    out = []
+    for c in chars:
+        claimed = _claimed_char(names[c])
+        if claimed is not None and claimed.casefold() != c.casefold():
+            out.append((c, names[c]))
+    return out
+
+
+def _bounds(glyph_set, name: str) -> tuple[float, float, float, float] | None:
+    """The outline's tight bounds in font units (y up), or None when it encloses no area."""
+    from fontTools.pens.boundsPen import BoundsPen
+
+    pen = BoundsPen(glyph_set)
+    glyph_set[name].draw(pen)
+    if pen.bounds is None:
+        return None
+    x0, y0, x1, y1 = pen.bounds
+    return pen.bounds if x1 > x0 and y1 > y0 else None
+
+
+def _short_list(chars: Iterable[str], limit: int = 62) -> str:
+    chars = list(chars)
+    text = "".join(chars[:limit])
+    return text + ("..." if len(chars) > limit else "")
+
+
+def _read_face(font, path: Path, source: str, font_number: int | None, chars: str) -> Face:
+    """Everything about one open ``TTFont`` that writing needs; sets ``problem`` if unusable."""
+    from fontTools.pens.svgPathPen import SVGPathPen
+    from fontTools.pens.transformPen import TransformPen
+
+    name = font["name"]
+    family = (name.getDebugName(16) or name.getDebugName(1) or "").strip()
+    style = (name.getDebugName(17) or name.getDebugName(2) or "").strip()
+    hhea = font["hhea"]
+    face = Face(path, source, font_number, family or path.stem, style, int(font["head"].unitsPerEm),
+                int(hhea.ascent), int(hhea.descent))
+
+    cmap_table = font["cmap"]
+    if any(t.platformID == 3 and t.platEncID == 0 for t in cmap_table.tables):
+        face.problem = "symbol font (cmap platform 3, encoding 0)"
+        return face
+    cmap = font.getBestCmap()
+    if not cmap:
+        face.problem = "no Unicode cmap"
+        return face
+    missing = [c for c in chars if ord(c) not in cmap or font.getGlyphID(cmap[ord(c)]) == 0]  # 0: .notdef
+    if missing:
+        face.problem = f"lacks {len(missing)} of {len(chars)} characters: {_short_list(missing)}"
+        return face
+    names = {c: cmap[ord(c)] for c in chars}
+    impostors = _impostor_letters(chars, names)
+    if impostors and 2 * len(impostors) > len(chars):
+        shown = ", ".join(f"{c!r} -> {g!r}" for c, g in impostors[:3])
+        face.problem = (f"symbol font: {len(impostors)} of {len(chars)} characters are drawn by glyphs "
+                        f"named for other characters ({shown})")
+        return face
+    if face.ascender <= face.descender:
+        face.problem = f"no usable metrics: hhea ascender {face.ascender} <= descender {face.descender}"
+        return face
+
+    glyph_set = font.getGlyphSet()
+    hmtx = font["hmtx"]
+    bounds = {c: _bounds(glyph_set, names[c]) for c in chars}
+    empty = [c for c in chars if bounds[c] is None]
+    if empty:
+        face.problem = f"empty outline for {len(empty)} of {len(chars)} characters: {_short_list(empty)}"
+        return face
+    flip = (1, 0, 0, -1, 0, face.ascender)  # x_svg = x, y_svg = ascender - y
+    for c in chars:
+        g = names[c]
+        advance = int(hmtx[g][0])
+        if advance <= 0:
+            face.problem = f"no usable metrics: advance width {advance} for {c!r}"
+            face.glyphs = []
+            return face
+        pen = SVGPathPen(glyph_set, ntos=_number)
+        glyph_set[g].draw(TransformPen(pen, flip))
+        face.glyphs.append(Glyph(c, g, advance, pen.getCommands(), bounds[c]))
+    distinct = len({gl.path_data for gl in face.glyphs})
+    if 2 * distinct < len(chars):
+        face.problem = f"placeholder font: only {distinct} distinct outlines for {len(chars)} characters"
+        face.glyphs = []
+    return face
+
+
+def read_faces(font_path: str | os.PathLike, chars: str = DEFAULT_CHARS) -> list[Face]:
+    """Read every face of a font file (one, or each of a collection's) for ``chars``.
+
+    Unusable faces come back with ``problem`` set (see the module doc), usable ones with every
+    glyph drawn.
+
+    Raises
+    ------
+    FontError : the file is not a font fontTools can read, or is corrupt.
+    OSError : the file cannot be opened.
+    """
+    from fontTools.ttLib import TTCollection, TTFont, TTLibError
+
+    path = Path(font_path)
+    chars = check_chars(chars)
+    with open(path, "rb") as fh:
+        head = fh.read(4)
+    try:
+        if head == b"ttcf":
+            with TTCollection(path, lazy=True) as coll:
+                return [_read_face(font, path, f"{path}#{i}", i, chars) for i, font in enumerate(coll.fonts)]
+        with TTFont(path, lazy=True) as font:
+            return [_read_face(font, path, str(path), None, chars)]
+    except TTLibError as e:
+        raise FontError(f"{path}: not a readable font: {e}") from e
+    except Exception as e:
+        # fontTools reads tables lazily and reports damage as whatever its parser hit first
+        # (struct.error, AssertionError, IndexError, KeyError for a missing table...).
+        raise FontError(f"{path}: not a readable font (corrupt data: {type(e).__name__}: {e})") from e
+
+
+# --- writing ---------------------------------------------------------------------------------
+
+def glyph_box(face: Face, glyph: Glyph) -> tuple[int, int, int, int]:
+    """The viewBox as (x0, y0, x1, y1) in SVG user units (font units, y down).
+
+    The advance box ``0 0 advance (ascender - descender)``, grown outwards (to whole units) just
+    enough to hold an outline that reaches past it.
+    """
+    bx0, by0, bx1, by1 = glyph.bounds
+    return (min(0, math.floor(bx0)), min(0, math.floor(face.ascender - by1)),
+            max(glyph.advance, math.ceil(bx1)), max(face.ascender - face.descender, math.ceil(face.ascender - by0)))
+
+
+def glyph_svg(face: Face, glyph: Glyph) -> str:
+    """The SVG text of one glyph file (see the module doc for the layout and attributes)."""
+    x0, y0, x1, y1 = glyph_box(face, glyph)
+    w, h = _number(x1 - x0), _number(y1 - y0)
+    attrs = {
+        "xmlns": _SVG_NS,
+        "viewBox": f"{_number(x0)} {_number(y0)} {w} {h}",
+        "width": w,
+        "height": h,
+        "data-char": glyph.char,
+        "data-codepoint": str(ord(glyph.char)),
+        "data-glyph-name": glyph.glyph_name,
+        "data-font-family": face.family,
+        "data-font-style": face.style,
+        "data-font-file": face.path.name,
+    }
+    if face.font_number is not None:
+        attrs["data-font-number"] = str(face.font_number)
+    attrs.update({"data-units-per-em": str(face.units_per_em), "data-ascender": str(face.ascender),
+                  "data-descender": str(face.descender), "data-advance": str(glyph.advance)})
+    root = " ".join(f"{k}={quoteattr(v)}" for k, v in attrs.items())
+    return f"<svg {root}><path d={quoteattr(glyph.path_data)}/></svg>\n"
+
+
+def write_face(face: Face, out_dir: str | os.PathLike, force: bool = False) -> FontResult:
+    """Write a usable face's glyph files under ``out_dir/<slug>/``, leaving up-to-date ones.
+
+    A file counts as up to date when it exists and its mtime is at least the font file's.
+    """
+    from .write import write_atomic
+
+    if face.problem is not None:
+        return FontResult(face.source, face.family, face.style, skipped=face.problem)
+    folder = Path(out_dir) / face.slug
+    font_mtime = face.path.stat().st_mtime
+    result = FontResult(face.source, face.family, face.style, folder=folder)
+    for glyph in face.glyphs:
+        target = folder / f"{char_file_name(glyph.char)}.svg"
+        if not force:
+            try:
+                if target.stat().st_mtime >= font_mtime:
+                    result.up_to_date += 1
+                    continue
+            except FileNotFoundError:
+                pass
+        write_atomic(target, glyph_svg(face, glyph))
+        result.written += 1
+    return result
+
+
+def extract_glyphs(font_path: str | os.PathLike, out_dir: str | os.PathLike, chars: str = DEFAULT_CHARS,
+                   force: bool = False) -> list[FontResult]:
+    """Extract ``chars`` from one font file (every face of a collection) into ``out_dir``.
+
+    Returns one :class:`FontResult` per face: written (``folder`` set) or skipped (``skipped``
+    holds the reason). Raises :class:`FontError` for a file that cannot be read.
+    """
+    return [write_face(f, out_dir, force) for f in read_faces(font_path, chars)]
+
+
+def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLike, chars: str = DEFAULT_CHARS,
+                  force: bool = False, progress: Callable[[int], None] | None = None,
+                  on_total: Callable[[int], None] | None = None, verbose: bool = False) -> FontReport:
+    """Extract ``chars`` from every font under ``inputs`` (files or folders) into ``out_dir``.
+
+    Unreadable files go to ``report.failed``, unusable faces (and repeats of a family and style
+    already extracted) to ``report.skipped``; the rest are written. ``progress(1)`` is called per
+    file, ``on_total(n)`` once with the number of files.
+
+    Raises
+    ------
+    InputError : an input does not exist, or ``chars`` is unusable.
+    """
+    chars = check_chars(chars)
+    paths = find_fonts(inputs)
+    if on_total is not None:
+        on_total(len(paths))
+    report = FontReport()
+    owners: dict[str, str] = {}  # slug -> the source that took it
+    for p in paths:
+        try:
+            try:
+                faces = read_faces(p, chars)
+            except Exception as e:  # one bad file never stops the batch
+                report.failed.append((str(p), describe_error(str(p), e, verbose)))
+                continue
+            for face in faces:
+                if face.problem is None and owners.setdefault(face.slug, face.source) != face.source:
+                    face.problem = (f"same family and style ({face.family} {face.style}) "
+                                    f"as {owners[face.slug]}")
+                try:
+                    result = write_face(face, out_dir, force)
+                except OSError as e:
+                    report.failed.append((face.source, describe_error(face.source, e, verbose)))
+                    continue
+                report.fonts.append(result)
+                if result.skipped is None:
+                    report.done.append(face.source)
+                else:
+                    report.skipped.append((face.source, f"{face.source}: {result.skipped}"))
+        finally:
+            if progress is not None:
+                progress(1)
+    return report
