@@ -221,5 +221,48 @@ def simulate_sumo(ctx: click.Context, out: str, scenes: int, network: str, seed:
     finish(ctx, report)
 
 
+def _chars(ctx: click.Context, param: click.Parameter, value: str) -> str:
+    from svgkit.errors import InputError
+    from svgkit.fonts import DEFAULT_CHARS, check_chars
+
+    try:
+        return check_chars(DEFAULT_CHARS if value is None else value)
+    except InputError as e:
+        raise click.BadParameter(str(e)) from None
+
+
+@main.command()
+@click.argument("inputs", nargs=-1, required=True, type=_PATHS, metavar="FONT...")
+@click.option("-o", "--output", required=True, type=click.Path(file_okay=False, path_type=str), metavar="OUT",
+              help="Folder for OUT/<family-style>/<char>.svg.")
+@click.option("--chars", default=None, show_default="0-9a-zA-Z, 62 characters", callback=_chars, metavar="TEXT",
+              help="Characters to extract.")
+@click.option("--force", is_flag=True, help="Rewrite glyph files that are up to date.")
+@click.option("--report", "report_path", type=click.Path(path_type=str), default=None, metavar="FILE.json",
+              help="Write a JSON report (every face, written or skipped and why).")
+@click.option("-v", "--verbose", is_flag=True, help="Tracebacks for unexpected errors.")
+@click.pass_context
+def fonts(ctx: click.Context, inputs: tuple[str, ...], output: str, chars: str, force: bool,
+          report_path: str | None, verbose: bool) -> None:
+    """Extract glyphs from fonts into one SVG per glyph (TrueType, OpenType/CFF, WOFF, WOFF2, collections).
+
+    FONT may be a folder: every .ttf .otf .ttc .otc .woff .woff2 under it. A face that lacks a
+    character, draws one empty, or is a symbol font is reported and skipped; an unreadable file
+    is an error (exit 1). Glyph files newer than their font are kept (layout: svgkit.fonts).
+    """
+    from svgkit.fonts import extract_fonts
+
+    bar = LazyBar("extracting")
+    try:
+        with library_errors():
+            report = extract_fonts(inputs, output, chars, force=force, progress=bar.update, on_total=bar.total,
+                                   verbose=verbose)
+    finally:
+        bar.close()
+    for _, reason in report.skipped:
+        click.echo(f"skipped: {reason}", err=True)
+    finish(ctx, report, report_path)
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()
