@@ -1,8 +1,10 @@
 """SVG-Net and its baseline; one file per part, in dependency order:
 
 layers.py (residual MLP, transformer) -> embedding.py (SVG commands) -> path_encoder.py
-(scene encoder) -> history.py (history encoders) -> decoder.py -> svgnet.py (SVGNet,
-Prediction). lstm.py is the LSTM ED baseline with the same interface.
+(scene encoder; resnet.py for its rasterized-scene variant) -> history.py (history
+encoders) -> decoder.py -> svgnet.py (SVGNet, Prediction). lstm.py (the LSTM ED baseline)
+and mlp.py (the plain-MLP reference over history, centerlines and agents) have the same
+interface.
 """
 
 from __future__ import annotations
@@ -11,10 +13,11 @@ from torch import nn
 
 from ..config import ModelConfig
 from .lstm import LSTMBaseline
+from .mlp import MLPBaseline
 from .svgnet import INPUTS, Prediction, SVGNet
 
 #: Model names the CLI accepts -> classes built from a ModelConfig.
-MODELS = {"svgnet": SVGNet, "lstm": LSTMBaseline}
+MODELS = {"svgnet": SVGNet, "lstm": LSTMBaseline, "mlp": MLPBaseline}
 
 
 def build_model(name: str, config: ModelConfig) -> nn.Module:
@@ -24,4 +27,4 @@ def build_model(name: str, config: ModelConfig) -> nn.Module:
     return MODELS[name](config)
 
 
-__all__ = ["INPUTS", "MODELS", "LSTMBaseline", "Prediction", "SVGNet", "build_model"]
+__all__ = ["INPUTS", "MODELS", "LSTMBaseline", "MLPBaseline", "Prediction", "SVGNet", "build_model"]
