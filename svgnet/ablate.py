@@ -2,8 +2,8 @@
 
 Each row is a named set of ModelConfig overrides trained by the same loop on the same
 data and budget, then evaluated on the validation scenes; the table goes to
-``OUT/ablation.md`` (and ``OUT/ablation.json``). The rasterized-scene + ResNet-18 row of
-Table III is not implemented yet.
+``OUT/ablation.md`` (and ``OUT/ablation.json``). The rasterized-scene row trains on rasters
+of the same map paths (``ModelConfig.raster`` pixels, cached beside the path tensors).
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ ROWS: dict[str, dict] = {
     "history+scene": {"inputs": "history+scene"},
     "history+scene+agents": {"inputs": "history+scene+agents"},
     # Table III: encoders.
+    "raster-resnet18": {"path_encoder": "raster"},
     "mlp-path-encoder": {"path_encoder": "mlp"},
     "transformer-history": {"history_encoder": "transformer"},
     "shared-layers": {"shared_layers": True},

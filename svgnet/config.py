@@ -83,7 +83,12 @@ class ModelConfig:
     modes : K predicted trajectories (the paper: 1); K > 1 adds a probability per mode.
     inputs : which inputs the model sees (the paper's input ablation, Table II):
         "history", "history+scene" or "history+scene+agents".
-    path_encoder : "transformer" (the paper) or "mlp" (ablation).
+    path_encoder : "transformer" (the paper), "mlp" (ablation: "MLP encoded paths") or
+        "raster" (ablation: "Rasterized scene", a ResNet-18 over the map rendered by cairosvg;
+        one scene token instead of one per path).
+    raster : side in pixels of that raster, used only when path_encoder is "raster" (training
+        then sets ``DataConfig.raster`` to it, so the cache stores rasters). Default: 64
+        (1.9 m per pixel over the default 120 m square).
     history_encoder : "residual" (the paper) or "transformer" (ablation).
     shared_layers : ALBERT-style weight sharing across transformer layers (ablation).
     """
@@ -108,6 +113,7 @@ class ModelConfig:
     path_encoder: str = "transformer"
     history_encoder: str = "residual"
     shared_layers: bool = False
+    raster: int = 64
 
     @property
     def d_h(self) -> int:

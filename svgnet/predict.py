@@ -4,7 +4,9 @@ For each scene the K predicted futures (city frame, metres) and their probabilit
 into the file's ``<g id="predictions">`` layer, and the decoder's attention of the focal
 agent becomes ``data-attention`` on the map elements and agents it attended to (weights
 normalized to sum to 1 over the real tokens), so ``svgkit render`` draws the paper's
-qualitative figures. The file is rewritten atomically (or written to ``out``).
+qualitative figures. A model over the rasterized scene has one scene token, whose weight
+belongs to no map element: only the agents' attention is written then. The file is
+rewritten atomically (or written to ``out``).
 """
 
 from __future__ import annotations
@@ -37,7 +39,8 @@ def predict_file(path: Path, model, state: dict, device: torch.device, out: Path
     scene.predictions = svgscene.Prediction(city, probs, model=f"{state['model_kind']}")
     if pred.attention is not None:
         parts = pred.split_attention()
-        pa = parts["paths"][0].cpu().numpy() if "paths" in parts else np.zeros(0)
+        per_path = state["model_config"].path_encoder != "raster"  # a raster: one weight, no map element's
+        pa = parts["paths"][0].cpu().numpy() if per_path else np.zeros(0)
         aa = parts["agents"][0].cpu().numpy() if "agents" in parts else np.zeros(0)
         by_id: dict[str, float] = {}
         for pid, w in zip(meta.path_ids, pa):

@@ -99,6 +99,8 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
         raise InputError(f"unknown preset {preset!r} (one of {', '.join(PRESETS)})")
     mc = replace(ModelConfig(t_obs=dc.t_obs, t_pred=dc.t_pred, max_commands=dc.max_commands),
                  **PRESETS[preset], **(model_overrides or {}))
+    if mc.path_encoder == "raster":  # the cache (and the checkpoint, so eval and predict) carry rasters
+        dc = replace(dc, raster=mc.raster)
     out = Path(out)
 
     distributed = int(os.environ.get("WORLD_SIZE", "1")) > 1

@@ -1,6 +1,7 @@
-"""Scene encoder f_scene: every SVG path -> one latent of width d_z.
+"""Scene encoder f_scene: every SVG path -> one latent of width d_z (or the raster -> one).
 
-Letters: ``B`` batch, ``P`` paths, ``S`` commands per path, ``D`` = d_m, ``Z`` = d_z.
+Letters: ``B`` batch, ``P`` paths, ``S`` commands per path, ``D`` = d_m, ``Z`` = d_z, ``R``
+raster side in pixels.
 
 "transformer" (the paper, after DeepSVG's encoder): the commands of one path go through a
 ``n_layers_path``-layer transformer of width d_m with the padding commands masked, are
@@ -11,6 +12,12 @@ is the decoder's. Paths are independent of each other here: [B, P] is flattened 
 "mlp" (the paper's "MLP encoded paths" ablation): the command embeddings of a path, padding
 zeroed and padded to max_commands, are flattened and go through Linear -> ``n_layers_path``
 residual blocks -> Linear to d_z.
+
+"raster" (the paper's "Rasterized scene" ablation, Table III): the same map paths rendered
+by cairosvg (the batch's ``raster`` [B, 3, R, R] uint8, one colour channel per map kind; see
+svgnet.data) -> /255 -> ResNet-18 (resnet.py, trained from scratch) -> [B, 512] ->
+Linear to d_z: ONE scene token [B, 1, Z] instead of one per path, so the decoder's attention
+over the scene is a single weight, not one per map element.
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ from torch import nn
 from ..config import ModelConfig
 from .embedding import CommandEmbedding
 from .layers import Transformer, masked_mean, residual_mlp
+from .resnet import ResNet18
 
 
 class TransformerPathEncoder(nn.Module):
@@ -61,8 +69,24 @@ class MLPPathEncoder(nn.Module):
         return self.out(self.blocks(h))                                       # [B, P, Z]
 
 
+class RasterSceneEncoder(nn.Module):
+    def __init__(self, config: ModelConfig):
+        super().__init__()
+        self.cnn = ResNet18(3, 0)
+        self.out = nn.Linear(self.cnn.out_features, config.d_z)
+
+    def forward(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        """raster [B, 3, R, R] uint8 -> [B, 1, Z]."""
+        x = batch["raster"].float() / 255.0                                   # [B, 3, R, R] in [0, 1]
+        return self.out(self.cnn(x)).unsqueeze(1)                             # [B, 512] -> [B, 1, Z]
+
+
+#: ModelConfig.path_encoder values -> classes.
+PATH_ENCODERS = {"transformer": TransformerPathEncoder, "mlp": MLPPathEncoder, "raster": RasterSceneEncoder}
+
+
 def build_path_encoder(config: ModelConfig) -> nn.Module:
-    encoders = {"transformer": TransformerPathEncoder, "mlp": MLPPathEncoder}
+    encoders = PATH_ENCODERS
     if config.path_encoder not in encoders:
         raise ValueError(f"path_encoder={config.path_encoder!r}; choose one of {sorted(encoders)}")
     return encoders[config.path_encoder](config)

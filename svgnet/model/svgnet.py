@@ -4,13 +4,17 @@ Letters: ``B`` batch, ``P`` paths, ``S`` commands per path, ``N`` other agents, 
 steps, ``H`` predicted steps, ``K`` modes, ``Z`` = d_z, ``L`` = P + N + 1 decoder tokens.
 
     P_hat   = path_encoder(paths)                 [B, P, Z]   path_encoder.py
+              (or path_encoder(raster)            [B, 1, Z]   the rasterized-scene ablation)
     X_other = history_encoder(agents)             [B, N, Z]   history.py (its own weights)
     X_main  = history_encoder(hist)               [B, Z]      history.py (its own weights)
     Y       = decoder(P_hat (+) X_other (+) X_main, hist)      decoder.py
 
 The batch is a dict of tensors (see the data module); every coordinate is in the focal
 agent's frame, metres. ``config.inputs`` drops the scene and/or agent tokens (the paper's
-Table II); the parts that an input choice does not use are not built.
+Table II); the parts that an input choice does not use are not built. With
+``config.path_encoder == "raster"`` the scene is one token (a ResNet-18 over the raster), so
+P = 1 in the token layout, ``Prediction.n_paths`` is 1 and its attention weight is the whole
+scene's, not a map element's.
 """
 
 from __future__ import annotations
@@ -87,8 +91,11 @@ class SVGNet(nn.Module):
         hist, hist_mask = batch["hist"], batch["hist_mask"]                   # [B, T, 2], [B, T]
         tokens, masks = [], []
         if self.path_encoder is not None:
-            tokens.append(self.path_encoder(batch))                           # [B, P, Z]
-            masks.append(batch["path_mask"] & batch["path_cmd_mask"].any(-1))  # [B, P]
+            tokens.append(self.path_encoder(batch))                           # [B, P, Z] (raster: [B, 1, Z])
+            if self.config.path_encoder == "raster":
+                masks.append(torch.ones_like(hist_mask[:, :1]))               # [B, 1]: the scene, always there
+            else:
+                masks.append(batch["path_mask"] & batch["path_cmd_mask"].any(-1))  # [B, P]
         if self.agent_encoder is not None:
             tokens.append(self.agent_encoder(batch["agents"], batch["agents_mask"]))  # [B, N, Z]
             masks.append(batch["agents_valid"] & batch["agents_mask"].any(-1))  # [B, N]
