@@ -74,7 +74,9 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
 @click.argument("data", type=_PATH, metavar="DATA")
 @click.option("--val", type=_PATH, default=None, metavar="VAL", help="Validation scenes (metrics every epoch).")
 @click.option("--out", required=True, type=click.Path(path_type=str), metavar="RUN", help="Run folder.")
-@click.option("--model", "model_kind", type=click.Choice(["svgnet", "lstm"]), default="svgnet", show_default=True)
+@click.option("--model", "model_kind", type=click.Choice(["svgnet", "lstm", "mlp"]), default="svgnet",
+              show_default=True,
+              help="svgnet; lstm: history-only LSTM baseline; mlp: plain MLP over history, 8 centerlines, 8 agents.")
 @click.option("--preset", type=click.Choice(["paper", "cpu"]), default="paper", show_default=True,
               help="paper: the paper's sizes; cpu: narrower and shallower, for CPUs.")
 @click.option("--modes", type=int, default=1, show_default=True, help="K predicted trajectories.")
@@ -94,7 +96,7 @@ def train(data: str, val: str | None, out: str, model_kind: str, preset: str, mo
           batch_size: int, lr: float, seed: int, max_minutes: float | None, resume: bool, device: str | None,
           init_scene_encoder: str | None, freeze_scene_encoder: bool,
           t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
-    """Train SVG-Net (or the LSTM baseline) on a folder of scene SVGs.
+    """Train SVG-Net (or the LSTM or MLP baseline) on a folder of scene SVGs.
 
     Multi-GPU / multi-node: torchrun --nproc_per_node=N -m cli.svgnet train ...
     """
@@ -147,8 +149,8 @@ def evaluate(data: str, checkpoints: tuple[str, ...], baselines: tuple[str, ...]
 @click.option("--val", type=_PATH, required=True, metavar="VAL", help="Validation scenes the rows are compared on.")
 @click.option("--out", required=True, type=click.Path(path_type=str), metavar="DIR", help="Runs and the table.")
 @click.option("--rows", default="history,history+scene,history+scene+agents", show_default=True,
-              help="Comma-separated rows: history, history+scene, history+scene+agents, mlp-path-encoder, "
-                   "transformer-history, shared-layers.")
+              help="Comma-separated rows: history, history+scene, history+scene+agents, raster-resnet18, "
+                   "mlp-path-encoder, transformer-history, shared-layers.")
 @click.option("--preset", type=click.Choice(["paper", "cpu"]), default="cpu", show_default=True)
 @click.option("--epochs", type=int, default=20, show_default=True)
 @click.option("--batch-size", type=int, default=32, show_default=True)
