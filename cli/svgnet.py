@@ -202,3 +202,6 @@ def predict(ctx: click.Context, files: tuple[str, ...], checkpoint: str | None, 
 
 if __name__ == "__main__":  # pragma: no cover
     main()
+
+from .svgnet_classify import classify  # noqa: E402
+main.add_command(classify)

@@ -1,0 +1,264 @@
+"""svgnet classify: the family split, the two classifiers, train -> save -> load -> eval, bad input."""
+
+from __future__ import annotations
+
+import json
+import random
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from click.testing import CliRunner
+
+from cli.svgnet import main
+from svgkit.errors import InputError
+from svgnet.cache import SceneDataset
+from svgnet.classify import CLASS_SETS, confusions, load_glyphs, split_families
+from svgnet.config import PRESETS, ModelConfig, SvgConfig
+from svgnet.data import collate
+from svgnet.model.classifier import GlyphClassifier, RasterClassifier
+
+GLYPH = ('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 120" data-char="{c}" '
+         'data-codepoint="{cp}" data-font-family="{fam}" data-font-style="{style}" '
+         'data-font-file="{file}"><path d="{d}"/></svg>')
+
+
+def _shape(c: str, rng: random.Random) -> str:
+    """Very different outlines per class, jittered per font: triangle, box with a hole, circle."""
+    s = rng.uniform(0.8, 1.1)
+    x0, y0 = 50 + rng.uniform(-5, 5), 60 + rng.uniform(-5, 5)
+
+    def p(x, y):
+        return f"{x0 + s * x:.2f} {y0 + s * y:.2f}"
+
+    kind = "ABC".index(c) % 3 if c in "ABC" else ord(c) % 3
+    if kind == 0:  # triangle
+        return f"M{p(-30, 40)} L{p(0, -40)} L{p(30, 40)} Z"
+    if kind == 1:  # a box with a square hole
+        return (f"M{p(-30, -40)} L{p(30, -40)} L{p(30, 40)} L{p(-30, 40)} Z "
+                f"M{p(-10, -10)} L{p(-10, 10)} L{p(10, 10)} L{p(10, -10)} Z")
+    k = 0.5523 * 30  # a circle of four cubics
+    return (f"M{p(30, 0)} C{p(30, k)} {p(k, 30)} {p(0, 30)} C{p(-k, 30)} {p(-30, k)} {p(-30, 0)} "
+            f"C{p(-30, -k)} {p(-k, -30)} {p(0, -30)} C{p(k, -30)} {p(30, -k)} {p(30, 0)} Z")
+
+
+def make_glyphs(root: Path, families: int = 6, chars: str = "ABC", styles=("Regular", "Bold"), seed: int = 0) -> Path:
+    """svgkit-fonts-like files: root/<family-style>/<name>.svg with the root data-* attributes."""
+    rng = random.Random(seed)
+    for f in range(families):
+        for style in styles:
+            fam = f"Fake Family {f}"
+            folder = root / f"fake-family-{f}-{style.lower()}"
+            folder.mkdir(parents=True, exist_ok=True)
+            for c in chars:
+                name = f"{'upper' if c.isupper() else 'lower' if c.islower() else 'digit'}-{c}.svg"
+                (folder / name).write_text(GLYPH.format(c=c, cp=ord(c), fam=fam, style=style, file=f"Fake{f}.ttf",
+                                                        d=_shape(c, rng)))
+    return root
+
+
+def run(*args):
+    return CliRunner().invoke(main, ["classify", *map(str, args)], catch_exceptions=False)
+
+
+# -- the split -------------------------------------------------------------------------------
+
+def test_split_by_family_is_disjoint_deterministic_and_complete():
+    counts = {f"Family {i}": 62 * (1 + i % 4) for i in range(15)}
+    a = split_families(counts, seed=3)
+    assert a == split_families(counts, seed=3)
+    assert a != split_families(counts, seed=4)
+    names = [f for k in ("train", "val", "test") for f in a[k]]
+    assert sorted(names) == sorted(counts) and len(set(names)) == len(names)  # each family exactly once
+    total = sum(counts.values())
+    for k in ("val", "test"):
+        held = sum(counts[f] for f in a[k])
+        assert held >= 0.15 * total and held - max(counts[f] for f in a[k]) < 0.15 * total  # the greedy rule
+    assert all(a[k] for k in ("train", "val", "test"))
+    with pytest.raises(InputError, match="at least 3"):
+        split_families({"A": 1, "B": 1})
+
+
+def test_split_keeps_every_style_of_a_family_together(tmp_path):
+    make_glyphs(tmp_path, families=7, styles=("Regular", "Bold", "Italic"))
+    g = load_glyphs(tmp_path, SvgConfig(), CLASS_SETS["all"])
+    split = split_families(g.family_counts(), seed=0)
+    fonts = {k: {(g.families[i], g.styles[i]) for i in g.select(split[k])} for k in split}
+    for k in split:
+        fams = {f for f, _ in fonts[k]}
+        assert fams == set(split[k])
+        assert all((f, s) in fonts[k] for f in fams for s in ("Regular", "Bold", "Italic"))
+    assert sum(len(g.select(split[k])) for k in split) == len(g) == 7 * 3 * 3
+
+
+# -- the models ------------------------------------------------------------------------------
+
+def test_glyph_classifier_shapes_and_exact_trimming(tmp_path):
+    make_glyphs(tmp_path, families=1, styles=("Regular",))
+    ds = SceneDataset(tmp_path, SvgConfig())
+    batch = collate([ds[i] for i in range(len(ds))])
+    torch.manual_seed(0)
+    net = GlyphClassifier(ModelConfig(**PRESETS["cpu"]), 62).eval()
+    with torch.no_grad():
+        logits = net(batch)
+        assert logits.shape == (3, 62)
+        # More padding rows (32 -> 64) and commands (16 -> 32) change nothing: trimming is exact.
+        pad = {k: torch.cat([v, torch.zeros_like(v)], 1) for k, v in batch.items()}
+        pad = {k: torch.cat([v, torch.zeros_like(v)], 2) if k not in ("path_mask", "path_kind") else v
+               for k, v in pad.items()}
+        pad["path_cmd"][:, 32:] = 4
+        pad["path_cmd"][:, :, 16:] = 4
+        assert torch.allclose(net(pad), logits, atol=1e-5)
+        # Each sample is classified on its own: the batch's other samples do not matter.
+        assert torch.allclose(net({k: v[1:2] for k, v in batch.items()}), logits[1:2], atol=1e-5)
+
+
+def test_glyph_classifier_ignores_the_order_of_rows():
+    torch.manual_seed(0)
+    cfg = ModelConfig(**PRESETS["cpu"])
+    net = GlyphClassifier(cfg, 5).eval()
+    B, P, S = 2, 4, 16
+    cmd = torch.full((B, P, S), 4)
+    cmd[:, :3, 0], cmd[:, :3, 1:5] = 0, 1
+    batch = {"path_cmd": cmd, "path_args": torch.randn(B, P, S, 4, 2) * 20,
+             "path_arg_mask": (cmd != 4).unsqueeze(-1).expand(B, P, S, 4).clone(),
+             "path_cmd_mask": cmd != 4, "path_mask": (cmd != 4).any(-1), "path_kind": torch.zeros(B, P, dtype=torch.long)}
+    swapped = {k: v[:, [2, 0, 1, 3]] for k, v in batch.items()}
+    with torch.no_grad():
+        assert torch.allclose(net(batch), net(swapped), atol=1e-5)
+        moved = dict(batch, path_args=batch["path_args"] + 10.0)
+        assert not torch.allclose(net(batch), net(moved), atol=1e-3)  # positions matter
+
+
+def test_raster_classifier_reads_uint8_ink():
+    net = RasterClassifier(26).eval()
+    x = torch.randint(0, 256, (2, 1, 32, 32), dtype=torch.uint8)
+    assert net({"raster": x}).shape == (2, 26)
+    # torchvision's 11,689,512 with conv1 on 1 channel instead of 3 and a 26-class fc.
+    assert sum(p.numel() for p in net.parameters()) == 11_689_512 - 64 * 2 * 49 - 512 * (1000 - 26) - (1000 - 26)
+
+
+def test_confusion_figures():
+    chars = CLASS_SETS["all"]
+    i = {c: chars.index(c) for c in chars}
+    y = np.array([i["o"], i["o"], i["O"], i["0"], i["c"], i["C"], i["a"], i["l"]])
+    p = np.array([i["o"], i["O"], i["O"], i["o"], i["C"], i["C"], i["A"], i["I"]])
+    c = confusions(y, p, chars)
+    assert c["o/O/0"]["labels"] == ["o", "O", "0", "other"]
+    assert c["o/O/0"]["matrix"] == [[1, 1, 0, 0], [0, 1, 0, 0], [1, 0, 0, 0]]
+    assert c["l/I/1"]["matrix"][0] == [0, 1, 0, 0]
+    cp = c["case pairs"]
+    # c/C and o/O glyphs read as the right letter: o, o->O, O, c->C, C: 3 of 5 with the right case.
+    assert cp["n"] == 5 and cp["accuracy"] == pytest.approx(3 / 5)
+    assert cp["case_only_errors"] == 3  # o->O, c->C, a->A
+    assert "o/O/0" not in confusions(y[:0], p[:0], CLASS_SETS["upper"])
+
+
+# -- train, save, load, evaluate -------------------------------------------------------------
+
+@pytest.mark.parametrize("model", ["svgnet", "resnet18"])
+def test_tiny_train_then_eval_json(tmp_path, model):
+    data = make_glyphs(tmp_path / "glyphs", families=6)
+    out = tmp_path / "run"
+    r = run("train", data, "--out", out, "--model", model, "--epochs", 2, "--batch-size", 8, "--raster", 32)
+    assert r.exit_code == 0, r.stderr
+    summary = json.loads(r.stdout)
+    assert summary["epochs"] == 2 and summary["epoch_s"] > 0
+    assert {k: v["families"] for k, v in summary["split"].items()} == {"train": 4, "val": 1, "test": 1}
+    assert (out / "best.pt").exists() and (out / "last.pt").exists()
+    assert len((out / "log.csv").read_text().splitlines()) == 3
+    r = run("eval", data, "--checkpoint", out / "best.pt", "--json")
+    assert r.exit_code == 0, r.stderr
+    res = json.loads(r.stdout)
+    assert 0.0 <= res["accuracy"] <= 1.0 and res["n"] == 6 and res["model"] == model
+    assert set(res["per_class"]) == {"A", "B", "C"} and res["per_class"]["A"]["n"] == 2
+    assert res["family_names"] == json.loads((out / "split.json").read_text())["split"]["test"]
+    r = run("eval", data, "--checkpoint", out / "best.pt")
+    assert r.exit_code == 0 and "| accuracy |" in r.stdout and "worst 3 classes" in r.stdout
+
+
+def test_svgnet_classifier_learns_a_separable_set_of_unseen_families(tmp_path):
+    data = make_glyphs(tmp_path / "glyphs", families=6)
+    out = tmp_path / "run"
+    r = run("train", data, "--out", out, "--epochs", 12, "--batch-size", 8, "--lr", 2e-3)
+    assert r.exit_code == 0, r.stderr
+    res = json.loads(run("eval", data, "--checkpoint", out / "best.pt", "--json").stdout)
+    assert res["accuracy"] == 1.0 and res["n"] == 6
+    train_families = set(json.loads((out / "split.json").read_text())["split"]["train"])
+    assert not train_families & set(res["family_names"])
+
+
+def test_upper_has_26_classes_and_leaves_the_rest_out(tmp_path):
+    data = make_glyphs(tmp_path / "glyphs", families=3, chars="ABCabc1")
+    out = tmp_path / "run"
+    r = run("train", data, "--out", out, "--classes", "upper", "--epochs", 1)
+    assert r.exit_code == 0, r.stderr
+    assert "files left out" in r.stderr
+    res = json.loads(run("eval", data, "--checkpoint", out / "best.pt", "--json").stdout)
+    assert res["n_classes"] == 26 and set(res["per_class"]) <= set("ABC") and res["n"] == 2 * 3
+    assert "o/O/0" not in res["confusions"] and "case pairs" not in res["confusions"]
+    from svgnet.classify import load_classifier
+
+    net, state = load_classifier(out / "best.pt")
+    assert net.head[-1].out_features == 26 and state["extra"]["chars"] == CLASS_SETS["upper"]
+
+
+def test_resume_continues_the_run(tmp_path):
+    data = make_glyphs(tmp_path / "glyphs", families=3)
+    out = tmp_path / "run"
+    assert run("train", data, "--out", out, "--epochs", 1).exit_code == 0
+    r = run("train", data, "--out", out, "--epochs", 2, "--resume")
+    assert r.exit_code == 0 and "resumed" in r.stderr
+    assert [l.split(",")[0] for l in (out / "log.csv").read_text().splitlines()] == ["epoch", "1", "2"]
+
+
+# -- bad input -------------------------------------------------------------------------------
+
+def test_corrupt_and_empty_files_are_reported_and_the_rest_trains(tmp_path):
+    data = make_glyphs(tmp_path / "glyphs", families=3)
+    (data / "fake-family-0-regular" / "corrupt.svg").write_text("<svg xmlns='http://www.w3.org/2000/svg'><path")
+    (data / "fake-family-1-bold" / "nothing.svg").write_text(
+        '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10" data-char="A" data-font-family="X"/>')
+    r = run("train", data, "--out", tmp_path / "run", "--epochs", 1)
+    assert r.exit_code == 0, r.stderr
+    assert "corrupt.svg" in r.stderr and "nothing.svg: no geometry" in r.stderr
+    assert json.loads(r.stdout)["failures"] == 2
+    r = run("eval", data, "--checkpoint", tmp_path / "run" / "best.pt", "--json")
+    assert r.exit_code == 0 and "corrupt.svg" in r.stderr
+
+
+def test_empty_folder_no_glyphs_and_too_few_families_are_clear_errors(tmp_path):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    r = run("train", empty, "--out", tmp_path / "a")
+    assert r.exit_code == 1 and "no SVG files" in r.stderr
+    junk = tmp_path / "junk"
+    junk.mkdir()
+    (junk / "a.svg").write_text("not xml")
+    (junk / "b.svg").write_text('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 1 1"><rect width="1" height="1"/></svg>')
+    r = run("train", junk, "--out", tmp_path / "b")
+    assert r.exit_code == 1 and "no usable glyphs" in r.stderr and "a.svg" in r.stderr
+    two = make_glyphs(tmp_path / "two", families=2)
+    r = run("train", two, "--out", tmp_path / "c")
+    assert r.exit_code == 1 and "at least 3" in r.stderr
+    assert not (tmp_path / "c" / "best.pt").exists()
+
+
+def test_eval_on_glyphs_without_a_test_family_is_an_error(tmp_path):
+    data = make_glyphs(tmp_path / "glyphs", families=3)
+    out = tmp_path / "run"
+    assert run("train", data, "--out", out, "--epochs", 1).exit_code == 0
+    test_family = json.loads((out / "split.json").read_text())["split"]["test"][0]
+    other = tmp_path / "other"
+    other.mkdir()
+    for d in sorted(data.glob("fake-family-*")):
+        if f'data-font-family="{test_family}"' not in (d / "upper-A.svg").read_text():
+            d.rename(other / d.name)
+    assert len(list(other.iterdir())) == 4
+    r = run("eval", other, "--checkpoint", out / "best.pt", "--json")
+    assert r.exit_code == 1 and "none of the checkpoint's test families" in r.stderr and test_family in r.stderr
+    r = run("eval", other, "--checkpoint", out / "best.pt", "--split", "train", "--json")
+    assert r.exit_code == 0
+    r = run("eval", data, "--checkpoint", data / "fake-family-0-regular" / "upper-A.svg")
+    assert r.exit_code == 1 and "not a readable checkpoint" in r.stderr
