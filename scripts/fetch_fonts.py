@@ -9,6 +9,7 @@ unpacked with ``dpkg-deb -x`` into ``.cache/fonts/<package>/`` at the repository
     python scripts/fetch_fonts.py                 # fetch what is missing, print what is there
     python scripts/fetch_fonts.py --dest /tmp/f   # another folder
     python scripts/fetch_fonts.py --force         # fetch again even if present
+    python scripts/fetch_fonts.py --extra         # also EXTRA_PACKAGES: 14 more Latin font packages
     svgkit fonts .cache/fonts -o .cache/glyphs    # then extract the glyphs
 
 Idempotent: a package whose folder holds a ``.version`` stamp is left alone. Each package is
@@ -37,6 +38,15 @@ DEFAULT_DEST = REPO_ROOT / ".cache" / "fonts"
 #: The Debian packages: DejaVu (Sans, Serif, Mono and their styles), Liberation (metric clones
 #: of Arial, Times New Roman, Courier New) and Noto's core set (Latin and many other scripts).
 PACKAGES = ("fonts-dejavu-core", "fonts-dejavu-extra", "fonts-liberation", "fonts-noto-core")
+
+#: ``--extra``: more Latin families from Debian, for a glyph classifier that is tested on
+#: families it never saw (the three packages above hold 15 usable families only): the URW
+#: PostScript 35, TeX Gyre, GNU FreeFont, Carlito/Caladea, Lato, Open Sans, Roboto,
+#: Cantarell, Inter, Fira Code, Linux Libertine, Latin Modern, GFS Didot.
+EXTRA_PACKAGES = ("fonts-urw-base35", "fonts-texgyre", "fonts-freefont-ttf", "fonts-crosextra-carlito",
+                  "fonts-crosextra-caladea", "fonts-lato", "fonts-open-sans", "fonts-roboto-unhinted",
+                  "fonts-cantarell", "fonts-inter", "fonts-firacode", "fonts-linuxlibertine", "fonts-lmodern",
+                  "fonts-gfs-didot")
 
 FONT_SUFFIXES = (".ttf", ".otf", ".ttc", ".otc", ".woff", ".woff2")
 
@@ -91,6 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--dest", type=Path, default=DEFAULT_DEST, help=f"target folder (default: {DEFAULT_DEST})")
     parser.add_argument("--force", action="store_true", help="download and unpack even if present")
+    parser.add_argument("--extra", action="store_true", help="also the EXTRA_PACKAGES (more Latin families)")
     args = parser.parse_args(argv)
 
     for tool in ("apt-get", "dpkg-deb"):
@@ -98,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: {tool} not found (a Debian or Ubuntu machine is needed)", file=sys.stderr)
             return 2
     status = 0
-    for package in PACKAGES:
+    for package in PACKAGES + (EXTRA_PACKAGES if args.extra else ()):
         version = None if args.force else installed_version(args.dest, package)
         action = "present"
         if version is None:

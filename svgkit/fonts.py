@@ -50,6 +50,7 @@ Variable fonts give their default instance.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import re
@@ -384,6 +385,10 @@ def read_faces(font_path: str | os.PathLike, chars: str = DEFAULT_CHARS) -> list
     OSError : the file cannot be opened.
     """
     from fontTools.ttLib import TTCollection, TTFont, TTLibError
+
+    # fontTools logs harmless oddities (an old 'created' timestamp in head) without naming the
+    # file; real damage raises and is reported per file instead.
+    logging.getLogger("fontTools").setLevel(logging.ERROR)
 
     path = Path(font_path)
     chars = check_chars(chars)
