@@ -205,3 +205,5 @@ if __name__ == "__main__":  # pragma: no cover
 
 from .svgnet_classify import classify  # noqa: E402
 main.add_command(classify)
+from .svgnet_pretrain import pretrain  # noqa: E402
+main.add_command(pretrain)
