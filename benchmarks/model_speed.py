@@ -2,9 +2,11 @@
 
 Runs on synthetic batches of the data config's shapes (the model's cost does not depend on
 the values), for the ``paper`` and ``cpu`` presets, on the automatically picked device
-(or --device). Run:
+(or --device); ``--model`` and ``--path-encoder`` pick a baseline or an ablation row. Run:
 
     .venv/bin/python benchmarks/model_speed.py [--device cuda] [--threads N]
+    .venv/bin/python benchmarks/model_speed.py --threads 1 --presets cpu --path-encoder raster
+    .venv/bin/python benchmarks/model_speed.py --threads 1 --model mlp
 """
 
 from __future__ import annotations
@@ -18,7 +20,8 @@ import torch
 from svgnet.config import PRESETS, DataConfig, ModelConfig
 from svgnet.device import pick_device
 from svgnet.losses import loss as loss_fn
-from svgnet.model import build_model
+from svgnet.model import MODELS, build_model
+from svgnet.model.path_encoder import PATH_ENCODERS
 
 
 def batch(dc: DataConfig, b: int, device) -> dict:
@@ -34,6 +37,8 @@ def batch(dc: DataConfig, b: int, device) -> dict:
         "agents_valid": torch.ones(b, N, dtype=torch.bool),
         "future": torch.randn(b, H, 2, generator=g), "future_mask": torch.ones(b, H, dtype=torch.bool),
     }
+    if dc.raster:
+        out["raster"] = torch.randint(0, 256, (b, 3, dc.raster, dc.raster), dtype=torch.uint8, generator=g)
     return {k: v.to(device) for k, v in out.items()}
 
 
@@ -59,16 +64,21 @@ def main() -> None:
     ap.add_argument("--device", default=None)
     ap.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
     ap.add_argument("--presets", nargs="+", default=["cpu", "paper"])
+    ap.add_argument("--model", choices=sorted(MODELS), default="svgnet")
+    ap.add_argument("--path-encoder", choices=sorted(PATH_ENCODERS), default="transformer",
+                    help="SVG-Net's scene encoder (raster: ResNet-18 over a ModelConfig.raster-pixel image)")
     args = ap.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
     dev = pick_device(args.device)
-    dc = DataConfig()
+    mc0 = replace(ModelConfig(), path_encoder=args.path_encoder)
+    dc = replace(DataConfig(), raster=mc0.raster if args.path_encoder == "raster" else 0)
     print(f"device {dev}, torch {torch.__version__}, {torch.get_num_threads()} CPU threads; "
-          f"P={dc.max_paths} S={dc.max_commands} N={dc.max_agents}")
+          f"{args.model}, path encoder {args.path_encoder}; P={dc.max_paths} S={dc.max_commands} "
+          f"N={dc.max_agents}" + (f" raster {dc.raster}" if dc.raster else ""))
     for preset in args.presets:
-        mc = replace(ModelConfig(), **PRESETS[preset])
-        model = build_model("svgnet", mc).to(dev)
+        mc = replace(mc0, **PRESETS[preset])
+        model = build_model(args.model, mc).to(dev)
         n = sum(p.numel() for p in model.parameters())
         opt = torch.optim.AdamW(model.parameters(), lr=1e-4)
         b32 = batch(dc, 32, dev)
