@@ -57,7 +57,7 @@ def evaluate(data: str | os.PathLike, *, checkpoint_path: str | os.PathLike | No
 
 def markdown(rows: list[dict]) -> str:
     """A Markdown table of evaluation results, one row per predictor."""
-    keys = [k for k in ("ADE", "FDE", "MR", "minADE", "minFDE", "brier-minFDE") if any(k in r for r in rows)]
+    keys = [k for k in ("ADE", "FDE", "MR", "minADE", "minFDE", "brier-minFDE", "FDE@1") if any(k in r for r in rows)]
     lines = ["| model | scenes | " + " | ".join(keys) + " |", "|---|---:|" + "---:|" * len(keys)]
     for r in rows:
         vals = " | ".join(f"{r[k]:.3f}" if k in r else "" for k in keys)

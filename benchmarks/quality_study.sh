@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# The trajectory quality study of the README (issue 4): simulated data, SVG-Net and its
+# references trained on the CPU, every predictor evaluated by the same code.
+#
+#   benchmarks/quality_study.sh WORK            # everything (about 3 CPU hours on 2 cores)
+#   STEPS="data svgnet eval" benchmarks/quality_study.sh WORK   # some steps only
+#
+# Data: 20,000 training scenes from 6 towns (the SUMO grid town, 10,000 scenes, and five
+# random-network towns, 2,000 each); validation from the grid town with another seed; two
+# towns never trained on (a spider-web network and a sixth random network). Each training
+# run has a wall-clock budget (--max-minutes), one thread per run (OMP_NUM_THREADS=1), so two
+# runs can share a 2-core machine. Prints one Markdown table per evaluation split.
+set -euo pipefail
+W=${1:?usage: quality_study.sh WORK}
+STEPS=${STEPS:-"data svgnet k6 references ablate eval"}
+export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
+BIN=$(cd "$(dirname "$0")/.." && pwd)/.venv/bin
+SVGKIT=$BIN/svgkit
+SVGNET=$BIN/svgnet
+S=$W/scenes
+R=$W/runs
+has() { [[ " $STEPS " == *" $1 "* ]]; }
+
+sim() {  # name scenes network seed target
+    [ -d "$S/$5" ] && return
+    $SVGKIT simulate sumo "$W/sim/$1" --scenes "$2" --network "$3" --seed "$4" --workers 2
+    $SVGKIT convert argoverse "$W/sim/$1/data" "$S/$5" --maps "$W/sim/$1/map_files" --workers 2
+}
+
+if has data; then
+    sim grid7 10000 grid 7 train/grid
+    for seed in 11 12 13 14 15; do sim "rand$seed" 2000 random "$seed" "train/rand/s$seed"; done
+    sim grid8 1000 grid 8 val
+    sim spider9 1000 spider 9 spider
+    sim rand21 1000 random 21 val-rand
+    for d in train val spider val-rand; do $SVGNET cache "$S/$d" --workers 2; done
+fi
+
+TRAIN=(--val "$S/val" --lr 1e-3 --batch-size 32)
+has svgnet && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet" --preset cpu --epochs 16 --max-minutes 55
+has k6 && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet-k6" --preset cpu --modes 6 --epochs 8 --max-minutes 30
+if has references; then
+    $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/lstm" --model lstm --epochs 50 --max-minutes 10
+    $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/mlp" --model mlp --epochs 50 --max-minutes 10
+fi
+has ablate && $SVGNET ablate "$S/train" --val "$S/val" --out "$R/ablate" --preset cpu --lr 1e-3 --epochs 4 \
+    --max-minutes 6 --rows history,history+scene,history+scene+agents,raster-resnet18,mlp-path-encoder,transformer-history,shared-layers
+
+if has eval; then
+    for split in val spider val-rand; do
+        echo "## $split"
+        $SVGNET eval "$S/$split" --baseline cv --baseline nn --train "$S/train" \
+            --checkpoint "$R/lstm/best.pt" --checkpoint "$R/mlp/best.pt" \
+            --checkpoint "$R/svgnet/best.pt" --checkpoint "$R/svgnet-k6/best.pt"
+    done
+fi
