@@ -46,15 +46,18 @@ starts (or stops) failing to load changes the split: compare runs on the stored 
   (:func:`chamfer`: the mean of the two one-way means); averaged over icons. Icons whose
   reconstruction draws nothing are counted in ``empty_reconstructions`` and left out.
 
-The reconstruction is read the way SVG reads path data: the predicted commands of a row up
-to its first END; each segment starts at the current point (the predicted start slots, which
-path data does not have, are used only for a row that does not begin with M); Z closes to the
-subpath's start.
+Rows are read (:func:`row_geometry`) as SVG reads path data, row by row: the commands up
+to the row's first END; each segment starts at the current point (the start slots, which path
+data does not have, are used only for a row that does not begin with M). A Z is a line from
+the current point to its end slot: the tensors store the subpath's start there, also in a
+continuation row (a path longer than S commands goes on in the next row, which starts with an
+M at the current point, so that row's own M is not where its Z must close to).
 
 **Outputs** in ``RUN/``: ``log.csv`` (one row per epoch), ``last.pt`` after every epoch,
 ``best.pt`` whenever the validation loss improves, ``split.json``, ``metrics.json`` (the
-best checkpoint's held-out metrics), and ``reconstructions/``: for the first
-``reconstructions`` held-out icons ``NN-NAME.svg`` and ``.png`` (input left in black,
+best checkpoint's held-out metrics), and ``reconstructions/``: for ``reconstructions``
+held-out icons evenly spread over the held-out list (so over the folders given, whose files
+come one folder after the other) ``NN-NAME.svg`` and ``.png`` (input left in black,
 reconstruction right in red, both as outlines in their 100-box frames) and ``overview.png``.
 """
 
@@ -158,14 +161,18 @@ def finish_counts(sums: dict[str, float]) -> dict[str, float]:
 
 def row_geometry(commands, args) -> list[svgkit.Subpath]:
     """One row's commands [S] and args [S, 4, 2] (box units) -> its subpaths, read as SVG
-    path data is: up to the first END, each segment from the current point, Z back to the
-    subpath's start (a closed subpath). A row not beginning with M starts at its first
-    command's start slot.
+    path data is: up to the first END, each segment from the current point. Z draws a line to
+    its end slot (the subpath's start, which in a continuation row is not the row's M): a
+    closed subpath when that is where the subpath began. A row not beginning with M starts
+    at its first command's start slot.
 
     >>> import numpy as np
     >>> a = np.zeros((4, 4, 2)); a[0, 3] = (0, 0); a[1, 3] = (10, 0); a[2, 3] = (10, 10)
     >>> [(len(s), s.closed) for s in row_geometry([CMD_M, CMD_L, CMD_L, CMD_Z], a)]
     [(2, True)]
+    >>> a[0, 3] = (5, 0)  # a continuation row: its M is the current point, Z goes to (0, 0)
+    >>> [(len(s), s.closed, s.points[-1, 3].tolist()) for s in row_geometry([CMD_M, CMD_L, CMD_L, CMD_Z], a)]
+    [(3, False, [0.0, 0.0])]
     >>> row_geometry([CMD_END, CMD_L], a)
     []
     """
@@ -199,8 +206,13 @@ def row_geometry(commands, args) -> list[svgkit.Subpath]:
             pts.append(np.array([cur, a[1], a[2], a[3]]))
             cur = a[3]
         elif c == CMD_Z:
-            flush(True)
-            cur = start
+            if np.abs(a[3] - start).max() > 1e-6:
+                kinds.append(svgkit.LINE)
+                pts.append(np.array([cur, cur, a[3], a[3]]))
+                flush(False)
+            else:
+                flush(True)
+            cur = start = a[3]
     flush(False)
     return subs
 
@@ -520,7 +532,8 @@ def pretrain(icons, out: str | os.PathLike, *, preset: str = "cpu", svg_config: 
 
     model, _ = load_autoencoder(out / "best.pt", dev)
     final = evaluate(model, val_loader, dev, svg_config.box)
-    pictures = write_reconstructions(model, ds, val_idx[:reconstructions], out / "reconstructions", dev,
+    shown = np.unique(np.linspace(0, len(val_idx) - 1, min(reconstructions, len(val_idx))).round().astype(int))
+    pictures = write_reconstructions(model, ds, [val_idx[i] for i in shown], out / "reconstructions", dev,
                                      svg_config.box)
     whole = epoch_seconds[:-1] if stopped and len(epoch_seconds) > 1 else epoch_seconds  # a cut epoch is shorter
     result = {**final, "best_epoch": best_epoch, "epochs": len(epoch_seconds), "stopped_early": stopped,

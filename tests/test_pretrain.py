@@ -195,6 +195,24 @@ def test_sample_points_lie_on_lines_cubics_and_closing_lines():
     assert sample_points([]).shape == (0, 2)
 
 
+def test_input_geometry_from_tensors_is_the_drawing_also_across_split_rows(tmp_path):
+    """A closed 40-gon takes 3 rows of 16 commands; its Z sits in a continuation row."""
+    from svgnet.pretrain import icon_geometry
+    from svgnet.svgdata import normalize, read_svg
+
+    t = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+    pts = " L".join(f"{12 + 10 * np.cos(a):.3f} {12 + 8 * np.sin(a):.3f}" for a in t)
+    f = tmp_path / "gon.svg"
+    f.write_text(f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><path d="M{pts} Z"/>'
+                 '<path d="M2 2 C2 8 8 8 8 2" fill="none"/></svg>')
+    cfg = SvgConfig()
+    arrays, _ = read_svg(f, cfg)
+    assert arrays["path_mask"].sum() == 4  # 3 rows for the 40-gon, 1 for the cubic
+    got = sample_points(icon_geometry(arrays["path_cmd"], arrays["path_args"], arrays["path_mask"]))
+    want = sample_points([s for p in normalize(svgkit.load(f), cfg).paths for s in p.subpaths])
+    assert chamfer(got, want) < 1e-4
+
+
 def _encoder_weights(path: Path) -> dict[str, torch.Tensor]:
     return {k: v for k, v in checkpoint.load(path)["model"].items() if k.startswith("path_encoder.")}
 
