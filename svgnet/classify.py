@@ -283,9 +283,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     g = load_glyphs(glyphs, dc, chars, cache_dir)
     for _, reason in g.failures:
         log(f"warning: {reason} (skipped)")
-    if g.left_out:
-        log(f"warning: {len(g.left_out):,} files left out: " + "; ".join(f"{f}: {r}" for f, r in g.left_out[:3])
-            + (" ..." if len(g.left_out) > 3 else ""))
+    _log_left_out(g, classes, log)
 
     state = None
     if resume and (out / "last.pt").exists():
@@ -385,6 +383,18 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
             "epoch_s": float(np.mean(epoch_times)) if epoch_times else None, "parameters": n_params,
             "device": str(dev), "split": sizes, "failures": len(g.failures), "left_out": len(g.left_out),
             "out": str(out)}
+
+
+def _log_left_out(g: Glyphs, classes: str, log) -> None:
+    """One line for characters outside the class set (expected), warnings for unlabelled files."""
+    outside = [f for f, r in g.left_out if "not in the class set" in r]
+    unlabelled = [(f, r) for f, r in g.left_out if "not in the class set" not in r]
+    if outside:
+        log(f"{len(outside):,} glyphs of characters outside the class set {classes!r} left out")
+    for f, r in unlabelled[:10]:
+        log(f"warning: {f}: {r} (left out)")
+    if len(unlabelled) > 10:
+        log(f"warning: {len(unlabelled) - 10:,} more files without labels left out")
 
 
 def _append_csv(path: Path, row: dict) -> None:

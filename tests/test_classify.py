@@ -194,7 +194,7 @@ def test_upper_has_26_classes_and_leaves_the_rest_out(tmp_path):
     out = tmp_path / "run"
     r = run("train", data, "--out", out, "--classes", "upper", "--epochs", 1)
     assert r.exit_code == 0, r.stderr
-    assert "files left out" in r.stderr
+    assert "24 glyphs of characters outside the class set 'upper' left out" in r.stderr  # 3 x 2 fonts x "abc1"
     res = json.loads(run("eval", data, "--checkpoint", out / "best.pt", "--json").stdout)
     assert res["n_classes"] == 26 and set(res["per_class"]) <= set("ABC") and res["n"] == 2 * 3
     assert "o/O/0" not in res["confusions"] and "case pairs" not in res["confusions"]
@@ -220,9 +220,12 @@ def test_corrupt_and_empty_files_are_reported_and_the_rest_trains(tmp_path):
     (data / "fake-family-0-regular" / "corrupt.svg").write_text("<svg xmlns='http://www.w3.org/2000/svg'><path")
     (data / "fake-family-1-bold" / "nothing.svg").write_text(
         '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10" data-char="A" data-font-family="X"/>')
+    (data / "fake-family-2-bold" / "unlabelled.svg").write_text(
+        '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10"><rect width="5" height="5"/></svg>')
     r = run("train", data, "--out", tmp_path / "run", "--epochs", 1)
     assert r.exit_code == 0, r.stderr
     assert "corrupt.svg" in r.stderr and "nothing.svg: no geometry" in r.stderr
+    assert "unlabelled.svg: no data-char or data-font-family on the root (left out)" in r.stderr
     assert json.loads(r.stdout)["failures"] == 2
     r = run("eval", data, "--checkpoint", tmp_path / "run" / "best.pt", "--json")
     assert r.exit_code == 0 and "corrupt.svg" in r.stderr
