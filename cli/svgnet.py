@@ -200,10 +200,12 @@ def predict(ctx: click.Context, files: tuple[str, ...], checkpoint: str | None, 
     finish(ctx, report)
 
 
+# The SVG tasks beyond trajectories live in their own modules.
+from .svgnet_classify import classify  # noqa: E402
+from .svgnet_pretrain import pretrain  # noqa: E402
+
+main.add_command(classify)
+main.add_command(pretrain)
+
 if __name__ == "__main__":  # pragma: no cover
     main()
-
-from .svgnet_classify import classify  # noqa: E402
-main.add_command(classify)
-from .svgnet_pretrain import pretrain  # noqa: E402
-main.add_command(pretrain)
