@@ -35,12 +35,14 @@ def classify() -> None:
 @click.option("--max-minutes", type=float, default=None, help="Stop after this much training time.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seeds the family split and training.")
 @click.option("--raster", type=int, default=64, show_default=True, help="Raster side in pixels (resnet18).")
+@click.option("--canonical/--no-canonical", default=True, show_default=True,
+              help="svgnet: outlines in DeepSVG's canonical order (start point, direction, order).")
 @click.option("--resume", is_flag=True, help="Continue from RUN/last.pt (with its stored split).")
 @click.option("--device", default=None, help="cpu, cuda, cuda:1, mps (default: automatic).")
 @click.option("--cache-dir", type=click.Path(path_type=str), default=None, metavar="DIR",
               help="Where the tensor cache goes (default: GLYPHS/.svgnet-cache).")
 def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: str, epochs: int, batch_size: int,
-          lr: float, max_minutes: float | None, seed: int, raster: int, resume: bool, device: str | None,
+          lr: float, max_minutes: float | None, seed: int, raster: int, canonical: bool, resume: bool, device: str | None,
           cache_dir: str | None) -> None:
     """Train a glyph classifier on the train font families of GLYPHS (svgkit fonts output).
 
@@ -52,7 +54,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
     with library_errors():
         result = train_classifier(glyphs, out, model=model, classes=classes, preset=preset, epochs=epochs,
                                   batch_size=batch_size, lr=lr, max_minutes=max_minutes, seed=seed, raster=raster,
-                                  resume=resume, device=device, cache_dir=cache_dir, log=_warn)
+                                  canonical=canonical, resume=resume, device=device, cache_dir=cache_dir, log=_warn)
     click.echo(json.dumps(result))
 
 

@@ -240,7 +240,7 @@ def predict(model: torch.nn.Module, loader, device: torch.device) -> tuple[np.nd
 def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", classes: str = "all",
                      preset: str = "cpu", epochs: int = 30, batch_size: int = 64, lr: float = 1e-3,
                      max_minutes: float | None = None, seed: int = 0, raster: int = 64,
-                     resume: bool = False, device: str | None = None, cache_dir: str | os.PathLike | None = None,
+                     canonical: bool = True, resume: bool = False, device: str | None = None, cache_dir: str | os.PathLike | None = None,
                      model_overrides: dict | None = None, log=print) -> dict:
     """Train a glyph classifier on the train families; returns the run's summary.
 
@@ -251,6 +251,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     model : "svgnet" (:class:`~svgnet.model.classifier.GlyphClassifier`) or "resnet18"
         (:class:`~svgnet.model.classifier.RasterClassifier` on ``raster``-pixel images).
     classes : "all" (62) or "upper" (26). preset : ModelConfig preset of the svgnet model.
+    canonical : feed the svgnet model the outlines in DeepSVG's canonical order
+        (:class:`~svgnet.config.SvgConfig`); fonts disagree on where a contour starts.
     max_minutes : stop training after this long (the epoch in progress is validated and
         saved). resume : continue from ``out/last.pt`` with its stored split.
 
@@ -274,7 +276,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         raise InputError("epochs and batch size must be at least 1, lr positive")
     chars = CLASS_SETS[classes]
     out = Path(out)
-    dc = SvgConfig(fit="viewbox", raster=raster if model == "resnet18" else 0)
+    dc = SvgConfig(fit="viewbox", raster=raster if model == "resnet18" else 0, canonical=canonical and model == "svgnet")
     mc = replace(ModelConfig(max_commands=dc.max_commands), **PRESETS[preset], **(model_overrides or {}))
     tc = TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed, max_minutes=max_minutes)
     dev = pick_device(device)

@@ -61,6 +61,10 @@ class SvgConfig:
         "bbox" (the geometry's bounding box fills the square).
     raster : side in pixels of a cairosvg raster stored as ``raster`` [1, R, R] uint8 ink
         (the CNN baselines); 0 stores none.
+    canonical : put the command rows in DeepSVG's canonical order first
+        (:func:`svgkit.canonical.canonicalize`: closed contours clockwise from their top-left
+        point, sorted), so two fonts' identical outlines give identical commands. The raster
+        is drawn from the drawing as it is.
     """
 
     max_paths: int = 32
@@ -68,6 +72,7 @@ class SvgConfig:
     box: float = 100.0
     fit: str = "viewbox"
     raster: int = 0
+    canonical: bool = False
 
     def cache_key(self) -> str:
         return "svg-" + hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[:12]

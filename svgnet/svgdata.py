@@ -2,7 +2,8 @@
 
 The same path as a scene's map: ``svgkit.load`` parses the file, the drawing is normalized
 (see :class:`svgnet.config.SvgConfig`: a square of side ``box`` centred on the origin, SVG
-y-down, aspect kept) and ``Drawing.to_tensors`` makes the command rows. The keys are the
+y-down, aspect kept), optionally put in DeepSVG's canonical order (``cfg.canonical``), and
+``Drawing.to_tensors`` makes the command rows. The keys are the
 path keys of a scene sample (:mod:`svgnet.data`), so :class:`svgnet.model.SVGNet`'s path
 encoder reads either; every path gets kind 0.
 
@@ -31,6 +32,7 @@ from dataclasses import replace
 import numpy as np
 
 import svgkit
+from svgkit.canonical import canonicalize
 from svgkit.render import rasterize
 
 from .config import SvgConfig
@@ -67,7 +69,7 @@ def read_svg(path: str | os.PathLike, cfg: SvgConfig) -> tuple[dict[str, np.ndar
     if not d.paths:
         raise svgkit.InputError(f"{name}: no geometry (no visible path or shape)")
     n = normalize(d, cfg)
-    t = n.to_tensors(max_paths=cfg.max_paths, max_commands=cfg.max_commands)
+    t = (canonicalize(n) if cfg.canonical else n).to_tensors(max_paths=cfg.max_paths, max_commands=cfg.max_commands)
     out = {
         "path_cmd": t.commands.astype(np.int64),
         "path_args": np.where(t.arg_mask[..., None], t.args, 0).astype(np.float32),

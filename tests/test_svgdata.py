@@ -94,3 +94,15 @@ def test_checkpoint_keeps_an_svg_data_config(tmp_path):
                     extra={"classes": "AB"})
     state = checkpoint.load(tmp_path / "c.pt")
     assert state["data_config"] == cfg and state["extra"]["classes"] == "AB"
+
+
+def test_canonical_option_gives_one_sequence_for_two_drawing_orders(tmp_path):
+    a, b = tmp_path / "a.svg", tmp_path / "b.svg"
+    a.write_text(GLYPH.format(c="A", fam="F").replace("M10 90 L25 10 L40 90 Z", "M10 90 L25 10 L40 90 Z"))
+    b.write_text(GLYPH.format(c="A", fam="G").replace("M10 90 L25 10 L40 90 Z", "M25 10 L10 90 L40 90 Z"))
+    plain = [read_svg(f, SvgConfig())[0] for f in (a, b)]
+    canon = [read_svg(f, SvgConfig(canonical=True))[0] for f in (a, b)]
+    assert not np.allclose(plain[0]["path_args"], plain[1]["path_args"])
+    assert np.array_equal(canon[0]["path_cmd"], canon[1]["path_cmd"])
+    assert np.allclose(canon[0]["path_args"], canon[1]["path_args"])
+    assert SvgConfig().cache_key() != SvgConfig(canonical=True).cache_key()
