@@ -44,7 +44,8 @@ starts (or stops) failing to load changes the split: compare runs on the stored 
   (:func:`icon_geometry`, :func:`sample_points`: 8 per segment, Bernstein evaluation of lines
   and cubics, closing lines included), then the symmetric mean nearest distance
   (:func:`chamfer`: the mean of the two one-way means); averaged over icons. Icons whose
-  reconstruction draws nothing are counted in ``empty_reconstructions`` and left out.
+  reconstruction draws nothing are counted in ``empty_reconstructions`` and left out
+  (``chamfer`` is null, not NaN, in metrics.json when every one is empty).
 
 Rows are read (:func:`row_geometry`) as SVG reads path data, row by row: the commands up
 to the row's first END; each segment starts at the current point (the start slots, which path
@@ -317,7 +318,7 @@ def evaluate(model: SVGAutoencoder, loader: DataLoader, device: torch.device, bo
                     cham.append(chamfer(a, b) * 100.0 / box)
     out = {"loss": total / max(n_rows, 1), **finish_counts(sums), "icons": icons}
     if chamfer_too:
-        out.update(chamfer=float(np.mean(cham)) if cham else float("nan"), chamfer_icons=len(cham),
+        out.update(chamfer=float(np.mean(cham)) if cham else None, chamfer_icons=len(cham),
                    empty_reconstructions=empty)
     return out
 

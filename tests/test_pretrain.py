@@ -256,7 +256,8 @@ def test_cli_pretrains_and_reports_bad_folders(tmp_path):
     r = runner.invoke(main, ["pretrain", str(icons), "--out", str(tmp_path / "run"), "--epochs", "1",
                              "--reconstructions", "1", "--val-fraction", "0.2"])
     assert r.exit_code == 0, r.output
-    result = json.loads([line for line in r.output.splitlines() if line.startswith("{")][-1])
+    line = [line for line in r.output.splitlines() if line.startswith("{")][-1]
+    result = json.loads(line, parse_constant=lambda c: pytest.fail(f"not strict JSON: {c}"))  # no NaN
     assert result["val_icons"] == 1 and result["train_icons"] == 5
     assert len(list((tmp_path / "run" / "reconstructions").glob("*.png"))) == 2  # the icon and the overview
     empty = tmp_path / "empty"
