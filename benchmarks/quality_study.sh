@@ -12,7 +12,7 @@
 # runs can share a 2-core machine. Prints one Markdown table per evaluation split.
 set -euo pipefail
 W=${1:?usage: quality_study.sh WORK}
-STEPS=${STEPS:-"data svgnet k6 references ablate eval"}
+STEPS=${STEPS:-"data svgnet k6 references ablate eval continue"}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 BIN=$(cd "$(dirname "$0")/.." && pwd)/.venv/bin
 SVGKIT=$BIN/svgkit
@@ -38,13 +38,13 @@ fi
 
 TRAIN=(--val "$S/val" --lr 1e-3 --batch-size 32)
 has svgnet && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet" --preset cpu --epochs 16 --max-minutes 55
-has k6 && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet-k6" --preset cpu --modes 6 --epochs 8 --max-minutes 30
+has k6 && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet-k6" --preset cpu --modes 6 --epochs 8 --max-minutes 20
 if has references; then
     $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/lstm" --model lstm --epochs 50 --max-minutes 10
     $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/mlp" --model mlp --epochs 50 --max-minutes 10
 fi
 has ablate && $SVGNET ablate "$S/train" --val "$S/val" --out "$R/ablate" --preset cpu --lr 1e-3 --epochs 4 \
-    --max-minutes 6 --rows history,history+scene,history+scene+agents,raster-resnet18,mlp-path-encoder,transformer-history,shared-layers
+    --max-minutes 5 --rows history,history+scene,history+scene+agents,raster-resnet18,mlp-path-encoder,transformer-history,shared-layers
 
 if has eval; then
     for split in val spider val-rand; do
@@ -53,4 +53,11 @@ if has eval; then
             --checkpoint "$R/lstm/best.pt" --checkpoint "$R/mlp/best.pt" \
             --checkpoint "$R/svgnet/best.pt" --checkpoint "$R/svgnet-k6/best.pt"
     done
+fi
+
+# Beyond the hour: the same SVG-Net run continued for 30 more minutes, then evaluated again.
+if has continue; then
+    cp -r "$R/svgnet" "$R/svgnet-55min"
+    $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet" --preset cpu --epochs 16 --max-minutes 30 --resume
+    for split in val spider val-rand; do $SVGNET eval "$S/$split" --checkpoint "$R/svgnet/best.pt"; done
 fi
