@@ -34,7 +34,6 @@ after every epoch and ``OUT/best.pt`` when the validation accuracy improves.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import os
@@ -56,7 +55,7 @@ from .config import PRESETS, ModelConfig, SvgConfig, TrainConfig
 from .data import collate
 from .device import pick_device
 from .model.classifier import CLASSIFIERS, build_classifier
-from .progress import Progress
+from .progress import Progress, append_csv
 from .svgdata import KEYS as PATH_KEYS
 from .train import seed_everything, to_device
 
@@ -366,7 +365,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         row = {"epoch": epoch + 1, "train_loss": running, "train_accuracy": correct / max(seen, 1),
                "val_loss": val_loss, "val_accuracy": val_acc, "lr": scheduler.get_last_lr()[0],
                "epoch_s": elapsed, "val_s": time.monotonic() - t1, "samples_per_s": seen / max(elapsed, 1e-9)}
-        _append_csv(log_path, row)
+        append_csv(log_path, row)
         log(" ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()))
         score = val_acc if not math.isnan(val_acc) else row["train_accuracy"]
         improved = best is None or score > best
@@ -397,15 +396,6 @@ def _log_left_out(g: Glyphs, classes: str, log) -> None:
         log(f"warning: {f}: {r} (left out)")
     if len(unlabelled) > 10:
         log(f"warning: {len(unlabelled) - 10:,} more files without labels left out")
-
-
-def _append_csv(path: Path, row: dict) -> None:
-    new = not path.exists()
-    with open(path, "a", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(row))
-        if new:
-            w.writeheader()
-        w.writerow(row)
 
 
 # -- evaluation ----------------------------------------------------------------------------

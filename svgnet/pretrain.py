@@ -89,8 +89,8 @@ from .data import SceneDataset, collate
 from .device import pick_device
 from .model.layers import COORD_SCALE_M
 from .model.reconstruct import Reconstruction, SVGAutoencoder
-from .progress import Progress
-from .train import _append_csv, seed_everything, to_device
+from .progress import Progress, append_csv
+from .train import seed_everything, to_device
 
 MODEL_KIND = "svg-autoencoder"
 #: Weights of the two loss terms (see the module docstring).
@@ -517,7 +517,7 @@ def pretrain(icons, out: str | os.PathLike, *, preset: str = "cpu", svg_config: 
         metrics = evaluate(model, val_loader, dev, svg_config.box, chamfer_too=False)
         row = {"epoch": epoch + 1, "train_loss": running, **{f"train_{k}": v for k, v in parts_avg.items()},
                "seconds": epoch_seconds[-1], **{f"val_{k}": v for k, v in metrics.items() if k != "icons"}}
-        _append_csv(out / "log.csv", row)
+        append_csv(out / "log.csv", row)
         log(" ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()))
         improved = best is None or metrics["loss"] < best
         if improved:

@@ -1,9 +1,22 @@
-"""A one-line progress display on stderr (loss and ETA), quiet when stderr is not a terminal."""
+"""Progress of a training run: a one-line display on stderr (loss and ETA), quiet when stderr
+is not a terminal, and the per-epoch CSV log every training loop writes."""
 
 from __future__ import annotations
 
+import csv
 import sys
 import time
+from pathlib import Path
+
+
+def append_csv(path: Path, row: dict) -> None:
+    """Append one row to a CSV log, writing the header (the row's keys) when the file is new."""
+    new = not path.exists()
+    with open(path, "a", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(row))
+        if new:
+            w.writeheader()
+        w.writerow(row)
 
 
 class Progress:

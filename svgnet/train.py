@@ -22,7 +22,6 @@ continues from ``OUT/last.pt``.
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 import random
@@ -45,7 +44,7 @@ from .device import pick_device
 from .losses import loss as loss_fn
 from .metrics import MetricSum
 from .model import MODELS, build_model
-from .progress import Progress
+from .progress import Progress, append_csv
 
 
 def seed_everything(seed: int) -> torch.Generator:
@@ -200,7 +199,7 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
             row = {"epoch": epoch + 1, "train_loss": running, "lr": scheduler.get_last_lr()[0],
                    "samples_per_s": seen * (dist.get_world_size() if distributed else 1) / max(elapsed, 1e-9),
                    **{f"val_{k}": v for k, v in metrics.items()}}
-            _append_csv(log_path, row)
+            append_csv(log_path, row)
             if writer is not None:
                 for k, v in row.items():
                     writer.add_scalar(k, v, epoch + 1)
@@ -268,15 +267,6 @@ def _load_scene_encoder(model: torch.nn.Module, path: str, freeze: bool) -> None
     if freeze:
         for p in encoder.parameters():
             p.requires_grad_(False)
-
-
-def _append_csv(path: Path, row: dict) -> None:
-    new = not path.exists()
-    with open(path, "a", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(row))
-        if new:
-            w.writeheader()
-        w.writerow(row)
 
 
 def _tensorboard(out: Path):
