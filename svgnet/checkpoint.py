@@ -15,6 +15,7 @@ import io
 import os
 from dataclasses import asdict, fields
 from pathlib import Path
+from typing import Callable
 
 import torch
 
@@ -95,15 +96,27 @@ def load(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> d
     return state
 
 
-def load_model(path: str | os.PathLike, device: str | torch.device = "cpu"):
+def load_model(path: str | os.PathLike, device: str | torch.device = "cpu",
+               build: Callable[[dict], torch.nn.Module] | None = None):
     """The model a checkpoint describes, with its weights, in eval mode: ``(model, state)``.
 
-    Raises InputError naming the file when the weights do not fit the stored config.
+    build : the loaded state -> the model to fill (pretraining and classification pass their
+        own, which raise InputError for a checkpoint of another task); by default a
+        trajectory model of :data:`svgnet.model.MODELS`.
+
+    Raises InputError naming the file when it holds another kind of model or the weights do
+    not fit the stored config.
     """
-    from .model import build_model
+    from .model import MODELS, build_model
 
     state = load(path, map_location=device)
-    model = build_model(state["model_kind"], state["model_config"])
+    if build is not None:
+        model = build(state)
+    elif state["model_kind"] in MODELS:
+        model = build_model(state["model_kind"], state["model_config"])
+    else:
+        raise InputError(f"{path}: a {state['model_kind']!r} checkpoint, not a trajectory model "
+                         f"({', '.join(MODELS)})")
     try:
         model.load_state_dict(state["model"])
     except RuntimeError as e:

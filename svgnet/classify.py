@@ -402,16 +402,13 @@ def _log_left_out(g: Glyphs, classes: str, log) -> None:
 
 def load_classifier(path: str | os.PathLike, device: str | torch.device = "cpu"):
     """A classifier checkpoint -> (model in eval mode, state). Raises InputError naming the file."""
-    state = checkpoint.load(path, map_location=device)
-    x = state["extra"]
-    if x.get("task") != "classify":
-        raise InputError(f"{path}: not a classifier checkpoint (made by svgnet classify train)")
-    net = build_classifier(x["model"], state["model_config"], len(x["chars"]))
-    try:
-        net.load_state_dict(state["model"])
-    except RuntimeError as e:
-        raise InputError(f"{path}: weights do not fit its model config: {str(e).splitlines()[0]}") from None
-    return net.to(device).eval(), state
+    def build(state: dict) -> torch.nn.Module:
+        x = state["extra"]
+        if x.get("task") != "classify":
+            raise InputError(f"{path}: not a classifier checkpoint (made by svgnet classify train)")
+        return build_classifier(x["model"], state["model_config"], len(x["chars"]))
+
+    return checkpoint.load_model(path, device, build)
 
 
 def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str = "test", *,

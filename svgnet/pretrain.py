@@ -413,14 +413,15 @@ def model_config(preset: str, svg_config: SvgConfig) -> ModelConfig:
 def load_autoencoder(path: str | os.PathLike, device: str | torch.device = "cpu") -> tuple[SVGAutoencoder, dict]:
     """A pretraining checkpoint's model with its weights, in eval mode: ``(model, state)``.
 
-    Raises InputError naming the file when it is not a pretraining checkpoint.
+    Raises InputError naming the file when it is not a pretraining checkpoint or its weights
+    do not fit.
     """
-    state = checkpoint.load(path, map_location=device)
-    if state["model_kind"] != MODEL_KIND:
-        raise InputError(f"{path}: a {state['model_kind']!r} checkpoint, not {MODEL_KIND!r} (svgnet pretrain)")
-    model = SVGAutoencoder(state["model_config"], state["extra"].get("decoder_layers"))
-    model.load_state_dict(state["model"])
-    return model.to(device).eval(), state
+    def build(state: dict) -> SVGAutoencoder:
+        if state["model_kind"] != MODEL_KIND:
+            raise InputError(f"{path}: a {state['model_kind']!r} checkpoint, not {MODEL_KIND!r} (svgnet pretrain)")
+        return SVGAutoencoder(state["model_config"], state["extra"].get("decoder_layers"))
+
+    return checkpoint.load_model(path, device, build)
 
 
 def pretrain(icons, out: str | os.PathLike, *, preset: str = "cpu", svg_config: SvgConfig = SvgConfig(),

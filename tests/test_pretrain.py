@@ -272,3 +272,22 @@ def test_cli_pretrains_and_reports_bad_folders(tmp_path):
     assert r.exit_code != 0 and "no usable SVG among 2 files" in r.output, r.output
     r = runner.invoke(main, ["pretrain", str(icons), "--out", str(tmp_path / "r"), "--val-fraction", "1.5"])
     assert r.exit_code != 0 and "val_fraction" in r.output
+
+
+def test_trajectory_commands_refuse_a_pretraining_checkpoint(tmp_path):
+    """svgnet eval given a checkpoint of another task: a clear error, no traceback."""
+    from click.testing import CliRunner
+
+    from cli.svgnet import main
+    from svgnet import checkpoint
+    from svgnet.config import ModelConfig, SvgConfig
+    from svgnet.model.reconstruct import SVGAutoencoder
+
+    mc = ModelConfig(d_m=16, d_z=16, n_heads=2, n_layers_path=1)
+    ckpt = tmp_path / "icons.pt"
+    checkpoint.save(ckpt, model=SVGAutoencoder(mc), model_config=mc, data_config=SvgConfig(),
+                    model_kind="svg-autoencoder", extra={"decoder_layers": 1})
+    (tmp_path / "scenes").mkdir()
+    r = CliRunner().invoke(main, ["eval", str(tmp_path / "scenes"), "--checkpoint", str(ckpt)])
+    assert r.exit_code == 1 and "'svg-autoencoder' checkpoint, not a trajectory model" in r.output
+    assert "Traceback" not in r.output
