@@ -58,23 +58,23 @@ from svgkit import scene as svgscene
 from svgkit.render import rasterize
 
 from .config import PATH_KINDS, DataConfig
+from .svgdata import KEYS as PATH_KEYS
+from .svgdata import path_arrays, path_fields
 
 _KIND_INDEX = {k: i for i, k in enumerate(PATH_KINDS)}
 _FLIP = svgkit.Affine(1.0, 0.0, 0.0, -1.0, 0.0, 0.0)  # SVG user space <-> focal frame
 _FRAME_TOLERANCE_S = 5e-3  # a track's timestamp matches a frame within this (frames are ~0.1 s apart)
 
 #: The sample's tensor keys, in order (``raster`` follows when the config asks for it).
-KEYS = ("path_cmd", "path_args", "path_arg_mask", "path_cmd_mask", "path_mask", "path_kind",
-        "hist", "hist_mask", "agents", "agents_mask", "agents_valid", "future", "future_mask")
+KEYS = PATH_KEYS + ("hist", "hist_mask", "agents", "agents_mask", "agents_valid", "future", "future_mask")
 
 
 def sample_fields(cfg: DataConfig) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
     """Shape and dtype of every sample key for ``cfg`` (see the module docstring)."""
     P, S, T, N, H = cfg.max_paths, cfg.max_commands, cfg.t_obs, cfg.max_agents, cfg.t_pred
-    f32, i64, b = np.dtype(np.float32), np.dtype(np.int64), np.dtype(bool)
+    f32, b = np.dtype(np.float32), np.dtype(bool)
     return {
-        "path_cmd": ((P, S), i64), "path_args": ((P, S, 4, 2), f32), "path_arg_mask": ((P, S, 4), b),
-        "path_cmd_mask": ((P, S), b), "path_mask": ((P,), b), "path_kind": ((P,), i64),
+        **path_fields(P, S),
         "hist": ((T, 2), f32), "hist_mask": ((T,), b),
         "agents": ((N, T, 2), f32), "agents_mask": ((N, T), b), "agents_valid": ((N,), b),
         "future": ((H, 2), f32), "future_mask": ((H,), b),
@@ -148,15 +148,7 @@ def _map_rows(d: svgkit.Drawing, cfg: DataConfig) -> tuple[tuple[str, ...], dict
     rows = t.path_mask
     kind[rows] = [_KIND_INDEX[maps[i].data["kind"]] for i in t.path_index[rows].tolist()]
     ids = tuple(maps[i].data.get("id", "") for i in t.path_index[rows].tolist())
-    return ids, {
-        "path_cmd": t.commands.astype(np.int64),
-        "path_args": np.where(t.arg_mask[..., None], t.args, 0).astype(np.float32),
-        "path_arg_mask": t.arg_mask,
-        "path_cmd_mask": t.command_mask,
-        "path_mask": t.path_mask,
-        "path_kind": kind,
-        **extra,
-    }
+    return ids, {**path_arrays(t, kind), **extra}
 
 
 #: Raster channel (R, G, B) and stroke width in metres of each map kind: one colour channel per

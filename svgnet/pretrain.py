@@ -90,6 +90,7 @@ from .device import pick_device
 from .model.layers import COORD_SCALE_M
 from .model.reconstruct import Reconstruction, SVGAutoencoder
 from .progress import Progress, append_csv
+from .svgdata import KEYS as PATH_KEYS
 from .train import seed_everything, to_device
 
 MODEL_KIND = "svg-autoencoder"
@@ -99,8 +100,6 @@ LOSS_WEIGHTS = {"command": 1.0, "args": 10.0}
 SMOOTH_L1_BETA = 0.02
 #: Points sampled per segment for the Chamfer distance.
 POINTS_PER_SEGMENT = 8
-#: Keys the encoder reads.
-PATH_KEYS = ("path_cmd", "path_args", "path_arg_mask", "path_cmd_mask", "path_mask", "path_kind")
 
 
 # -- batches, loss, metrics ------------------------------------------------------------------

@@ -41,12 +41,28 @@ from .config import SvgConfig
 KEYS = ("path_cmd", "path_args", "path_arg_mask", "path_cmd_mask", "path_mask", "path_kind")
 
 
+def path_fields(P: int, S: int) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """Shape and dtype of the path keys (``KEYS``) for P rows of S commands: scenes and SVGs alike."""
+    f32, i64, b = np.dtype(np.float32), np.dtype(np.int64), np.dtype(bool)
+    return {"path_cmd": ((P, S), i64), "path_args": ((P, S, 4, 2), f32), "path_arg_mask": ((P, S, 4), b),
+            "path_cmd_mask": ((P, S), b), "path_mask": ((P,), b), "path_kind": ((P,), i64)}
+
+
+def path_arrays(t: svgkit.CommandTensors, kind: np.ndarray) -> dict[str, np.ndarray]:
+    """svgkit command tensors + each row's path kind [P] -> the path keys (unused slots 0)."""
+    return {
+        "path_cmd": t.commands.astype(np.int64),
+        "path_args": np.where(t.arg_mask[..., None], t.args, 0).astype(np.float32),
+        "path_arg_mask": t.arg_mask,
+        "path_cmd_mask": t.command_mask,
+        "path_mask": t.path_mask,
+        "path_kind": kind,
+    }
+
+
 def svg_fields(cfg: SvgConfig) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
     """Shape and dtype of every sample key for ``cfg``."""
-    P, S = cfg.max_paths, cfg.max_commands
-    f32, i64, b = np.dtype(np.float32), np.dtype(np.int64), np.dtype(bool)
-    out = {"path_cmd": ((P, S), i64), "path_args": ((P, S, 4, 2), f32), "path_arg_mask": ((P, S, 4), b),
-           "path_cmd_mask": ((P, S), b), "path_mask": ((P,), b), "path_kind": ((P,), i64)}
+    out = path_fields(cfg.max_paths, cfg.max_commands)
     if cfg.raster:
         out["raster"] = ((1, cfg.raster, cfg.raster), np.dtype(np.uint8))
     return out
@@ -70,14 +86,7 @@ def read_svg(path: str | os.PathLike, cfg: SvgConfig) -> tuple[dict[str, np.ndar
         raise svgkit.InputError(f"{name}: no geometry (no visible path or shape)")
     n = normalize(d, cfg)
     t = (canonicalize(n) if cfg.canonical else n).to_tensors(max_paths=cfg.max_paths, max_commands=cfg.max_commands)
-    out = {
-        "path_cmd": t.commands.astype(np.int64),
-        "path_args": np.where(t.arg_mask[..., None], t.args, 0).astype(np.float32),
-        "path_arg_mask": t.arg_mask,
-        "path_cmd_mask": t.command_mask,
-        "path_mask": t.path_mask,
-        "path_kind": np.zeros(cfg.max_paths, dtype=np.int64),
-    }
+    out = path_arrays(t, np.zeros(cfg.max_paths, dtype=np.int64))
     if cfg.raster:
         # The normalized drawing, black on white, so every file is drawn the same way
         # whatever its own colours (icons often use currentColor or strokes only).
