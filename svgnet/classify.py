@@ -57,7 +57,7 @@ from .device import pick_device
 from .model.classifier import CLASSIFIERS, build_classifier
 from .progress import Progress, append_csv
 from .svgdata import KEYS as PATH_KEYS
-from .train import seed_everything, to_device
+from .train import seed_everything, step_decay, to_device
 
 #: Class sets: the characters, in the order of the logits.
 CLASS_SETS = {"all": string.digits + string.ascii_lowercase + string.ascii_uppercase,
@@ -312,8 +312,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     log(f"{model} classifier: {n_params:,} parameters on {dev}; {len(chars)} classes ({classes})")
     optimizer = torch.optim.AdamW(net.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
     steps_per_epoch = max(1, len(train_loader))
-    scheduler = torch.optim.lr_scheduler.LambdaLR(
-        optimizer, lambda step: tc.lr_decay ** math.floor(step / steps_per_epoch / tc.lr_decay_every))
+    scheduler = step_decay(optimizer, tc, steps_per_epoch)
     start_epoch, best, epoch_times = 0, None, []
     if state is not None:
         net.load_state_dict(state["model"])

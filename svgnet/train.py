@@ -56,6 +56,13 @@ def seed_everything(seed: int) -> torch.Generator:
     return g
 
 
+def step_decay(optimizer: torch.optim.Optimizer, tc: TrainConfig, steps_per_epoch: int):
+    """The paper's schedule: lr x ``tc.lr_decay`` every ``tc.lr_decay_every`` epochs, stepped per
+    batch (so a fractional decay period decays on time)."""
+    return torch.optim.lr_scheduler.LambdaLR(
+        optimizer, lambda step: tc.lr_decay ** math.floor(step / steps_per_epoch / tc.lr_decay_every))
+
+
 def to_device(batch: dict, device: torch.device) -> dict:
     return {k: v.to(device, non_blocking=True) if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
 
@@ -139,8 +146,7 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
     params = [p for p in model.parameters() if p.requires_grad]
     optimizer = torch.optim.AdamW(params, lr=tc.lr, weight_decay=tc.weight_decay)
     steps_per_epoch = max(1, len(train_loader))
-    scheduler = torch.optim.lr_scheduler.LambdaLR(
-        optimizer, lambda step: tc.lr_decay ** math.floor(step / steps_per_epoch / tc.lr_decay_every))
+    scheduler = step_decay(optimizer, tc, steps_per_epoch)
     start_epoch, best = 0, None
     if resume and (out / "last.pt").exists():
         state = checkpoint.load(out / "last.pt", map_location=dev)
