@@ -348,7 +348,8 @@ def build_cache(files, cfg: Config, cache_dir: str | os.PathLike | None = None,
     paths = scene_files(files)
     if not paths:
         what = "SVG" if isinstance(cfg, SvgConfig) else "scene"
-        raise svgkit.InputError(f"{files}: no {what} files (*.svg)")
+        named = files if isinstance(files, (str, os.PathLike)) else ", ".join(map(str, files))
+        raise svgkit.InputError(f"{named}: no {what} files (*.svg)")
     folder = cache_folder(paths, cfg, cache_dir)
     try:
         folder.mkdir(parents=True, exist_ok=True)

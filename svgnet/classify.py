@@ -120,13 +120,9 @@ def load_glyphs(glyphs, cfg: SvgConfig, chars: str, cache_dir: str | os.PathLike
     InputError : an input does not exist, a folder holds no SVG file, or no file is a
         usable glyph (the message gives the first reasons).
     """
-    from svgkit.batch import find_svgs
-
     items = [glyphs] if isinstance(glyphs, (str, os.PathLike)) else list(glyphs)
     if not items:
         raise InputError("no glyph files or folders given")
-    if not find_svgs(items):
-        raise InputError(f"{', '.join(map(str, items))}: no SVG files (*.svg)")
     ds = SceneDataset(items, cfg, cache_dir=cache_dir, progress=progress)
     lookup = {c: i for i, c in enumerate(chars)}
     index, labels, families, styles, left_out = [], [], [], [], []
