@@ -86,7 +86,6 @@ PATH_ENCODERS = {"transformer": TransformerPathEncoder, "mlp": MLPPathEncoder, "
 
 
 def build_path_encoder(config: ModelConfig) -> nn.Module:
-    encoders = PATH_ENCODERS
-    if config.path_encoder not in encoders:
-        raise ValueError(f"path_encoder={config.path_encoder!r}; choose one of {sorted(encoders)}")
-    return encoders[config.path_encoder](config)
+    if config.path_encoder not in PATH_ENCODERS:
+        raise ValueError(f"path_encoder={config.path_encoder!r}; choose one of {sorted(PATH_ENCODERS)}")
+    return PATH_ENCODERS[config.path_encoder](config)
