@@ -1,15 +1,97 @@
-"""Shared test helpers: SVG snippets and pixel comparison of two renderings."""
+"""Shared test helpers: SVG snippets, pixel comparison of two renderings, the data fixtures.
+
+The real data the tests read ships in ``tests/fixtures`` (``scripts/make_fixtures.py`` makes it
+from ``../shared/data``), so the suite runs on a bare clone. Tests over the *full* data sets in
+``../shared/data`` are marked ``full_data`` and skip, saying so, when it is not there.
+
+When the environment variable ``CI`` is set (not empty, ``0`` or ``false``; ``.ci/run`` sets it),
+a skip whose reason says that data or a fixture is missing fails instead (``full_data`` tests
+excepted): only tests that need a GPU or an optional extra may skip there.
+"""
 
 from __future__ import annotations
 
 import io
+import os
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 FIXTURES = Path(__file__).parent / "fixtures"
-SHARED = Path(__file__).resolve().parents[2] / "shared"
+AV1 = FIXTURES / "argoverse1"
+AV2 = FIXTURES / "argoverse2"
+#: The full data sets, optional: beside the repository when there (``full_data`` tests only).
+SHARED_DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+
+#: A skip reason that says something is not there, and names data (or is an empty
+#: parametrization, as a glob over absent data gives): "the data is missing". A GPU or an
+#: optional extra missing ("no CUDA device", "SUMO is not installed") is not.
+_MISSING = re.compile(r"not present|not found|no such file|does not exist|missing|absent|\bno\b|"
+                      r"not available|unavailable", re.IGNORECASE)
+_DATA = re.compile(r"data|fixture|shared|sample|file|folder|director|\.(csv|json|parquet|svg|png)\b",
+                   re.IGNORECASE)
+_EMPTY = re.compile(r"got empty parameter set")
+
+
+def missing_data(reason: str) -> bool:
+    """Whether a skip reason says that data or a fixture is missing."""
+    if "could not import" in reason:  # pytest.importorskip: a module (an optional extra) missing
+        return False
+    return bool(_EMPTY.search(reason) or (_MISSING.search(reason) and _DATA.search(reason)))
+
+
+def full_data_params(fixture_paths: list[Path], shared_dir: Path, pattern: str, fixture_dir: Path,
+                     name=lambda p: p.stem) -> list:
+    """Parameters for a test over files: the fixture files, then the files of the full set in
+    ``shared_dir`` that the fixtures do not have (marked ``full_data``, ids ``full-<name(path)>``);
+    when ``shared_dir`` is not there, one ``full_data`` parameter that skips saying so."""
+    params = [pytest.param(p, id=name(p)) for p in fixture_paths]
+    have = {p.relative_to(fixture_dir) for p in fixture_paths}
+    if not shared_dir.is_dir():
+        return params + [pytest.param(None, id="full-set", marks=[pytest.mark.full_data, pytest.mark.skip(
+            reason=f"optional full data set {shared_dir} not present (tests/fixtures covers the suite)")])]
+    extra = [p for p in sorted(shared_dir.glob(pattern)) if p.relative_to(shared_dir) not in have]
+    return params + [pytest.param(p, id=f"full-{name(p)}", marks=pytest.mark.full_data) for p in extra]
+
+
+def _strict() -> bool:
+    return os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
+
+
+def _skip_reason(rep) -> str:
+    lr = rep.longrepr
+    if isinstance(lr, tuple) and len(lr) == 3:
+        return str(lr[2])
+    return str(lr)
+
+
+def _fail_missing_data_skip(rep, exempt: bool) -> None:
+    if not (rep.skipped and _strict()) or exempt or hasattr(rep, "wasxfail"):
+        return
+    reason = _skip_reason(rep)
+    if missing_data(reason):
+        rep.outcome = "failed"
+        rep.longrepr = (f"{reason}\nCI (env CI is set) does not allow skipping for missing data: the fixtures "
+                        f"belong in tests/fixtures (scripts/make_fixtures.py), or mark the test full_data")
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "full_data: reads the full data sets in ../shared/data; "
+                                       "may skip when they are not there, also in CI")
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    _fail_missing_data_skip(outcome.get_result(), item.get_closest_marker("full_data") is not None)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector):
+    outcome = yield
+    _fail_missing_data_skip(outcome.get_result(), False)
 
 
 def svg(body: str, viewbox: str = "0 0 100 100", extra: str = "") -> str:

@@ -1,4 +1,5 @@
-"""Argoverse 1 sequences -> scene SVGs -> back, on the real shared data."""
+"""Argoverse 1 sequences -> scene SVGs -> back, on the real data in tests/fixtures/argoverse1
+(and, marked ``full_data``, on the full set in ../shared/data/argoverse1 when it is there)."""
 
 from __future__ import annotations
 
@@ -12,16 +13,25 @@ from lxml import etree
 import svgkit
 from svgkit import scene as sc
 from svgkit.datasets import argoverse1 as av1
-from conftest import SHARED
+from conftest import AV1, SHARED_DATA, full_data_params
 
-AV1 = SHARED / "data" / "argoverse1"
 CENTERLINES = AV1 / "derived_city_centerlines"
-pytestmark = pytest.mark.skipif(not AV1.is_dir(), reason="shared Argoverse 1 data not present")
+FULL = SHARED_DATA / "argoverse1"
+
+
+def _load_maps(folder: Path) -> dict:
+    return {c: av1.load_city_map(p) for c, p in av1.find_maps(folder).items()}
 
 
 @pytest.fixture(scope="module")
 def maps():
-    return {c: av1.load_city_map(p) for c, p in av1.find_maps(CENTERLINES).items()}
+    return _load_maps(CENTERLINES)
+
+
+@pytest.fixture(scope="module")
+def full_maps():
+    """The whole derived city maps of ../shared/data (the fixtures hold crops of them)."""
+    return _load_maps(FULL / "derived_city_centerlines")
 
 
 def csv_tracks(path: Path) -> dict[str, tuple[list[float], list[tuple[float, float]], str]]:
@@ -34,11 +44,20 @@ def csv_tracks(path: Path) -> dict[str, tuple[list[float], list[tuple[float, flo
     return out
 
 
-SEQUENCES = sorted(AV1.rglob("*.csv")) if AV1.is_dir() else []
+SEQUENCES = sorted(AV1.rglob("*.csv"))
 
 
-@pytest.mark.parametrize("path", SEQUENCES, ids=[p.stem for p in SEQUENCES])
-def test_round_trip_every_track_exactly(path, maps, tmp_path):
+def test_fixture_sequences(maps):
+    # The 5 of the official forecasting sample and 4 more: both cities, irregular sampling.
+    assert [p.stem for p in SEQUENCES] == ["14", "16", "36", "65", "2645", "3700", "3828", "3861", "4791"]
+    assert set(maps) == {"MIA", "PIT"}
+    assert {av1.convert(p, maps).city for p in SEQUENCES} == {"MIA", "PIT"}
+
+
+@pytest.mark.parametrize("path", full_data_params(SEQUENCES, FULL, "**/*.csv", AV1))
+def test_round_trip_every_track_exactly(path, request, tmp_path):
+    # The fixture sequences with the fixture maps; the rest of the full set with the full maps.
+    maps = request.getfixturevalue("full_maps" if request.node.get_closest_marker("full_data") else "maps")
     scene = av1.convert(path, maps)
     out = tmp_path / "s.svg"
     sc.write(scene, out)
@@ -70,6 +89,18 @@ def test_round_trip_every_track_exactly(path, maps, tmp_path):
     for lane in city.lanes:
         if lane.id in lanes:
             np.testing.assert_allclose(lanes[lane.id].xy, lane.xy, atol=2e-4)
+
+
+@pytest.mark.full_data
+@pytest.mark.skipif(not FULL.is_dir(), reason=f"optional full data set {FULL} not present")
+@pytest.mark.parametrize("path", SEQUENCES, ids=[p.stem for p in SEQUENCES])
+def test_cropped_fixture_maps_convert_as_the_full_maps(path, maps, full_maps):
+    # The fixture maps are crops (scripts/make_fixtures.py): each fixture scene must come out the
+    # same with them as with the whole city map, lane for lane.
+    a, b = av1.convert(path, maps), av1.convert(path, full_maps)
+    assert [m.id for m in a.map] == [m.id for m in b.map] and a.heading == b.heading
+    for m, n in zip(a.map, b.map):
+        np.testing.assert_array_equal(m.xy, n.xy)
 
 
 def test_observed_only_read_has_no_future(maps, tmp_path):

@@ -1,4 +1,5 @@
-"""Argoverse 2 scenario -> scene SVG, checked against the real sample data in shared/data/argoverse2."""
+"""Argoverse 2 scenario -> scene SVG, checked against the real sample data in tests/fixtures/argoverse2
+(the sensor-log maps also on the rest of ../shared/data/argoverse2, marked ``full_data``, when there)."""
 
 from __future__ import annotations
 
@@ -9,19 +10,23 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pa = pytest.importorskip("pyarrow")
-pq = pytest.importorskip("pyarrow.parquet")
+import pyarrow as pa  # a dependency of svgkit's converters, not an extra
+import pyarrow.parquet as pq
 
-import svgkit  # noqa: E402
-from svgkit import scene as S  # noqa: E402
-from svgkit.datasets import argoverse2 as av2  # noqa: E402
-from svgkit.errors import InputError  # noqa: E402
+import svgkit
+from svgkit import scene as S
+from svgkit.datasets import argoverse2 as av2
+from svgkit.errors import InputError
+from conftest import AV2 as DATA, SHARED_DATA, full_data_params
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "argoverse2"
-pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason=f"{DATA} not present")
+PARQUETS = sorted(DATA.glob("forecasting_scenarios/*/scenario_*.parquet"))
+SENSOR_MAPS = sorted(DATA.glob("sensor_log_maps/*/log_map_archive_*.json"))
+SENSOR_MAP_GLOB = "sensor_log_maps/*/log_map_archive_*.json"
 
-PARQUETS = sorted(DATA.glob("forecasting_scenarios/*/scenario_*.parquet")) if DATA.is_dir() else []
-SENSOR_MAPS = sorted(DATA.glob("sensor_log_maps/*/log_map_archive_*.json")) if DATA.is_dir() else []
+
+def test_fixture_files():
+    assert len(PARQUETS) == 1 and len(SENSOR_MAPS) == 2
+    assert {p.name.split("____")[1].split("_")[0] for p in SENSOR_MAPS} == {"MIA", "PIT"}
 
 
 @pytest.fixture(scope="module")
@@ -121,7 +126,7 @@ def test_observed_only_read_has_no_future(svg_file, rows):
 
 
 def test_svg_is_xml_and_loads(svg_file):
-    lxml_etree = pytest.importorskip("lxml.etree")
+    from lxml import etree as lxml_etree
     root = lxml_etree.parse(str(svg_file)).getroot()
     assert root.tag == "{http://www.w3.org/2000/svg}svg"
     assert root.get("data-dataset") == "argoverse2"
@@ -218,7 +223,8 @@ def _at_fraction(poly: np.ndarray, f: float) -> np.ndarray:
     return poly[-1]
 
 
-@pytest.mark.parametrize("path", SENSOR_MAPS, ids=lambda p: p.parent.name[:8])
+@pytest.mark.parametrize("path", full_data_params(SENSOR_MAPS, SHARED_DATA / "argoverse2", SENSOR_MAP_GLOB, DATA,
+                                                  name=lambda p: p.parent.name[:8]))
 def test_sensor_map_centerlines_are_boundary_midpoints(path):
     raw = json.loads(path.read_text())
     assert not any("centerline" in ls for ls in raw["lane_segments"].values())

@@ -8,19 +8,16 @@ from dataclasses import replace
 
 import pytest
 
-torch = pytest.importorskip("torch")
+import torch  # a dependency of svgnet, not an extra: without it these fail, never skip
 
 from click.testing import CliRunner  # noqa: E402
 
 from cli.svgnet import main  # noqa: E402
-from conftest import SHARED  # noqa: E402
+from conftest import AV1  # noqa: E402
 from svgnet.config import ModelConfig, TrainConfig  # noqa: E402
 from svgnet.losses import loss  # noqa: E402
 from svgnet.model import MODELS, MLPBaseline, SVGNet, build_model  # noqa: E402
 from svgnet.model.mlp import N_CENTERLINES, nearest_centerlines  # noqa: E402
-
-AV1 = SHARED / "data" / "argoverse1"
-needs_av1 = pytest.mark.skipif(not AV1.is_dir(), reason="shared Argoverse 1 data not present")
 
 B, P, S, N, T, H, R = 2, 14, 6, 10, 20, 30, 32
 TINY = ModelConfig(d_m=32, d_z=32, d_f=64, n_heads=4, n_layers_path=1, n_layers_dec=1, n_res_history=1,
@@ -206,14 +203,12 @@ def _train_eval_predict(scenes, tmp_path, **kw):
     return state, read
 
 
-@needs_av1
 def test_mlp_train_eval_predict(scenes, tmp_path):
     state, read = _train_eval_predict(scenes, tmp_path, model_kind="mlp")
     assert state["model_kind"] == "mlp" and state["data_config"].raster == 0
     assert all(not s.attention and all(m.attention is None for m in s.map) for s in read.values())
 
 
-@needs_av1
 def test_raster_train_eval_predict_use_the_checkpoints_rasters(scenes, tmp_path):
     state, read = _train_eval_predict(scenes, tmp_path, model_overrides={"path_encoder": "raster", "raster": 24})
     # The data config that trained it carries the model's raster size; eval and predict read it
@@ -228,7 +223,6 @@ def test_raster_train_eval_predict_use_the_checkpoints_rasters(scenes, tmp_path)
     assert any(s.attention for s in read.values())
 
 
-@needs_av1
 def test_ablate_runs_the_raster_row(scenes, tmp_path):
     from svgnet.ablate import ROWS, ablate
 

@@ -10,10 +10,7 @@ from click.testing import CliRunner
 
 from cli.svgkit import main
 from svgkit import convert, scene as sc
-from conftest import SHARED
-
-AV1 = SHARED / "data" / "argoverse1"
-pytestmark = pytest.mark.skipif(not AV1.is_dir(), reason="shared Argoverse 1 data not present")
+from conftest import AV1
 
 
 @pytest.fixture

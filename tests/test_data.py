@@ -21,10 +21,8 @@ from svgkit.tensors import CMD_END, SLOTS
 from svgnet import cache as svgcache
 from svgnet.config import PATH_KINDS, DataConfig
 from svgnet.data import KEYS, SceneDataset, collate, load_sample, read_sample, sample_fields
-from conftest import SHARED
+from conftest import AV1
 
-AV1 = SHARED / "data" / "argoverse1"
-pytestmark = pytest.mark.skipif(not AV1.is_dir(), reason="shared Argoverse 1 data not present")
 CFG = DataConfig()
 
 

@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-torch = pytest.importorskip("torch")
+import torch  # a dependency of svgnet, not an extra: without it these fail, never skip
 
 from svgnet.losses import loss  # noqa: E402
 from svgnet.metrics import MetricSum, ade, displacement_metrics, fde, metric_names, miss_rate  # noqa: E402

@@ -7,7 +7,7 @@ from dataclasses import replace
 
 import pytest
 
-torch = pytest.importorskip("torch")
+import torch  # a dependency of svgnet, not an extra: without it these fail, never skip
 
 from svgnet.config import PRESETS, ModelConfig  # noqa: E402
 from svgnet.losses import loss  # noqa: E402

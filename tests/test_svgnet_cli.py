@@ -13,10 +13,8 @@ import pytest
 from click.testing import CliRunner
 
 from cli.svgnet import main
-from conftest import SHARED
+from conftest import AV1
 
-AV1 = SHARED / "data" / "argoverse1"
-needs_av1 = pytest.mark.skipif(not AV1.is_dir(), reason="shared Argoverse 1 data not present")
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -35,7 +33,6 @@ def invoke(*args):
     return r
 
 
-@needs_av1
 def test_cache_train_eval_predict(scenes, tmp_path):
     r = invoke("cache", scenes, "--workers", 1)
     assert r.exit_code == 0, r.output
@@ -62,7 +59,6 @@ def test_cache_train_eval_predict(scenes, tmp_path):
     assert (pred / "2645.png").read_bytes()[:4] == b"\x89PNG"
 
 
-@needs_av1
 def test_multi_mode_training_and_metrics(scenes, tmp_path):
     run = tmp_path / "k6"
     r = invoke("train", scenes, "--out", run, "--preset", "cpu", "--epochs", 1, "--batch-size", 5, "--modes", 6,
@@ -72,7 +68,6 @@ def test_multi_mode_training_and_metrics(scenes, tmp_path):
     assert {"minADE", "minFDE", "MR", "brier-minFDE"} <= set(row)
 
 
-@needs_av1
 def test_bad_inputs_are_clear_errors(scenes, tmp_path):
     empty = tmp_path / "empty"
     empty.mkdir()
@@ -91,7 +86,6 @@ def test_bad_inputs_are_clear_errors(scenes, tmp_path):
     assert r.exit_code == 1 and "broken.svg" in r.output and "5 predicted, 1 failed" in r.output
 
 
-@needs_av1
 def test_ddp_two_cpu_processes_with_gloo(scenes, tmp_path):
     run = tmp_path / "ddp"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
@@ -103,7 +97,6 @@ def test_ddp_two_cpu_processes_with_gloo(scenes, tmp_path):
     assert (run / "best.pt").exists()
 
 
-@needs_av1
 def test_ablate_writes_a_table(scenes, tmp_path):
     out = tmp_path / "abl"
     r = invoke("ablate", scenes, "--val", scenes, "--out", out, "--rows", "history,history+scene+agents",
