@@ -37,7 +37,13 @@ is **skipped** (reported with the reason, not an error) when it
   (a font that draws every letter as the same box);
 - has no usable metrics (``hhea`` ascender <= descender, or an advance width <= 0);
 - has the same family and style as a face already extracted in the same run (the first file, in
-  sorted order, wins).
+  sorted order, wins);
+- has a family, style or glyph name (or a file name) with a control character that an XML
+  file cannot hold.
+
+A folder among the inputs that holds no font file at all is an error (exit 1), not an empty
+success. One Ctrl-C stops the job; glyph files are written atomically, so running it again
+resumes with the missing ones.
 
 A file that fontTools cannot read (not a font, truncated, corrupt tables) **fails** with a
 :class:`FontError` naming it; the batch goes on with the other files. A collection (``.ttc``,
@@ -62,7 +68,8 @@ from typing import Callable, Iterable
 from xml.sax.saxutils import quoteattr
 
 from .batch import Report, describe_error
-from .errors import InputError
+from .errors import InputError, printable
+from .xmlsafe import check_xml_chars
 
 __all__ = [
     "DEFAULT_CHARS", "FONT_SUFFIXES", "FontError", "Glyph", "Face", "FontResult", "FontReport",
@@ -366,6 +373,13 @@ def _read_face(font, path: Path, source: str, font_number: int | None, chars: st
         pen = SVGPathPen(glyph_set, ntos=_number)
         glyph_set[g].draw(TransformPen(pen, flip))
         face.glyphs.append(Glyph(c, g, advance, pen.getCommands(), bounds[c]))
+    for what, text in (("family name", face.family), ("style name", face.style), ("file name", path.name),
+                       *((f"glyph name for {gl.char!r}", gl.glyph_name) for gl in face.glyphs)):
+        try:
+            check_xml_chars(text, what)
+        except InputError as e:  # the glyph files could not be parsed back
+            face.problem, face.glyphs = str(e), []
+            return face
     distinct = len({gl.path_data for gl in face.glyphs})
     if 2 * distinct < len(chars):
         face.problem = f"placeholder font: only {distinct} distinct outlines for {len(chars)} characters"
@@ -495,10 +509,18 @@ def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLik
     InputError : an input does not exist, or ``chars`` is unusable.
     """
     chars = check_chars(chars)
+    inputs = list(inputs)
     paths = find_fonts(inputs)
     if on_total is not None:
         on_total(len(paths))
     report = FontReport()
+    for item in inputs:  # a folder without fonts is an error, not an empty success
+        if Path(item).is_dir() and not find_fonts([item]):
+            report.failed.append((str(item), f"{printable(item)}: no font files ({', '.join(FONT_SUFFIXES)}) "
+                                             "in this folder"))
+    from .write import check_output_folder
+
+    check_output_folder(out_dir)
     owners: dict[str, str] = {}  # slug -> the source that took it
     for p in paths:
         try:
@@ -513,7 +535,7 @@ def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLik
                                     f"as {owners[face.slug]}")
                 try:
                     result = write_face(face, out_dir, force)
-                except OSError as e:
+                except (OSError, InputError) as e:  # OutputError names the glyph file
                     report.failed.append((face.source, describe_error(face.source, e, verbose)))
                     continue
                 report.fonts.append(result)

@@ -25,6 +25,9 @@ def render_png(svg: str | bytes, size: int | None = None, width: int | None = No
     import cairosvg  # deferred: importing cairo costs ~100 ms and svgkit works without rendering
 
     data = svg.encode("utf-8") if isinstance(svg, str) else svg
+    if not data.strip():
+        # cairosvg would take empty input for a URL and report the current folder.
+        raise InputError(f"empty document ({len(data)} bytes): nothing to render")
     kwargs = {}
     if size is not None:
         from . import loads
@@ -61,6 +64,10 @@ def render_file(src: str | os.PathLike, out: str | os.PathLike, size: int | None
     from .write import write_atomic
 
     p = Path(src)
+    if Path(out).is_dir():
+        from .errors import OutputError
+
+        raise OutputError(f"{out}: is a folder; name the PNG file to write")
     try:
         data = p.read_bytes()
     except OSError as e:

@@ -55,6 +55,7 @@ import numpy as np
 from .errors import InputError
 from .frames import city_to_svg
 from .transform import Affine
+from .xmlsafe import check_xml_chars, escape_attr
 
 FORMAT_VERSION = "1"
 ROLES = ("focal", "av", "other")
@@ -201,12 +202,18 @@ def _exact(values: np.ndarray) -> str:
     return ("%.6f " * len(v) % tuple(v))[:-1]
 
 
-_ESCAPES = str.maketrans({"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;"})
-
-
 def _attr(name: str, value) -> str:
-    """An escaped attribute: for text that comes from a dataset (ids, types, names)."""
-    return f' {name}="{str(value).translate(_ESCAPES)}"'
+    """An escaped attribute: for text that comes from a dataset (ids, types, names).
+
+    Tabs and line breaks are kept as character references; a control character that XML
+    cannot hold raises InputError naming the attribute (the file would not parse).
+    """
+    return f' {name}="{escape_attr(str(value), name)}"'
+
+
+def _text(value: str, what: str) -> str:
+    """Escaped element text (the title)."""
+    return check_xml_chars(str(value), what).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
 
 
 def _num(name: str, value: str) -> str:
@@ -282,7 +289,8 @@ def to_svg(scene: Scene) -> str:
     # Map and tracks are written in city coordinates under the city -> SVG transform, so a
     # lane's text is made once per city and a track's geometry is its metadata text.
     city = f' transform="matrix({matrix})"'
-    out = ["".join(root), f"<title>{scene.dataset} {scene.city} {scene.scene_id}</title>",
+    title = _text(f"{scene.dataset} {scene.city} {scene.scene_id}", "title")
+    out = ["".join(root), f"<title>{title}</title>",
            f"<style>{_STYLE}</style>", f'<g id="map"{city}>']
     order = {k: i for i, k in enumerate(MAP_KINDS)}
     out.extend(_map_path(m) for m in sorted(scene.map, key=lambda m: order.get(m.kind, len(order))))

@@ -19,14 +19,15 @@ from dataclasses import dataclass
 
 from lxml import etree
 
-from .errors import ParseError, RefusedError
+from .errors import InputError, ParseError, RefusedError, printable
 
 
 @dataclass(frozen=True)
 class Limits:
     """Resource limits for one document.
 
-    max_bytes : largest accepted input. Default: 64 MiB.
+    max_bytes : largest accepted input. Default: 64 MiB. Independently, libxml2 refuses any one
+        text node or attribute value over 10,000,000 characters (e.g. a huge path ``d``).
     max_depth : deepest element nesting. Default: 200 (libxml2 itself stops at 256).
     max_elements : most elements in the tree. Default: 1,000,000.
     max_entity_expansion : most characters internal entities may add. Default: 16 MiB.
@@ -90,9 +91,13 @@ def parse_xml(data: bytes, name: str = "<svg>", limits: Limits = DEFAULT_LIMITS)
     try:
         root = etree.fromstring(data, _PARSER)
     except etree.XMLSyntaxError as e:
-        msg = str(e)
-        if "depth" in msg.lower() or "huge" in msg.lower():
+        msg = " ".join(str(e).split())  # one line (libxml2 puts line breaks in some)
+        low = msg.lower()
+        if "depth" in low:
             raise RefusedError(f"{name}: nesting too deep ({msg})") from None
+        if "too long" in low or "buffer size" in low or "huge" in low:
+            raise RefusedError(f"{name}: a text or attribute value (a path's d, say) is longer than libxml2's "
+                               f"limit of 10,000,000 characters ({msg})") from None
         if "amplification" in msg.lower() or "entity" in msg.lower() and "loop" in msg.lower():
             raise RefusedError(f"{name}: entity expansion refused ({msg})") from None
         raise ParseError(f"{name}: not well-formed XML: {msg}") from None
@@ -101,3 +106,44 @@ def parse_xml(data: bytes, name: str = "<svg>", limits: Limits = DEFAULT_LIMITS)
     if root is None:
         raise ParseError(f"{name}: empty document")
     return root
+
+
+# -- writing ----------------------------------------------------------------------------------
+
+#: Characters that XML 1.0 cannot hold at all, not even as character references.
+_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
+
+
+def check_xml_chars(value: str, what: str = "text") -> str:
+    """``value`` unchanged if XML can hold it; else InputError naming ``what`` and the character.
+
+    XML 1.0 has no way to write most C0 control characters (U+0000-U+001F but tab, line
+    feed and carriage return), lone surrogates, U+FFFE and U+FFFF: a file that held them
+    would no longer parse.
+    """
+    m = _NOT_XML.search(value)
+    if m is not None:
+        raise InputError(f"{what} '{printable(value, limit=80)}' holds the control character "
+                         f"U+{ord(m.group()):04X}, which an XML file cannot hold")
+    return value
+
+
+_ATTR_ESCAPES = str.maketrans({"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;",
+                               "\t": "&#9;", "\n": "&#10;", "\r": "&#13;"})
+
+
+def escape_attr(value: str, what: str = "attribute value") -> str:
+    """Text for inside a double-quoted XML attribute, read back exactly as given.
+
+    ``& < > "`` become entities, tab, line feed and carriage return character references
+    (a parser would turn them into spaces otherwise); characters XML cannot hold raise
+    :class:`~svgkit.errors.InputError` (:func:`check_xml_chars`).
+    """
+    return check_xml_chars(str(value), what).translate(_ATTR_ESCAPES)
+
+
+def quote_attr(value: str, what: str = "attribute value") -> str:
+    """:func:`xml.sax.saxutils.quoteattr` (quotes included), refusing what XML cannot hold."""
+    from xml.sax.saxutils import quoteattr
+
+    return quoteattr(check_xml_chars(str(value), what))
