@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import sys
 from pathlib import Path
+from typing import Iterator
 
 import click
 
@@ -13,9 +15,27 @@ import svgkit
 from svgkit import batch
 from svgkit.write import drawing_to_dict, write_atomic
 
-from ._report import LazyBar, finish, library_errors
+from ._report import LazyBar, error, finish, library_errors
 
 _PATHS = click.Path(exists=False, dir_okay=True, path_type=str)
+
+#: The exit status after Ctrl-C, as shells report a process that SIGINT stopped.
+EXIT_INTERRUPTED = 130
+
+
+@contextlib.contextmanager
+def interruptible(after: str = "finished outputs are kept; run the same command again to resume") -> Iterator[None]:
+    """One Ctrl-C: a one-line message (no traceback) and exit status 130.
+
+    The batch functions have stopped their workers and removed temporary files by the time
+    the KeyboardInterrupt gets here.
+    """
+    try:
+        yield
+    except KeyboardInterrupt:
+        click.echo("", err=True)  # end a progress bar's line
+        error(f"interrupted: {after}")
+        sys.exit(EXIT_INTERRUPTED)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -61,20 +81,53 @@ def parse(ctx: click.Context, files: tuple[str, ...], as_json: bool, verbose: bo
 @click.option("-v", "--verbose", is_flag=True, help="Tracebacks for unexpected errors.")
 @click.pass_context
 def normalize(ctx: click.Context, files: tuple[str, ...], output: str, precision: int | None, verbose: bool) -> None:
-    """Write each SVG as normalized SVG: only <path> elements, absolute M/L/C/Z, resolved style."""
+    """Write each SVG as normalized SVG: only <path> elements, absolute M/L/C/Z, resolved style.
+
+    Files under a FILE that is a folder keep their place below it: DIR/sub/x.svg is written
+    to OUT/sub/x.svg. Two inputs that would be written to the same file are an error for the
+    second (nothing is overwritten).
+    """
+    from svgkit.write import check_output_folder
+
     with library_errors():
-        paths = batch.find_svgs(files)
-    out = Path(output)
-    to_folder = out.is_dir() or len(paths) > 1 or len(files) > 1 or Path(files[0]).is_dir()
+        targets = _normalize_targets(files, Path(output))
     report = batch.Report(verb="normalized")
+    taken: dict[Path, Path] = {}
+    todo: list[Path] = []
+    for p, target in targets.items():
+        first = taken.setdefault(target, p)
+        if first != p:
+            report.failed.append((str(p), f"{p}: would overwrite {target}, the output of {first}; "
+                                          "normalize them into separate folders"))
+        else:
+            todo.append(p)
+    if any(t != Path(output) for t in targets.values()):
+        with library_errors():
+            check_output_folder(output)
 
     def one(p: Path) -> None:
-        target = out / p.name if to_folder else out
-        write_atomic(target, svgkit.load(p).to_svg(precision))
+        write_atomic(targets[p], svgkit.load(p).to_svg(precision))
 
-    for _ in batch.each(paths, one, report, verbose):
-        pass
+    with interruptible():
+        for _ in batch.each(todo, one, report, verbose):
+            pass
+    report.failed.sort()
     finish(ctx, report)
+
+
+def _normalize_targets(files: tuple[str, ...], out: Path) -> dict[Path, Path]:
+    """Input -> output file: OUT itself for one input file (unless OUT is a folder), else
+    OUT/<path below the named folder> for files found in folders and OUT/<name> for files named."""
+    items = [Path(f) for f in files]
+    paths = batch.find_svgs(files)  # raises for inputs that do not exist
+    if len(items) == 1 and len(paths) == 1 and not items[0].is_dir() and not out.is_dir():
+        return {paths[0]: out}
+    targets: dict[Path, Path] = {}
+    for item in items:
+        for p in batch.find_svgs([item]):
+            if p not in targets:
+                targets[p] = out / (p.relative_to(item) if item.is_dir() else p.name)
+    return {p: targets[p] for p in paths}
 
 
 @main.command()
@@ -93,6 +146,10 @@ def render(file: str, output: str, size: int | None, background: str | None, raw
     from svgkit.scene import is_scene_file
 
     with library_errors():
+        if Path(output).is_dir():
+            from svgkit.errors import OutputError
+
+            raise OutputError(f"{output}: is a folder; name the PNG file to write")
         if is_scene_file(file) and not raw:
             from svgkit.figure import render_scene
 
@@ -114,7 +171,7 @@ def render(file: str, output: str, size: int | None, background: str | None, raw
 def tensorize(ctx: click.Context, inputs: tuple[str, ...], output: str, max_paths: int, max_commands: int,
               quantize: int | None, report_path: str | None, verbose: bool) -> None:
     """Turn folders of SVGs into one .npz of command tensors (layout: svgkit.tensors)."""
-    with library_errors():
+    with library_errors(), interruptible(f"nothing written ({output} is written when every file is read)"):
         paths = batch.find_svgs(inputs)
         with click.progressbar(length=len(paths), label="tensorizing", file=sys.stderr) as bar:
             report = batch.tensorize_files(paths, output, max_paths, max_commands, quantize,
@@ -157,12 +214,13 @@ def convert_argoverse(ctx: click.Context, src: str, out: str, maps: str | None, 
     from svgkit.convert import run
 
     bar = LazyBar("converting")
-    try:
-        with library_errors():
-            report = run(src, out, maps=maps, radius=radius, workers=workers, shard=_shard(shard), force=force,
-                         report_path=report_path, progress=bar.update, on_total=bar.total)
-    finally:
-        bar.close()
+    with interruptible():
+        try:
+            with library_errors():
+                report = run(src, out, maps=maps, radius=radius, workers=workers, shard=_shard(shard), force=force,
+                             report_path=report_path, progress=bar.update, on_total=bar.total)
+        finally:
+            bar.close()
     finish(ctx, report)
 
 
@@ -213,11 +271,12 @@ def simulate_sumo(ctx: click.Context, out: str, scenes: int, network: str, seed:
 
     bar = LazyBar("simulating")
     bar.total(scenes)
-    try:
-        with library_errors():
-            report = run(out, scenes, network=network, seed=seed, workers=workers, progress=bar.update)
-    finally:
-        bar.close()
+    with interruptible():
+        try:
+            with library_errors():
+                report = run(out, scenes, network=network, seed=seed, workers=workers, progress=bar.update)
+        finally:
+            bar.close()
     finish(ctx, report)
 
 
@@ -253,12 +312,13 @@ def fonts(ctx: click.Context, inputs: tuple[str, ...], output: str, chars: str, 
     from svgkit.fonts import extract_fonts
 
     bar = LazyBar("extracting")
-    try:
-        with library_errors():
-            report = extract_fonts(inputs, output, chars, force=force, progress=bar.update, on_total=bar.total,
-                                   verbose=verbose)
-    finally:
-        bar.close()
+    with interruptible():
+        try:
+            with library_errors():
+                report = extract_fonts(inputs, output, chars, force=force, progress=bar.update, on_total=bar.total,
+                                       verbose=verbose)
+        finally:
+            bar.close()
     for _, reason in report.skipped:
         click.echo(f"skipped: {reason}", err=True)
     finish(ctx, report, report_path)

@@ -3,11 +3,21 @@
 Each input either succeeds, is skipped (with a reason, e.g. up to date) or fails with a
 message that names the file and the problem; the job finishes the rest.
 Exit codes: 0 all good, 1 some inputs failed (2 is left to the CLI for usage errors).
+
+Interrupts: one Ctrl-C (SIGINT) stops a job at once. Worker processes (:func:`worker_pool`)
+ignore SIGINT, the parent gets the KeyboardInterrupt and terminates them; a worker that is
+terminated mid-write removes its temporary file (see :func:`~svgkit.write.write_atomic`),
+so no partial output is left and a rerun resumes with what is missing.
 """
 
 from __future__ import annotations
 
+import contextlib
+import multiprocessing as mp
 import os
+import signal
+import sys
+import threading
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,7 +25,7 @@ from typing import Callable, Iterable, Iterator
 
 import numpy as np
 
-from .errors import InputError, SvgkitError
+from .errors import InputError, OutputError, SvgkitError, printable
 from .tensors import CommandTensors, to_tensors
 
 
@@ -45,16 +55,82 @@ class Report:
 
 
 def describe_error(name: str, exc: BaseException, verbose: bool = False) -> str:
-    """A one-line message for a failed input; library errors already name the file."""
+    """A one-line message for a failed input; library errors already name the file.
+
+    An :class:`~svgkit.errors.OutputError` names the output it could not write, so it is
+    not put under the input's name. Non-printable characters are escaped
+    (:func:`~svgkit.errors.printable`): messages may quote hostile input.
+    """
+    name = printable(name)
+    if isinstance(exc, OutputError):
+        return str(exc)
     if isinstance(exc, SvgkitError):
         msg = str(exc)
         return msg if name in msg else f"{name}: {msg}"
     if isinstance(exc, OSError):
-        return f"{name}: {exc.strerror or exc}"
-    text = f"{name}: internal error: {type(exc).__name__}: {exc}"
+        return f"{name}: {printable(exc.strerror or exc)}"
+    text = f"{name}: internal error: {type(exc).__name__}: {printable(exc, limit=500)}"
     if verbose:
         text += "\n" + traceback.format_exc()
     return text
+
+
+# -- worker processes that one Ctrl-C stops ------------------------------------------------------
+
+def _on_sigterm(signum, frame) -> None:
+    # Raised where the worker is: write_atomic removes its temporary file, subprocess.run
+    # kills its child, temporary folders are deleted.
+    raise SystemExit(128 + signum)
+
+
+def _worker_start(initializer: Callable | None, initargs: tuple) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group: the parent handles it
+    signal.signal(signal.SIGTERM, _on_sigterm)
+    if initializer is not None:
+        initializer(*initargs)
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+def start_method() -> str:
+    """``fork`` where it is available and safe (Linux), else ``spawn``."""
+    return "fork" if "fork" in mp.get_all_start_methods() and sys.platform != "darwin" else "spawn"
+
+
+@contextlib.contextmanager
+def worker_pool(workers: int, initializer: Callable | None = None, initargs: tuple = (),
+                method: str | None = None) -> Iterator[mp.pool.Pool]:
+    """A :class:`multiprocessing.pool.Pool` whose workers ignore SIGINT.
+
+    Leaving the block normally closes and joins the pool; leaving it by an exception (a
+    KeyboardInterrupt from Ctrl-C above all) terminates the workers at once (SIGTERM, which
+    they turn into SystemExit to clean up) and re-raises. A second Ctrl-C during that
+    clean-up is ignored.
+    """
+    ctx = mp.get_context(method or start_method())
+    # Workers are started with SIGINT ignored, so a Ctrl-C in the very first moments of a
+    # worker (before the initializer runs) cannot print a traceback either.
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+    try:
+        pool = ctx.Pool(workers, initializer=_worker_start, initargs=(initializer, initargs))
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+    try:
+        yield pool
+    except BaseException:
+        if old is not None:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            pool.terminate()  # also joins the workers
+        finally:
+            if old is not None:
+                signal.signal(signal.SIGINT, old)
+        raise
+    pool.close()
+    pool.join()
 
 
 def find_svgs(inputs: Iterable[str | os.PathLike]) -> list[Path]:
@@ -102,8 +178,11 @@ def tensorize_files(paths: list[Path], out: str | os.PathLike, max_paths: int = 
     ``max_paths``/``max_commands``/``quantize`` as 0-d arrays (quantize -1 when off).
     """
     from . import load
-    from .write import write_atomic
+    from .write import check_output_folder, write_atomic
 
+    if Path(out).is_dir():
+        raise OutputError(f"{out}: is a folder; name the .npz file to write")
+    check_output_folder(Path(out).parent)
     report = Report(verb="tensorized")
     stacks: dict[str, list[np.ndarray]] = {}
     names: list[str] = []

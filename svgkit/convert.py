@@ -4,9 +4,15 @@ A batch job in the sense of :mod:`svgkit.batch`:
 
 - **auto-detects** the dataset: ``*.parquet`` scenarios are Argoverse 2, ``*.csv``
   sequences Argoverse 1 (layouts ``train/data``, ``val/data``, ``test_obs/data`` or flat);
+  A folder that holds both is refused (convert each dataset's folder on its own);
 - **maps**: Argoverse 1 city maps are found in ``--maps`` and in ``map_files`` folders
-  next to or inside the source; Argoverse 2 maps sit beside each scenario;
-- **parallel** over ``workers`` processes (maps are loaded once, before the workers fork);
+  next to or inside the source, and each is read the first time a sequence of its city
+  needs it, so a damaged map only fails its own city's sequences (with a message naming
+  the map file); Argoverse 2 maps sit beside each scenario;
+- **parallel** over ``workers`` processes;
+- **interruptible**: one Ctrl-C stops the job and every worker at once (see
+  :mod:`svgkit.batch`); finished outputs stay, nothing half-written is left, and running
+  the same command again resumes;
 - **resumable**: an output whose ``data-converter-key`` matches this run's settings and
   that is newer than its input is skipped as up to date;
 - **shardable**: ``shard=(i, n)`` takes every n-th input from the i-th (0-based) of the
@@ -21,18 +27,16 @@ from __future__ import annotations
 
 import hashlib
 import json
-import multiprocessing as mp
 import os
 import re
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from .batch import Report, describe_error
-from .errors import InputError
+from .batch import Report, describe_error, worker_pool
+from .errors import InputError, OutputError
 from .scene import FORMAT_VERSION, to_svg
-from .write import write_atomic
+from .write import check_output_folder, write_atomic
 
 CONVERTER_VERSION = "1"
 _KEY = re.compile(rb'data-converter-key="([0-9a-f]+)"')
@@ -47,13 +51,26 @@ class Job:
     map_path: Path | None = None
 
 
+def _av1_csvs(src: Path) -> list[Path]:
+    return sorted(p for p in src.rglob("*.csv") if "map_files" not in p.relative_to(src).parts)
+
+
 def detect(src: Path) -> str:
-    """``"argoverse2"`` if the folder holds scenario parquet files, ``"argoverse1"`` for CSVs."""
+    """``"argoverse2"`` if the folder holds scenario parquet files, ``"argoverse1"`` for CSVs.
+
+    Raises InputError for a folder with neither, or with both (converting only one kind
+    would silently leave the other out).
+    """
     if src.is_file():
         return "argoverse2" if src.suffix == ".parquet" else "argoverse1"
-    if next(src.rglob("*.parquet"), None) is not None:
+    parquet = next(src.rglob("*.parquet"), None)
+    csv = next(iter(_av1_csvs(src)), None)
+    if parquet is not None and csv is not None:
+        raise InputError(f"{src}: holds both Argoverse 2 scenarios (*.parquet, e.g. {parquet}) and Argoverse 1 "
+                         f"sequences (*.csv, e.g. {csv}); convert each dataset's folder separately")
+    if parquet is not None:
         return "argoverse2"
-    if next(src.rglob("*.csv"), None) is not None:
+    if csv is not None:
         return "argoverse1"
     raise InputError(f"{src}: no Argoverse data found (no *.csv sequences, no *.parquet scenarios)")
 
@@ -61,7 +78,7 @@ def detect(src: Path) -> str:
 def _jobs(src: Path, out: Path, kind: str) -> list[Job]:
     base = src if src.is_dir() else src.parent
     if kind == "argoverse1":
-        files = [src] if src.is_file() else sorted(p for p in src.rglob("*.csv") if "map_files" not in p.parts)
+        files = [src] if src.is_file() else _av1_csvs(src)
         return [Job(p, out / p.parent.relative_to(base) / f"{p.stem}.svg") for p in files]
     from .datasets.argoverse2 import find_scenarios
 
@@ -95,18 +112,18 @@ def _up_to_date(job: Job, key: str) -> bool:
     return m is not None and m.group(1).decode() == key
 
 
-# Worker state: set in the parent before forking (or by the initializer under spawn).
+# Worker state: set by the initializer in each worker (and in the parent for one worker).
 _STATE: dict = {}
 
 
 def _init(kind: str, radius: float, key: str, map_files: dict[str, Path]) -> None:
     if _STATE.get("key") == key:
-        return  # inherited through fork, maps already loaded
+        return
     _STATE.update(kind=kind, radius=radius, key=key, maps={})
     if kind == "argoverse1":
-        from .datasets.argoverse1 import load_city_map
+        from .datasets.argoverse1 import LazyMaps
 
-        _STATE["maps"] = {city: load_city_map(p, city) for city, p in map_files.items()}
+        _STATE["maps"] = LazyMaps(map_files)  # each city read on first use
 
 
 def _convert_one(job: Job) -> tuple[str, str, str]:
@@ -126,6 +143,42 @@ def _convert_one(job: Job) -> tuple[str, str, str]:
     except Exception as e:  # one bad input never stops the batch
         return "failed", str(job.src), describe_error(str(job.src), e)
     return "done", str(job.src), ""
+
+
+def _remove_temporaries(jobs: list[Job]) -> None:
+    """After an interrupt: remove what a terminated worker may have left of its outputs.
+
+    Only the temporary files of this run's own outputs (``.<name>.svg.*.tmp``), so a
+    concurrent shard writing into the same folders is not disturbed.
+    """
+    by_folder: dict[Path, set[str]] = {}
+    for job in jobs:
+        by_folder.setdefault(job.dst.parent, set()).add(job.dst.name)
+    for folder, names in by_folder.items():
+        try:
+            entries = list(os.scandir(folder))
+        except OSError:
+            continue
+        for entry in entries:
+            n = entry.name
+            if n.startswith(".") and n.endswith(".tmp") and n[1:].split(".svg.", 1)[0] + ".svg" in names:
+                try:
+                    os.unlink(entry.path)
+                except OSError:
+                    pass
+
+
+def _collect(report: Report, result: tuple[str, str, str], progress: Callable[[int], None] | None) -> None:
+    status, name, msg = result
+    (report.done.append(name) if status == "done" else report.failed.append((name, msg)))
+    if progress is not None:
+        progress(1)
+
+
+def _chunksize(n: int, workers: int) -> int:
+    """Big enough to keep the queue overhead small, small enough that the workers share the
+    work evenly and that an interrupt loses little."""
+    return max(1, min(16, n // (4 * workers)))
 
 
 def run(src: str | os.PathLike, out: str | os.PathLike, *, maps: str | os.PathLike | None = None,
@@ -159,6 +212,9 @@ def run(src: str | os.PathLike, out: str | os.PathLike, *, maps: str | os.PathLi
         if not map_files:
             raise InputError(f"{src}: no Argoverse 1 city maps found; pass --maps DIR with "
                              "pruned_argoverse_<CITY>_<ID>_vector_map.xml or <CITY>_<ID>_lane_centerlines.json")
+    check_output_folder(out)
+    if report_path is not None and Path(report_path).is_dir():
+        raise OutputError(f"{report_path}: is a folder; name the report file to write")
     jobs = _jobs(src, out, kind)[i::n]
     key = _settings_key(kind, radius, map_files)
     report = Report(verb="converted")
@@ -173,24 +229,19 @@ def run(src: str | os.PathLike, out: str | os.PathLike, *, maps: str | os.PathLi
     if progress is not None and report.skipped:
         progress(len(report.skipped))
     if todo:
-        _init(kind, radius, key, map_files)  # before the fork: workers share the loaded maps
         workers = max(1, min(workers, len(todo)))
-        if workers == 1:
-            results = map(_convert_one, todo)
-            pool = None
-        else:
-            method = "fork" if "fork" in mp.get_all_start_methods() and sys.platform != "darwin" else "spawn"
-            pool = mp.get_context(method).Pool(workers, initializer=_init, initargs=(kind, radius, key, map_files))
-            results = pool.imap_unordered(_convert_one, todo, chunksize=16)
         try:
-            for status, name, msg in results:
-                (report.done.append(name) if status == "done" else report.failed.append((name, msg)))
-                if progress is not None:
-                    progress(1)
-        finally:
-            if pool is not None:
-                pool.close()
-                pool.join()
+            if workers == 1:
+                _init(kind, radius, key, map_files)
+                for job in todo:
+                    _collect(report, _convert_one(job), progress)
+            else:
+                with worker_pool(workers, _init, (kind, radius, key, map_files)) as pool:
+                    for result in pool.imap_unordered(_convert_one, todo, chunksize=_chunksize(len(todo), workers)):
+                        _collect(report, result, progress)
+        except BaseException:  # KeyboardInterrupt above all: the workers are stopped already
+            _remove_temporaries(todo)
+            raise
     report.done.sort()
     report.failed.sort()
     if report_path is None:

@@ -6,6 +6,11 @@ Sequences are CSVs with the header ``TIMESTAMP,TRACK_ID,OBJECT_TYPE,X,Y,CITY_NAM
 first 20 are observed, the next 30 the future (test files hold only the 20). Real
 timestamps are kept as they are: they are not always 0.1 s apart.
 
+A sequence of any other length (e.g. 35 frames: a future cut short) is refused, and so is
+a 50-frame sequence whose AGENT lacks future frames: a short future would be evaluated as if
+it were the 3 s one (its last point scored as the final position), so it is better not
+converted than converted misleadingly.
+
 City maps come from the official vector-map XML
 (``pruned_argoverse_<CITY>_<ID>_vector_map.xml``: ``node`` elements with x/y, ``way``
 elements with ``lane_id``, ``tag`` k/v pairs and ``nd`` refs) or from a centerline JSON
@@ -16,13 +21,16 @@ which has no lane attributes.
 from __future__ import annotations
 
 import json
+import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, printable
 from ..frames import heading_from_track
 from ..scene import MapElement, Scene, Track
 from ..spatial import PolylineIndex
@@ -65,7 +73,11 @@ def read_vector_map_xml(path: Path, city: str) -> list[MapElement]:
         for _, el in etree.iterparse(str(path), events=("end",), tag=("node", "way"),
                                      resolve_entities=False, no_network=True, huge_tree=True):
             if el.tag == "node":
-                nodes[el.get("id")] = (float(el.get("x")), float(el.get("y")))
+                x, y = float(el.get("x")), float(el.get("y"))
+                if not (math.isfinite(x) and math.isfinite(y)):
+                    raise InputError(f"{path}: node {printable(el.get('id'))} has a non-finite position "
+                                     f"({x}, {y}) (line {el.sourceline})")
+                nodes[el.get("id")] = (x, y)
             else:
                 tags: dict[str, list[str]] = {}
                 refs = []
@@ -109,7 +121,16 @@ def read_centerline_json(path: Path) -> tuple[str, list[MapElement]]:
         lanes = [MapElement(id=str(k), kind="centerline", xy=np.asarray(v, dtype=np.float64).reshape(-1, 2))
                  for k, v in j["lanes"].items()]
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as e:
-        raise InputError(f"{path}: not a lane centerline JSON: {type(e).__name__}: {e}") from None
+        raise InputError(f"{path}: not a lane centerline JSON: {type(e).__name__}: {printable(e, limit=200)}") from None
+    for lane in lanes:
+        if len(lane.xy) == 0:
+            raise InputError(f"{path}: lane {printable(lane.id)} has no points")
+        bad = ~np.isfinite(lane.xy).all(axis=1)
+        if bad.any():
+            raise InputError(f"{path}: lane {printable(lane.id)} has {int(bad.sum())} non-finite points "
+                             f"(NaN or infinity; first at point {int(np.argmax(bad))})")
+    if not lanes:
+        raise InputError(f"{path}: no lanes in the centerline JSON")
     return city, lanes
 
 
@@ -143,6 +164,47 @@ def load_city_map(path: Path, city: str | None = None) -> CityMap:
     else:
         city, lanes = read_centerline_json(path)
     return CityMap(city, lanes, PolylineIndex([lane.xy for lane in lanes]), path)
+
+
+class LazyMaps(Mapping):
+    """City code -> :class:`CityMap`, each read from its file the first time a sequence needs it.
+
+    So a corrupt or missing map only fails the sequences of its own city, and a city no
+    sequence needs is never read. A map that cannot be read raises (each time it is asked
+    for) an InputError that names the map file. ``files`` maps city codes to map files.
+    """
+
+    def __init__(self, files: dict[str, Path]) -> None:
+        self.files = dict(files)
+        self._loaded: dict[str, CityMap] = {}
+        self._failed: dict[str, str] = {}
+
+    def __getitem__(self, city: str) -> CityMap:
+        if city in self._loaded:
+            return self._loaded[city]
+        if city not in self.files:
+            raise KeyError(city)
+        if city not in self._failed:
+            try:
+                self._loaded[city] = load_city_map(self.files[city], city)
+                return self._loaded[city]
+            except InputError as e:
+                self._failed[city] = str(e)
+            except Exception as e:  # whatever a damaged file makes the reader hit: blame the file
+                self._failed[city] = (f"{self.files[city]}: cannot read the map: "
+                                      f"{type(e).__name__}: {printable(e, limit=200)}")
+        msg = self._failed[city]
+        raise InputError(f"{msg} (the {city} city map)" if str(self.files[city]) in msg
+                         else f"{self.files[city]}: {msg} (the {city} city map)")
+
+    def __contains__(self, city: object) -> bool:
+        return city in self.files
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.files)
+
+    def __len__(self) -> int:
+        return len(self.files)
 
 
 def read_sequence(path: Path) -> dict[str, np.ndarray]:
@@ -199,15 +261,24 @@ def convert(path: Path, maps: dict[str, CityMap], radius: float = 150.0) -> Scen
     cols = read_sequence(path)
     ts = cols["TIMESTAMP"]
     frames = np.unique(ts)  # sorted distinct timestamps: the frame index is the rank
-    if len(frames) < OBSERVED:
-        raise InputError(f"{path}: {len(frames)} frames; at least {OBSERVED} observed frames are needed")
+    if len(frames) not in (OBSERVED, OBSERVED + FUTURE):
+        short = len(frames) < OBSERVED
+        raise InputError(
+            f"{path}: {len(frames)} frames; an Argoverse 1 sequence has {OBSERVED + FUTURE} ({OBSERVED} observed + "
+            f"{FUTURE} future) or {OBSERVED} (test split, observed only)"
+            + ("" if short else f"; a {'cut-short' if len(frames) < OBSERVED + FUTURE else 'longer'} future "
+                                "would be evaluated at the wrong horizon, so it is not converted"))
     cities = sorted({cols["CITY_NAME_values"][k] for k in np.unique(cols["CITY_NAME"]).tolist()})
     if len(cities) != 1:
         raise InputError(f"{path}: rows from several cities ({', '.join(cities)})")
     city = cities[0]
     if city not in maps:
         known = ", ".join(sorted(maps)) or "none"
-        raise InputError(f"{path}: no map for city {city!r} (maps found for: {known}); pass --maps DIR")
+        raise InputError(f"{path}: no map for city '{printable(city)}' (maps found for: {known}); pass --maps DIR")
+    try:
+        city_map = maps[city]  # read here, on first use, when maps is a LazyMaps
+    except InputError as e:
+        raise InputError(f"{e}, needed by {path}") from None
     frame_of = np.searchsorted(frames, ts)
     track_codes = cols["TRACK_ID"]
     track_names = cols["TRACK_ID_values"]
@@ -235,10 +306,12 @@ def convert(path: Path, maps: dict[str, CityMap], radius: float = 150.0) -> Scen
     agent = focal[0]
     if agent.observed < OBSERVED:
         raise InputError(f"{path}: the AGENT has {agent.observed} of {OBSERVED} observed frames")
+    if len(frames) > OBSERVED and agent.future != FUTURE:
+        raise InputError(f"{path}: the AGENT has {agent.future} of {FUTURE} future frames; a partial future "
+                         "would be evaluated at the wrong horizon, so it is not converted")
     obs_xy = agent.xy[: agent.observed]
     origin = (float(obs_xy[-1, 0]), float(obs_xy[-1, 1]))
     heading = heading_from_track(obs_xy)
-    city_map = maps[city]
     if heading is None:
         heading = _lane_heading(city_map, origin)
     # Others first, the focal track last: the order the file draws them in.

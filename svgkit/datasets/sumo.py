@@ -48,8 +48,8 @@ from typing import Callable
 
 import numpy as np
 
-from ..batch import Report
-from ..errors import InputError, SvgkitError, UnsupportedError
+from ..batch import Report, worker_pool
+from ..errors import InputError, SvgkitError, UnsupportedError, printable
 from ..write import write_atomic
 
 FORMAT_VERSION = 1          # bump when the same arguments would give different files
@@ -692,8 +692,16 @@ def run_simulation(job: RunJob, progress: Callable[[int], None] | None = None) -
     return {"run": job.run, "written": written, "skipped": skipped, "record": record}
 
 
-def _run_in_worker(job: RunJob) -> dict:
-    return run_simulation(job)
+def _run_in_worker(job: RunJob) -> tuple[RunJob, dict | None, str | None]:
+    """One run in a worker process: (job, result, None) or (job, None, the failure's message)."""
+    try:
+        return job, run_simulation(job), None
+    except Exception as e:  # one failed run never stops the others
+        return job, None, _failure_message(e)
+
+
+def _failure_message(e: BaseException) -> str:
+    return str(e) if isinstance(e, SvgkitError) else f"internal error: {type(e).__name__}: {printable(e, limit=500)}"
 
 
 # --------------------------------------------------------------------------------------------
@@ -835,9 +843,8 @@ def simulate(out: str | os.PathLike, scenes: int, network: str = "grid", seed: i
         report.done.extend(res["written"])
         report.skipped.extend((p, "exists") for p in res["skipped"])
 
-    def failed(job: RunJob, e: BaseException) -> None:
+    def failed(job: RunJob, msg: str) -> None:
         first, last = job.run * run_scenes + 1, job.run * run_scenes + job.write
-        msg = str(e) if isinstance(e, SvgkitError) else f"internal error: {type(e).__name__}: {e}"
         report.failed.append((f"run {job.run} (scenes {first}-{last})", msg))
 
     if workers == 1 or len(jobs) <= 1:
@@ -845,20 +852,14 @@ def simulate(out: str | os.PathLike, scenes: int, network: str = "grid", seed: i
             try:
                 finished(run_simulation(job, progress))
             except Exception as e:  # one failed run never stops the others
-                failed(job, e)
+                failed(job, _failure_message(e))
     else:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
-            futures = {pool.submit(_run_in_worker, job): job for job in jobs}
-            for fut in as_completed(futures):
-                job = futures[fut]
-                try:
-                    res = fut.result()
-                except Exception as e:
-                    failed(job, e)
+        # Workers ignore Ctrl-C (and so do their SUMO processes); the parent terminates them,
+        # which kills SUMO and removes the temporary files (svgkit.batch.worker_pool).
+        with worker_pool(min(workers, len(jobs)), method="spawn") as pool:
+            for job, res, msg in pool.imap_unordered(_run_in_worker, jobs):
+                if res is None:
+                    failed(job, msg)
                     continue
                 finished(res)
                 if progress is not None:
