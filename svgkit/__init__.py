@@ -61,7 +61,8 @@ def load(source: str | bytes | os.PathLike, limits: Limits = DEFAULT_LIMITS,
          languages: tuple[str, ...] = ("en",)) -> Drawing:
     """Parse an SVG from a file path, SVG bytes or a ``str`` of SVG text.
 
-    A ``str`` whose first non-blank character is ``<`` is SVG text; any other ``str`` is a path.
+    A ``str`` whose first non-blank character is ``<`` is SVG text (a byte order mark
+    before it is allowed: text read from a UTF-8 file with one); any other ``str`` is a path.
 
     Examples
     --------
@@ -76,7 +77,7 @@ def load(source: str | bytes | os.PathLike, limits: Limits = DEFAULT_LIMITS,
     """
     if isinstance(source, bytes):
         return loads(source, "<svg>", limits, languages)
-    if isinstance(source, str) and source.lstrip()[:1] == "<":
+    if isinstance(source, str) and source.lstrip().lstrip("\ufeff").lstrip()[:1] == "<":
         return loads(source.encode("utf-8"), "<svg>", limits, languages)
     p = _FsPath(source)
     try:

@@ -215,25 +215,36 @@ class Drawing:
 
 
 def check_normalized(drawing: Drawing) -> None:
-    """Raise AssertionError if the drawing breaks the normalization contract.
+    """Raise :class:`~svgkit.errors.NormalizationError` (an AssertionError) if the drawing
+    breaks the normalization contract.
 
     Tests call it on every parser output: only Line/Cubic segments, (n, 4, 2) finite
     float64 points, connected segments, Lines whose controls are their end points,
-    non-negative stroke widths, opacities in [0, 1].
+    non-negative stroke widths, opacities in [0, 1]. The checks are explicit, not
+    ``assert`` statements, so they also run under ``python -O``.
     """
+    from .errors import NormalizationError
+
+    def need(ok, message) -> None:
+        if not ok:
+            raise NormalizationError(message)
+
     for i, p in enumerate(drawing.paths):
-        assert p.subpaths, f"path {i} has no subpaths"
+        need(p.subpaths, f"path {i} has no subpaths")
         for s in p.subpaths:
             k, pts = s.kinds, s.points
-            assert pts.dtype == np.float64 and pts.ndim == 3 and pts.shape[1:] == (4, 2), pts.shape
-            assert len(k) == len(pts) > 0
-            assert set(np.unique(k).tolist()) <= {LINE, CUBIC}, np.unique(k)
-            assert np.isfinite(pts).all(), f"path {i}: non-finite coordinates"
-            assert np.array_equal(pts[1:, 0], pts[:-1, 3]), f"path {i}: segments not connected"
+            need(pts.dtype == np.float64 and pts.ndim == 3 and pts.shape[1:] == (4, 2),
+                 f"path {i}: points of shape {pts.shape} and type {pts.dtype}, not (n, 4, 2) float64")
+            need(len(k) == len(pts) > 0, f"path {i}: {len(k)} kinds for {len(pts)} segments")
+            need(set(np.unique(k).tolist()) <= {LINE, CUBIC}, f"path {i}: segment kinds {np.unique(k)}")
+            need(np.isfinite(pts).all(), f"path {i}: non-finite coordinates")
+            need(np.array_equal(pts[1:, 0], pts[:-1, 3]), f"path {i}: segments not connected")
             lines = pts[k == LINE]
-            assert np.array_equal(lines[:, 1], lines[:, 0]) and np.array_equal(lines[:, 2], lines[:, 3])
+            need(np.array_equal(lines[:, 1], lines[:, 0]) and np.array_equal(lines[:, 2], lines[:, 3]),
+                 f"path {i}: a line whose control points are not its end points")
         st = p.style
-        assert st.stroke_width >= 0
-        for a in (st.opacity, st.fill_opacity, st.stroke_opacity):
-            assert 0.0 <= a <= 1.0
-        assert st.fill_rule in ("nonzero", "evenodd")
+        need(st.stroke_width >= 0, f"path {i}: negative stroke width {st.stroke_width}")
+        for name in ("opacity", "fill_opacity", "stroke_opacity"):
+            a = getattr(st, name)
+            need(0.0 <= a <= 1.0, f"path {i}: {name.replace('_', '-')} {a} outside [0, 1]")
+        need(st.fill_rule in ("nonzero", "evenodd"), f"path {i}: fill-rule {st.fill_rule!r}")
