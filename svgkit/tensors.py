@@ -35,6 +35,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from . import accel
 from .drawing import Drawing, Path, PathStyle, Subpath
 from .errors import InputError
 from .pathdata import CUBIC, LINE
@@ -159,26 +160,20 @@ def _split_rows(cmds: np.ndarray, bounds: np.ndarray, P: int, S: int):
             np.array(row_cont, dtype=bool), np.array(cont_from, dtype=np.int64), dropped)
 
 
-def to_tensors(drawing: Drawing, max_paths: int = 64, max_commands: int = 64,
-               quantize: int | None = None) -> CommandTensors:
-    """Tensorize a drawing; see the module docstring for the layout and the order.
+def _too_big(drawing: Drawing) -> InputError:
+    return InputError(f"{drawing.source}: coordinates beyond the float32 range; use quantize "
+                      "or normalize the drawing first")
 
-    >>> from svgkit import load
-    >>> t = load('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10"><path d="M1 1L9 1L9 9Z"/></svg>').to_tensors(2, 6)
-    >>> t.commands.tolist()
-    [[0, 1, 1, 3, 4, 4], [4, 4, 4, 4, 4, 4]]
+
+def _pack(drawing: Drawing, P: int, S: int, quantize: int | None):
+    """The reference: the command stream and its rows with whole-array numpy operations.
+
+    Returns commands [P, S], args [P, S, 4, 2] (float32; float64 when quantizing),
+    arg_mask [P, S, 4], path_index [P], continues [P] and the dropped path count.
     """
-    if max_commands < 2 or max_paths < 1:
-        raise InputError("max_commands must be at least 2 and max_paths at least 1")
-    if quantize is not None:
-        if quantize < 2:
-            raise InputError("quantize needs at least 2 bins")
-        drawing = drawing.normalized(box=float(quantize - 1))
-    P, S = max_paths, max_commands
     cmds, a, bounds = _command_stream(drawing.paths)
     if quantize is None and np.abs(a).max(initial=0.0) > np.finfo(np.float32).max:
-        raise InputError(f"{drawing.source}: coordinates beyond the float32 range; use quantize "
-                         "or normalize the drawing first")
+        raise _too_big(drawing)
     lengths = np.diff(bounds)
     if len(lengths) <= P and (lengths <= S).all():
         # Common case: every path fits in one row. Scatter the stream straight into place.
@@ -201,13 +196,49 @@ def to_tensors(drawing: Drawing, max_paths: int = 64, max_commands: int = 64,
     args[dst] = a[src]
     arg_mask = np.zeros((P * S, 4), dtype=bool)
     arg_mask[dst] = SLOTS[cmds[src]]
-    commands = commands.reshape(P, S)
-    args = args.reshape(P, S, 4, 2)
-    arg_mask = arg_mask.reshape(P, S, 4)
     path_index = np.full(P, -1, dtype=np.int32)
     path_index[: len(row_path)] = row_path
     continues = np.zeros(P, dtype=bool)
     continues[: len(row_cont)] = row_cont
+    return (commands.reshape(P, S), args.reshape(P, S, 4, 2), arg_mask.reshape(P, S, 4),
+            path_index, continues, dropped)
+
+
+def _pack_compiled(drawing: Drawing, P: int, S: int, quantize: int | None):
+    """:func:`_pack` by the compiled core, straight into the output arrays; None when the
+    core cannot take this drawing (subpaths that are not uint8 kinds and float64 points)."""
+    commands = np.full((P, S), CMD_END, dtype=np.uint8)
+    args = np.zeros((P, S, 4, 2), dtype=np.float64 if quantize is not None else np.float32)
+    arg_mask = np.zeros((P, S, 4), dtype=bool)
+    path_index = np.full(P, -1, dtype=np.int32)
+    continues = np.zeros(P, dtype=bool)
+    r = accel.core.pack(drawing.paths, P, S, commands, args, arg_mask, path_index, continues, quantize is None)
+    if r is None:
+        return None
+    dropped, too_big = r
+    if too_big:
+        raise _too_big(drawing)
+    return commands, args, arg_mask, path_index, continues, dropped
+
+
+def to_tensors(drawing: Drawing, max_paths: int = 64, max_commands: int = 64,
+               quantize: int | None = None) -> CommandTensors:
+    """Tensorize a drawing; see the module docstring for the layout and the order.
+
+    >>> from svgkit import load
+    >>> t = load('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10"><path d="M1 1L9 1L9 9Z"/></svg>').to_tensors(2, 6)
+    >>> t.commands.tolist()
+    [[0, 1, 1, 3, 4, 4], [4, 4, 4, 4, 4, 4]]
+    """
+    if max_commands < 2 or max_paths < 1:
+        raise InputError("max_commands must be at least 2 and max_paths at least 1")
+    if quantize is not None:
+        if quantize < 2:
+            raise InputError("quantize needs at least 2 bins")
+        drawing = drawing.normalized(box=float(quantize - 1))
+    P, S = max_paths, max_commands
+    placed = _pack_compiled(drawing, P, S, quantize) if accel.core is not None else None
+    commands, args, arg_mask, path_index, continues, dropped = placed or _pack(drawing, P, S, quantize)
     if quantize is not None:
         # Control points may lie outside the viewBox; they are clamped into the vocabulary.
         q = np.clip(np.rint(args), 0, quantize - 1)

@@ -24,6 +24,7 @@ from .errors import ParseError, RefusedError, SvgWarning
 from .lexer import numbers, numbers_prefix
 from .pathdata import PathData, parse_path
 from .transform import IDENTITY, Affine, parse_css_transform, parse_transform, parse_viewbox, viewbox_transform
+from . import accel
 from .units import to_user
 from .xmlsafe import DEFAULT_LIMITS, Limits
 
@@ -410,6 +411,19 @@ class _Walker:
             d = el.get("d")
             if not d:
                 return
+            ctm = ctx.ctm
+            fast = accel.core.parse_path(d, None if ctm.is_identity else tuple(ctm)) if accel.core is not None else None
+            if fast is not None:
+                kinds, pts, subpaths, error = fast
+                if error:
+                    self.warn("path-data", f"{error} in {_describe(el)}: kept {len(kinds)} segments")
+                if not subpaths:
+                    return
+                if st.get("visibility", "visible") in ("hidden", "collapse"):
+                    return
+                self.emit(el, name, np.frombuffer(kinds, np.uint8),
+                          np.frombuffer(pts, np.float64).reshape(-1, 4, 2), subpaths, ctx)
+                return
             pd = parse_path(d)
             if pd.error:
                 self.warn("path-data", f"{pd.error} in {_describe(el)}: kept {len(pd.kinds)} segments")
@@ -450,17 +464,19 @@ class _Walker:
         vis = st.get("visibility", "visible")
         if vis in ("hidden", "collapse"):
             return
-        self.emit(el, name, pd, ctx, decl)
+        pts = np.array(pd.coords, dtype=np.float64).reshape(-1, 4, 2)
+        if not ctx.ctm.is_identity:
+            pts = ctx.ctm.apply(pts)
+        self.emit(el, name, np.array(pd.kinds, dtype=np.uint8), pts, pd.subpaths, ctx)
 
-    def emit(self, el, name: str, pd: PathData, ctx: _Ctx, decl: dict) -> None:
+    def emit(self, el, name: str, kinds: np.ndarray, pts: np.ndarray, subpaths: list[tuple[int, bool]],
+             ctx: _Ctx) -> None:
+        """Append one Path: ``kinds`` [n] and ``pts`` [n, 4, 2] already in the drawing's user
+        space, cut into subpaths at ``(first segment, closed)``."""
         st = ctx.style
         ctm = ctx.ctm
-        pts = np.array(pd.coords, dtype=np.float64).reshape(-1, 4, 2)
-        if not ctm.is_identity:
-            pts = ctm.apply(pts)
-        kinds = np.array(pd.kinds, dtype=np.uint8)
-        ends = [s[0] for s in pd.subpaths[1:]] + [len(pd.kinds)]
-        subs = [Subpath(kinds[a:b], pts[a:b], closed) for (a, closed), b in zip(pd.subpaths, ends)]
+        ends = [s[0] for s in subpaths[1:]] + [len(kinds)]
+        subs = [Subpath(kinds[a:b], pts[a:b], closed) for (a, closed), b in zip(subpaths, ends)]
         # Sibling paths usually share one computed style object: resolve it once per context.
         key = (id(st), ctm.mean_scale, ctm.is_conformal, ctx.opacity, ctx.viewport)
         hit = self._styles.get(key)

@@ -1,0 +1,711 @@
+/* svgkit._core: the compiled hot path of svgkit's ingestion.
+ *
+ * Two jobs, each the exact counterpart of a pure-Python reference that stays in the
+ * package (svgkit/pathdata.py, svgkit/curves.py, svgkit/tensors.py) and that tests
+ * compare against this module:
+ *
+ *   parse_path(d, ctm)   path data -> absolute Line/Cubic segments, transformed by ctm
+ *   pack(paths, ...)     a drawing's paths -> command tensors, written in place
+ *
+ * Numbers go through the same SVG number grammar as svgkit.lexer and are converted
+ * by CPython's own correctly rounded, locale-independent PyOS_string_to_double, so the
+ * values are the ones float() gives. Arithmetic follows the Python expressions term by
+ * term (compiled with -ffp-contract=off: no fused multiply-add), so results agree with
+ * the reference to the last bit in practice and within 1e-9 of the drawing's size by
+ * the tests' contract. Anything this module does not handle exactly (path data with
+ * non-ASCII characters, whose whitespace and digits follow Unicode in Python's regex)
+ * is answered with None, and the caller uses the reference.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <float.h>
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#define LINE 1
+#define CUBIC 2
+#define CMD_M 0
+#define CMD_L 1
+#define CMD_C 2
+#define CMD_Z 3
+#define CMD_END 4
+
+/* ---------------------------------------------------------------- growable buffers */
+
+typedef struct {
+    char *data;
+    size_t len, cap; /* bytes */
+} Buf;
+
+static int buf_reserve(Buf *b, size_t extra) {
+    if (b->len + extra <= b->cap) return 0;
+    size_t cap = b->cap ? b->cap : 256;
+    while (cap < b->len + extra) cap *= 2;
+    char *p = PyMem_Realloc(b->data, cap);
+    if (!p) { PyErr_NoMemory(); return -1; }
+    b->data = p;
+    b->cap = cap;
+    return 0;
+}
+
+static void buf_free(Buf *b) { PyMem_Free(b->data); b->data = NULL; b->len = b->cap = 0; }
+
+/* ---------------------------------------------------------------- tokens */
+
+enum { TOK_CMD, TOK_NUM, TOK_OTHER };
+
+typedef struct {
+    Py_ssize_t start, end; /* [start, end) in the text; start moves as packed arc flags are taken */
+    Py_ssize_t orig;       /* the token's original start, for error offsets */
+    int type;
+} Tok;
+
+/* Python's str.isspace() on ASCII, which is what re's \s matches there. */
+static inline int is_space(unsigned char c) {
+    return c == ' ' || (c >= 9 && c <= 13) || (c >= 28 && c <= 31);
+}
+
+static inline int is_digit(unsigned char c) { return c >= '0' && c <= '9'; }
+
+static inline int is_command(unsigned char c) {
+    switch (c) {
+    case 'M': case 'm': case 'Z': case 'z': case 'L': case 'l': case 'H': case 'h':
+    case 'V': case 'v': case 'C': case 'c': case 'S': case 's': case 'Q': case 'q':
+    case 'T': case 't': case 'A': case 'a':
+        return 1;
+    default:
+        return 0;
+    }
+}
+
+/* Length of the SVG number [-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)? at s[i:n], 0 if none. */
+static Py_ssize_t number_len(const char *s, Py_ssize_t i, Py_ssize_t n) {
+    Py_ssize_t j = i;
+    if (j < n && (s[j] == '-' || s[j] == '+')) j++;
+    if (j < n && is_digit(s[j])) {
+        while (j < n && is_digit(s[j])) j++;
+        if (j < n && s[j] == '.') {
+            j++;
+            while (j < n && is_digit(s[j])) j++;
+        }
+    } else if (j + 1 < n && s[j] == '.' && is_digit(s[j + 1])) {
+        j++;
+        while (j < n && is_digit(s[j])) j++;
+    } else {
+        return 0;
+    }
+    if (j < n && (s[j] == 'e' || s[j] == 'E')) {
+        Py_ssize_t k = j + 1;
+        if (k < n && (s[k] == '-' || s[k] == '+')) k++;
+        if (k < n && is_digit(s[k])) {
+            while (k < n && is_digit(s[k])) k++;
+            j = k;
+        }
+    }
+    return j - i;
+}
+
+/* The tokens of svgkit.pathdata._TOKEN: commands, numbers, any other single character. */
+static Tok *tokenize(const char *s, Py_ssize_t n, Py_ssize_t *count) {
+    Tok *toks = PyMem_Malloc(sizeof(Tok) * (size_t)(n / 1 + 1));
+    if (!toks) { PyErr_NoMemory(); return NULL; }
+    Py_ssize_t i = 0, k = 0;
+    while (i < n) {
+        unsigned char c = (unsigned char)s[i];
+        if (is_space(c) || c == ',') { i++; continue; }
+        Tok t;
+        t.start = t.orig = i;
+        if (is_command(c)) {
+            t.type = TOK_CMD;
+            t.end = i + 1;
+        } else {
+            Py_ssize_t m = number_len(s, i, n);
+            if (m) { t.type = TOK_NUM; t.end = i + m; }
+            else { t.type = TOK_OTHER; t.end = i + 1; }
+        }
+        toks[k++] = t;
+        i = t.end;
+    }
+    *count = k;
+    return toks;
+}
+
+/* float(token): 0 on success. A span is a float exactly when it matches the number grammar
+ * in full (a packed-flag remainder such as "." or "e5" does not, and float() refuses it). */
+static int tok_float(const char *s, const Tok *t, double *out) {
+    Py_ssize_t len = t->end - t->start;
+    if (len <= 0 || number_len(s, t->start, t->end) != len) return -1;
+    char small[64];
+    char *tmp = small;
+    if (len >= (Py_ssize_t)sizeof(small)) {
+        tmp = PyMem_Malloc((size_t)len + 1);
+        if (!tmp) return -1;
+    }
+    memcpy(tmp, s + t->start, (size_t)len);
+    tmp[len] = 0;
+    char *end;
+    double v = PyOS_string_to_double(tmp, &end, NULL); /* no overflow exception: +-inf, as float() */
+    int ok = (end == tmp + len) && !(v == -1.0 && PyErr_Occurred());
+    if (tmp != small) PyMem_Free(tmp);
+    if (!ok) { PyErr_Clear(); return -1; }
+    *out = v;
+    return 0;
+}
+
+/* ---------------------------------------------------------------- curves (svgkit.curves) */
+
+typedef struct {
+    Buf kinds;  /* uint8 */
+    Buf coords; /* double, 8 per segment */
+} Segs;
+
+static int push_seg(Segs *g, int kind, double x0, double y0, double x1, double y1,
+                    double x2, double y2, double x3, double y3) {
+    if (buf_reserve(&g->kinds, 1) || buf_reserve(&g->coords, 8 * sizeof(double))) return -1;
+    g->kinds.data[g->kinds.len++] = (char)kind;
+    double *c = (double *)(g->coords.data + g->coords.len);
+    c[0] = x0; c[1] = y0; c[2] = x1; c[3] = y1; c[4] = x2; c[5] = y2; c[6] = x3; c[7] = y3;
+    g->coords.len += 8 * sizeof(double);
+    return 0;
+}
+
+static int push_quad(Segs *g, double x0, double y0, double qx, double qy, double x3, double y3) {
+    return push_seg(g, CUBIC, x0, y0,
+                    x0 + 2.0 / 3.0 * (qx - x0), y0 + 2.0 / 3.0 * (qy - y0),
+                    x3 + 2.0 / 3.0 * (qx - x3), y3 + 2.0 / 3.0 * (qy - y3),
+                    x3, y3);
+}
+
+/* Python's float % for a positive divisor. */
+static double py_mod(double x, double m) {
+    double r = fmod(x, m);
+    if (r != 0.0) {
+        if ((m < 0) != (r < 0)) r += m;
+    } else {
+        r = copysign(0.0, m);
+    }
+    return r;
+}
+
+/* arc_to_cubics: 1 = pieces pushed (possibly none), 0 = draw a line instead, -1 = error. */
+static int push_arc(Segs *g, double x1, double y1, double rx, double ry, double phi_deg,
+                    int large_arc, int sweep, double x2, double y2) {
+    const double half_pi = M_PI / 2;
+    if (x1 == x2 && y1 == y2) return 1;
+    rx = fabs(rx);
+    ry = fabs(ry);
+    if (rx == 0.0 || ry == 0.0) return 0;
+    double phi = py_mod(phi_deg, 360.0) * (M_PI / 180.0);
+    double cos_phi = cos(phi), sin_phi = sin(phi);
+    double dx = (x1 - x2) / 2.0, dy = (y1 - y2) / 2.0;
+    double x1p = cos_phi * dx + sin_phi * dy;
+    double y1p = -sin_phi * dx + cos_phi * dy;
+    double qx = x1p / rx, qy = y1p / ry;
+    double root_lam = hypot(qx, qy);
+    if (root_lam < 1e-12) return 0;
+    if (root_lam > 1.0) {
+        double s = root_lam;
+        rx = rx * s; ry = ry * s; qx = qx / s; qy = qy / s;
+    }
+    double lam = root_lam * root_lam;
+    if (lam > 1.0) lam = 1.0;
+    double num = (1.0 - lam) / lam;
+    double coef = sqrt(num > 0.0 ? num : 0.0);
+    if (large_arc == sweep) coef = -coef;
+    double cxp = coef * qy * rx;
+    double cyp = -coef * qx * ry;
+    double cx = cos_phi * cxp - sin_phi * cyp + (x1 + x2) / 2.0;
+    double cy = sin_phi * cxp + cos_phi * cyp + (y1 + y2) / 2.0;
+    double ux = qx - cxp / rx, uy = qy - cyp / ry;
+    double vx = -qx - cxp / rx, vy = -qy - cyp / ry;
+    double theta1 = atan2(uy, ux);
+    double dtheta = atan2(ux * vy - uy * vx, ux * vx + uy * vy);
+    if (!sweep && dtheta > 0) dtheta -= 2 * M_PI;
+    else if (sweep && dtheta < 0) dtheta += 2 * M_PI;
+    double nf = ceil(fabs(dtheta) / half_pi - 1e-9);
+    long n = nf > 1.0 ? (long)nf : 1;
+    double delta = dtheta / (double)n;
+    double k = 4.0 / 3.0 * tan(delta / 4.0);
+    double a = rx * cos_phi, b = rx * sin_phi, c = -ry * sin_phi, d = ry * cos_phi;
+    double ct0 = cos(theta1), st0 = sin(theta1);
+    double px = x1, py = y1;
+    for (long i = 0; i < n; i++) {
+        double t1 = theta1 + (double)(i + 1) * delta;
+        double ct1 = cos(t1), st1 = sin(t1);
+        double e1x = ct0 - k * st0, e1y = st0 + k * ct0;
+        double e2x = ct1 + k * st1, e2y = st1 - k * ct1;
+        double ex, ey;
+        if (i == n - 1) { ex = x2; ey = y2; }
+        else { ex = cx + a * ct1 + c * st1; ey = cy + b * ct1 + d * st1; }
+        if (push_seg(g, CUBIC, px, py,
+                     cx + a * e1x + c * e1y, cy + b * e1x + d * e1y,
+                     cx + a * e2x + c * e2y, cy + b * e2x + d * e2y,
+                     ex, ey)) return -1;
+        px = ex; py = ey; ct0 = ct1; st0 = st1;
+    }
+    return 1;
+}
+
+/* ---------------------------------------------------------------- parse_path */
+
+static int arity(char up) {
+    switch (up) {
+    case 'M': case 'L': case 'T': return 2;
+    case 'H': case 'V': return 1;
+    case 'C': return 6;
+    case 'S': case 'Q': return 4;
+    default: return 7;
+    }
+}
+
+typedef struct { Py_ssize_t first; int closed; } Sub;
+
+PyDoc_STRVAR(parse_path_doc,
+"parse_path(d, ctm) -> (kinds, points, subpaths, error) or None\n\n"
+"svgkit.pathdata.parse_path, then every point mapped by ctm (a, b, c, d, e, f; None for\n"
+"the identity). kinds: bytearray of LINE/CUBIC; points: bytearray of float64, 8 per\n"
+"segment; subpaths: list of (first segment, closed); error: str or None.\n"
+"None when d is not ASCII (the caller then uses the reference).");
+
+static PyObject *py_parse_path(PyObject *self, PyObject *args) {
+    PyObject *dobj, *ctmobj;
+    if (!PyArg_ParseTuple(args, "UO", &dobj, &ctmobj)) return NULL;
+    if (!PyUnicode_IS_ASCII(dobj)) Py_RETURN_NONE;
+    double m[6] = {1, 0, 0, 1, 0, 0};
+    int transform = 0;
+    if (ctmobj != Py_None) {
+        if (!PyArg_ParseTuple(ctmobj, "dddddd", &m[0], &m[1], &m[2], &m[3], &m[4], &m[5])) return NULL;
+        transform = !(m[0] == 1 && m[1] == 0 && m[2] == 0 && m[3] == 1 && m[4] == 0 && m[5] == 0);
+    }
+    Py_ssize_t len;
+    const char *s = PyUnicode_AsUTF8AndSize(dobj, &len);
+    if (!s) return NULL;
+    Py_ssize_t n;
+    Tok *toks = tokenize(s, len, &n);
+    if (!toks) return NULL;
+
+    Segs g = {{0}, {0}};
+    Buf subs = {0};
+    const char *err = NULL;
+    char errbuf[64];
+    Py_ssize_t err_at = 0;
+    double x = 0, y = 0, sx = 0, sy = 0;
+    char cmd = 0;
+    double last_c2x = 0, last_c2y = 0, last_qx = 0, last_qy = 0;
+    char last_kind = 0;
+    int in_sub = 0;
+    Py_ssize_t i = 0;
+    int fail = 0;
+#define NSEG ((Py_ssize_t)g.kinds.len)
+#define SUBS ((Sub *)subs.data)
+#define NSUBS ((Py_ssize_t)(subs.len / sizeof(Sub)))
+#define ADD_SUB(pos) do { if (buf_reserve(&subs, sizeof(Sub))) { fail = 1; goto done; } \
+        SUBS[NSUBS].first = (pos); SUBS[NSUBS].closed = 0; subs.len += sizeof(Sub); } while (0)
+#define PUSH(expr) do { if ((expr) < 0) { fail = 1; goto done; } } while (0)
+
+    while (i < n) {
+        Tok *t = &toks[i];
+        if (t->type == TOK_CMD && t->end - t->start == 1) {
+            char tc = s[t->start];
+            if (cmd == 0 && tc != 'M' && tc != 'm') { err = "path data must start with M"; err_at = i; break; }
+            cmd = tc;
+            i++;
+            if (tc == 'Z' || tc == 'z') {
+                if (in_sub) SUBS[NSUBS - 1].closed = 1;
+                x = sx; y = sy;
+                in_sub = 0;
+                last_kind = 'Z';
+                if (i < n && toks[i].type != TOK_CMD) { err = "numbers after Z"; err_at = i; break; }
+                continue;
+            }
+            if (i >= n || toks[i].type == TOK_CMD) {
+                snprintf(errbuf, sizeof errbuf, "no numbers after %c", tc);
+                err = errbuf; err_at = i; break;
+            }
+            continue;
+        }
+        if (cmd == 0) { err = "path data must start with M"; err_at = i; break; }
+        if (cmd == 'Z' || cmd == 'z') { err = "numbers after Z"; err_at = i; break; }
+        char up = (char)(cmd & ~0x20);
+        int rel = cmd != up;
+        Py_ssize_t start_i = i;
+        double v[7];
+        int flags[2] = {0, 0};
+        if (up == 'A') {
+            int bad = 0;
+            if (i + 2 >= n || tok_float(s, &toks[i], &v[0]) || tok_float(s, &toks[i + 1], &v[1])
+                || tok_float(s, &toks[i + 2], &v[2])) bad = 1;
+            if (!bad) {
+                i += 3;
+                for (int f = 0; f < 2 && !bad; f++) {
+                    if (i >= n) { bad = 1; break; }
+                    Tok *ft = &toks[i];
+                    char c0 = s[ft->start];
+                    if (c0 != '0' && c0 != '1') { bad = 1; break; }
+                    flags[f] = c0 == '1';
+                    if (ft->end - ft->start > 1) ft->start++; /* packed flags: "110" is 1, 1, then "0" */
+                    else i++;
+                }
+            }
+            if (!bad) {
+                if (i + 1 >= n || tok_float(s, &toks[i], &v[3]) || tok_float(s, &toks[i + 1], &v[4])) bad = 1;
+                else i += 2;
+            }
+            if (bad) {
+                snprintf(errbuf, sizeof errbuf, "bad arc arguments after %c", cmd);
+                err = errbuf; err_at = start_i; break;
+            }
+        } else {
+            int k = arity(up);
+            int bad = i + k > n;
+            for (int j = 0; j < k && !bad; j++)
+                if (tok_float(s, &toks[i + j], &v[j])) bad = 1;
+            if (bad) {
+                snprintf(errbuf, sizeof errbuf, "expected %d numbers after %c", k, cmd);
+                err = errbuf; err_at = i; break;
+            }
+            i += k;
+        }
+        if (up == 'M') {
+            if (rel) { x += v[0]; y += v[1]; }
+            else { x = v[0]; y = v[1]; }
+            sx = x; sy = y;
+            if (in_sub && SUBS[NSUBS - 1].first == NSEG) SUBS[NSUBS - 1].first = NSEG;
+            else ADD_SUB(NSEG);
+            in_sub = 1;
+            cmd = rel ? 'l' : 'L';
+            last_kind = 'M';
+            continue;
+        }
+        if (!in_sub) { ADD_SUB(NSEG); in_sub = 1; }
+        double nx, ny;
+        if (up == 'L' || up == 'H' || up == 'V' || up == 'T') {
+            if (up == 'L') {
+                if (rel) { nx = x + v[0]; ny = y + v[1]; } else { nx = v[0]; ny = v[1]; }
+            } else if (up == 'H') {
+                nx = rel ? x + v[0] : v[0]; ny = y;
+            } else if (up == 'V') {
+                nx = x; ny = rel ? y + v[0] : v[0];
+            } else {
+                double qx, qy;
+                if (last_kind == 'Q') { qx = 2 * x - last_qx; qy = 2 * y - last_qy; }
+                else { qx = x; qy = y; }
+                if (rel) { nx = x + v[0]; ny = y + v[1]; } else { nx = v[0]; ny = v[1]; }
+                PUSH(push_quad(&g, x, y, qx, qy, nx, ny));
+                last_qx = qx; last_qy = qy; last_kind = 'Q';
+                x = nx; y = ny;
+                continue;
+            }
+            PUSH(push_seg(&g, LINE, x, y, x, y, nx, ny, nx, ny));
+            x = nx; y = ny;
+            last_kind = 'L';
+        } else if (up == 'C' || up == 'S') {
+            double c1x, c1y, c2x, c2y;
+            if (up == 'C') {
+                if (rel) {
+                    c1x = x + v[0]; c1y = y + v[1]; c2x = x + v[2]; c2y = y + v[3]; nx = x + v[4]; ny = y + v[5];
+                } else {
+                    c1x = v[0]; c1y = v[1]; c2x = v[2]; c2y = v[3]; nx = v[4]; ny = v[5];
+                }
+            } else {
+                if (last_kind == 'C') { c1x = 2 * x - last_c2x; c1y = 2 * y - last_c2y; }
+                else { c1x = x; c1y = y; }
+                if (rel) { c2x = x + v[0]; c2y = y + v[1]; nx = x + v[2]; ny = y + v[3]; }
+                else { c2x = v[0]; c2y = v[1]; nx = v[2]; ny = v[3]; }
+            }
+            PUSH(push_seg(&g, CUBIC, x, y, c1x, c1y, c2x, c2y, nx, ny));
+            last_c2x = c2x; last_c2y = c2y; last_kind = 'C';
+            x = nx; y = ny;
+        } else if (up == 'Q') {
+            double qx, qy;
+            if (rel) { qx = x + v[0]; qy = y + v[1]; nx = x + v[2]; ny = y + v[3]; }
+            else { qx = v[0]; qy = v[1]; nx = v[2]; ny = v[3]; }
+            PUSH(push_quad(&g, x, y, qx, qy, nx, ny));
+            last_qx = qx; last_qy = qy; last_kind = 'Q';
+            x = nx; y = ny;
+        } else { /* A */
+            if (rel) { nx = x + v[3]; ny = y + v[4]; } else { nx = v[3]; ny = v[4]; }
+            int r = push_arc(&g, x, y, v[0], v[1], v[2], flags[0], flags[1], nx, ny);
+            if (r < 0) { fail = 1; goto done; }
+            if (r == 0) PUSH(push_seg(&g, LINE, x, y, x, y, nx, ny, nx, ny));
+            x = nx; y = ny;
+            last_kind = 'A';
+        }
+    }
+
+done:;
+    PyObject *result = NULL;
+    if (!fail) {
+        Py_ssize_t nseg = NSEG;
+        if (transform) {
+            double *c = (double *)g.coords.data;
+            for (Py_ssize_t j = 0; j < nseg * 4; j++) {
+                double px = c[2 * j], py = c[2 * j + 1];
+                c[2 * j] = m[0] * px + m[2] * py + m[4];
+                c[2 * j + 1] = m[1] * px + m[3] * py + m[5];
+            }
+        }
+        PyObject *kinds = PyByteArray_FromStringAndSize(g.kinds.data ? g.kinds.data : "", nseg);
+        PyObject *pts = PyByteArray_FromStringAndSize(g.coords.data ? g.coords.data : "",
+                                                      (Py_ssize_t)g.coords.len);
+        PyObject *sublist = PyList_New(0);
+        PyObject *error = Py_None;
+        Py_INCREF(Py_None);
+        if (kinds && pts && sublist) {
+            /* Drop subpaths without segments (a lone "M x y" draws nothing). */
+            for (Py_ssize_t j = 0; j < NSUBS; j++) {
+                Py_ssize_t end = j + 1 < NSUBS ? SUBS[j + 1].first : nseg;
+                if (end > SUBS[j].first) {
+                    PyObject *item = Py_BuildValue("(nO)", SUBS[j].first, SUBS[j].closed ? Py_True : Py_False);
+                    if (!item || PyList_Append(sublist, item) < 0) { Py_XDECREF(item); fail = 1; break; }
+                    Py_DECREF(item);
+                }
+            }
+            if (err && !fail) {
+                Py_ssize_t off = err_at < n ? toks[err_at].orig : len;
+                Py_DECREF(error);
+                error = PyUnicode_FromFormat("path data error at char %zd: %s", off, err);
+                if (!error) fail = 1;
+            }
+            if (!fail) result = PyTuple_Pack(4, kinds, pts, sublist, error);
+        }
+        Py_XDECREF(kinds);
+        Py_XDECREF(pts);
+        Py_XDECREF(sublist);
+        Py_XDECREF(error);
+    }
+    PyMem_Free(toks);
+    buf_free(&g.kinds);
+    buf_free(&g.coords);
+    buf_free(&subs);
+    return result;
+#undef NSEG
+#undef SUBS
+#undef NSUBS
+#undef ADD_SUB
+#undef PUSH
+}
+
+/* ---------------------------------------------------------------- pack (svgkit.tensors) */
+
+static const unsigned char SLOTS[5][4] = {
+    {0, 0, 0, 1}, /* M */
+    {1, 0, 0, 1}, /* L */
+    {1, 1, 1, 1}, /* C */
+    {1, 0, 0, 1}, /* Z */
+    {0, 0, 0, 0}, /* END */
+};
+
+typedef struct {
+    unsigned char cmd;
+    double a[8];
+} Entry;
+
+/* A writable C-contiguous buffer of exactly `count` items of `itemsize` bytes. */
+static int out_buffer(PyObject *obj, Py_buffer *view, Py_ssize_t count, Py_ssize_t itemsize, const char *what) {
+    if (PyObject_GetBuffer(obj, view, PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) < 0) return -1;
+    if (view->len != count * itemsize) {
+        PyErr_Format(PyExc_ValueError, "pack: %s has %zd bytes, expected %zd", what, view->len, count * itemsize);
+        PyBuffer_Release(view);
+        return -1;
+    }
+    return 0;
+}
+
+/* A subpath's kinds (uint8) and points (float64, n x 8) as contiguous buffers; 1 = not usable here. */
+static int sub_buffers(PyObject *sp, Py_buffer *kb, Py_buffer *pb, int *closed) {
+    PyObject *k = PyObject_GetAttrString(sp, "kinds");
+    PyObject *p = k ? PyObject_GetAttrString(sp, "points") : NULL;
+    PyObject *c = p ? PyObject_GetAttrString(sp, "closed") : NULL;
+    int r = -1;
+    if (!c) goto out;
+    *closed = PyObject_IsTrue(c);
+    if (*closed < 0) goto out;
+    if (PyObject_GetBuffer(k, kb, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) { PyErr_Clear(); r = 1; goto out; }
+    if (PyObject_GetBuffer(p, pb, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+        PyErr_Clear(); PyBuffer_Release(kb); r = 1; goto out;
+    }
+    if (kb->itemsize != 1 || strcmp(kb->format ? kb->format : "B", "B") != 0
+        || pb->itemsize != 8 || strcmp(pb->format ? pb->format : "d", "d") != 0
+        || pb->len != kb->len * 64 || kb->len == 0) {
+        PyBuffer_Release(kb); PyBuffer_Release(pb); r = 1; goto out;
+    }
+    r = 0;
+out:
+    Py_XDECREF(k); Py_XDECREF(p); Py_XDECREF(c);
+    return r;
+}
+
+PyDoc_STRVAR(pack_doc,
+"pack(paths, P, S, commands, args, arg_mask, path_index, continues, check) -> (dropped, too_big) or None\n\n"
+"svgkit.tensors' command stream and row placement, written into the given zeroed\n"
+"buffers: commands [P*S] uint8 (filled with END), args [P*S*8] float32 or float64,\n"
+"arg_mask [P*S*4] bool, path_index [P] int32 (filled with -1), continues [P] bool.\n"
+"too_big: check is true and a coordinate is beyond the float32 range (nothing more is\n"
+"written then). None when a subpath is not\n"
+"uint8 kinds and (n, 4, 2) float64 points with LINE/CUBIC kinds (the caller then\n"
+"uses the reference).");
+
+static PyObject *py_pack(PyObject *self, PyObject *args) {
+    PyObject *paths, *o_cmd, *o_args, *o_mask, *o_pidx, *o_cont;
+    Py_ssize_t P, S;
+    int check;
+    if (!PyArg_ParseTuple(args, "OnnOOOOOp", &paths, &P, &S, &o_cmd, &o_args, &o_mask, &o_pidx, &o_cont, &check))
+        return NULL;
+    PyObject *seq = PySequence_Fast(paths, "pack: paths must be a sequence");
+    if (!seq) return NULL;
+    Py_buffer bc = {0}, ba = {0}, bm = {0}, bp = {0}, bn = {0};
+    PyObject *result = NULL;
+    Buf stream = {0};
+    int have = 0;
+    if (out_buffer(o_cmd, &bc, P * S, 1, "commands") < 0) goto out;
+    have = 1;
+    if (PyObject_GetBuffer(o_args, &ba, PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) < 0) goto out;
+    have = 2;
+    int f64 = ba.len == P * S * 8 * 8;
+    if (!f64 && ba.len != P * S * 8 * 4) {
+        PyErr_SetString(PyExc_ValueError, "pack: args must hold P*S*8 float32 or float64");
+        goto out;
+    }
+    if (out_buffer(o_mask, &bm, P * S * 4, 1, "arg_mask") < 0) goto out;
+    have = 3;
+    if (out_buffer(o_pidx, &bp, P, 4, "path_index") < 0) goto out;
+    have = 4;
+    if (out_buffer(o_cont, &bn, P, 1, "continues") < 0) goto out;
+    have = 5;
+
+    unsigned char *cmds = bc.buf, *mask = bm.buf, *cont = bn.buf;
+    int32_t *pidx = bp.buf;
+    float *a32 = ba.buf;
+    double *a64 = ba.buf;
+    Py_ssize_t npaths = PySequence_Fast_GET_SIZE(seq);
+    Py_ssize_t row = 0, dropped = 0;
+    int too_big = 0, unusable = 0;
+    const double fmax = FLT_MAX;
+    for (Py_ssize_t pi = 0; pi < npaths && !unusable; pi++) {
+        /* 1. this path's command stream: per subpath M, its segments, Z when closed. */
+        stream.len = 0;
+        PyObject *subs = PyObject_GetAttrString(PySequence_Fast_GET_ITEM(seq, pi), "subpaths");
+        if (!subs) goto out;
+        PyObject *sseq = PySequence_Fast(subs, "pack: subpaths must be a sequence");
+        Py_DECREF(subs);
+        if (!sseq) goto out;
+        Py_ssize_t nsub = PySequence_Fast_GET_SIZE(sseq);
+        for (Py_ssize_t si = 0; si < nsub; si++) {
+            Py_buffer kb, pb;
+            int closed;
+            int r = sub_buffers(PySequence_Fast_GET_ITEM(sseq, si), &kb, &pb, &closed);
+            if (r < 0) { Py_DECREF(sseq); goto out; }
+            if (r > 0) { unusable = 1; break; }
+            Py_ssize_t ns = kb.len;
+            const unsigned char *kinds = kb.buf;
+            const double *pts = pb.buf;
+            if (buf_reserve(&stream, sizeof(Entry) * (size_t)(ns + 2)) < 0) {
+                PyBuffer_Release(&kb); PyBuffer_Release(&pb); Py_DECREF(sseq); goto out;
+            }
+            Entry *e = (Entry *)(stream.data + stream.len);
+            memset(e, 0, sizeof(Entry) * (size_t)(ns + 1 + closed));
+            e[0].cmd = CMD_M;
+            e[0].a[6] = pts[0];
+            e[0].a[7] = pts[1];
+            for (Py_ssize_t j = 0; j < ns; j++) {
+                Entry *q = &e[1 + j];
+                const double *p = pts + 8 * j;
+                if (kinds[j] == LINE) {
+                    q->cmd = CMD_L;
+                    q->a[0] = p[0]; q->a[1] = p[1]; q->a[6] = p[6]; q->a[7] = p[7];
+                } else if (kinds[j] == CUBIC) {
+                    q->cmd = CMD_C;
+                    memcpy(q->a, p, 8 * sizeof(double));
+                } else {
+                    unusable = 1;
+                }
+            }
+            if (closed) {
+                Entry *z = &e[1 + ns];
+                z->cmd = CMD_Z;
+                z->a[0] = pts[8 * (ns - 1) + 6];
+                z->a[1] = pts[8 * (ns - 1) + 7];
+                z->a[6] = pts[0];
+                z->a[7] = pts[1];
+            }
+            stream.len += sizeof(Entry) * (size_t)(ns + 1 + closed);
+            PyBuffer_Release(&kb);
+            PyBuffer_Release(&pb);
+            if (unusable) break;
+        }
+        Py_DECREF(sseq);
+        if (unusable) break;
+        Entry *st = (Entry *)stream.data;
+        Py_ssize_t end = (Py_ssize_t)(stream.len / sizeof(Entry));
+        for (Py_ssize_t j = 0; check && j < end && !too_big; j++)
+            for (int q = 0; q < 8; q++)
+                if (fabs(st[j].a[q]) > fmax) { too_big = 1; break; }
+        if (too_big) break; /* the caller raises: nothing written counts */
+        /* 2. rows, as svgkit.tensors._split_rows places them. */
+        if (row >= P) { dropped++; continue; }
+        Py_ssize_t i = 0;
+        int first = 1;
+        while (i < end && row < P) {
+            Py_ssize_t col = 0;
+            Py_ssize_t base = row * S;
+            if (!first) {
+                /* A continuation row starts with an M at the current point. */
+                cmds[base] = CMD_M;
+                memcpy(mask + base * 4, SLOTS[CMD_M], 4);
+                double *dst = NULL;
+                float *dst32 = NULL;
+                if (f64) dst = a64 + base * 8; else dst32 = a32 + base * 8;
+                for (int q = 0; q < 8; q++) {
+                    double val = q >= 6 ? st[i - 1].a[q] : 0.0;
+                    if (f64) dst[q] = val; else dst32[q] = (float)val;
+                }
+                col = 1;
+            }
+            Py_ssize_t take = S - col < end - i ? S - col : end - i;
+            /* Never end a row on an M when more follows: it moves to the next row with its subpath. */
+            if (take > 1 && i + take < end && st[i + take - 1].cmd == CMD_M) take--;
+            for (Py_ssize_t j = 0; j < take; j++) {
+                const Entry *src = &st[i + j];
+                Py_ssize_t at = base + col + j;
+                cmds[at] = src->cmd;
+                memcpy(mask + at * 4, SLOTS[src->cmd], 4);
+                if (f64) memcpy(a64 + at * 8, src->a, 8 * sizeof(double));
+                else for (int q = 0; q < 8; q++) a32[at * 8 + q] = (float)src->a[q];
+            }
+            pidx[row] = (int32_t)pi;
+            cont[row] = !first;
+            i += take;
+            row++;
+            first = 0;
+        }
+        if (i < end) dropped++;
+    }
+    if (unusable) { Py_INCREF(Py_None); result = Py_None; }
+    else result = Py_BuildValue("(nO)", dropped, too_big ? Py_True : Py_False);
+out:
+    if (have >= 1) PyBuffer_Release(&bc);
+    if (have >= 2) PyBuffer_Release(&ba);
+    if (have >= 3) PyBuffer_Release(&bm);
+    if (have >= 4) PyBuffer_Release(&bp);
+    if (have >= 5) PyBuffer_Release(&bn);
+    buf_free(&stream);
+    Py_DECREF(seq);
+    return result;
+}
+
+/* ---------------------------------------------------------------- module */
+
+static PyMethodDef methods[] = {
+    {"parse_path", py_parse_path, METH_VARARGS, parse_path_doc},
+    {"pack", py_pack, METH_VARARGS, pack_doc},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "svgkit._core",
+    "The compiled hot path of svgkit (see svgkit.accel): path data and tensor packing.", -1, methods,
+};
+
+PyMODINIT_FUNC PyInit__core(void) { return PyModule_Create(&module); }
