@@ -64,7 +64,7 @@ REPO_ROOT = _corpus.REPO_ROOT
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(1, str(REPO_ROOT))
 
-LIBRARIES: tuple[str, ...] = ("lxml", "svgkit", "svgpathtools", "svgelements")
+LIBRARIES: tuple[str, ...] = ("lxml", "usvg", "svgkit", "svgpathtools", "svgelements")
 MAX_PATHS = 64
 MAX_COMMANDS = 128
 
@@ -116,6 +116,22 @@ def _svgkit() -> Library:
     )
 
 
+def _usvg() -> Library:
+    try:
+        import resvg
+        from resvg import usvg
+    except ImportError as exc:
+        raise Skip(f"usvg (PyPI resvg) not importable: {exc}; pip install 'svgnet[bench]'") from exc
+    options = usvg.Options.default()
+
+    def work(data: bytes) -> object:
+        # from_str wants str: the decode is part of its cost, as a user would pay it.
+        return usvg.Tree.from_str(data.decode("utf-8"), options)
+
+    return Library("usvg", f"resvg-py {resvg.__version__}", work,
+                   "Tree.from_str: Rust normalizer (paths, transforms, CSS, use), no tensors")
+
+
 def _svgpathtools() -> Library:
     try:
         import svgpathtools
@@ -161,6 +177,7 @@ def _svgelements() -> Library:
 
 FACTORIES: dict[str, Callable[[], Library]] = {
     "lxml": _lxml,
+    "usvg": _usvg,
     "svgkit": _svgkit,
     "svgpathtools": _svgpathtools,
     "svgelements": _svgelements,
@@ -275,7 +292,7 @@ def measure(names: Sequence[str], icons: Sequence[_corpus.Icon], repeat: int, lo
 
 def ratios(results: dict[str, Result]) -> dict[str, float]:
     """Speed ratios (files/s over files/s) for the pairs that both ran."""
-    pairs = [("svgkit", "svgpathtools"), ("svgkit", "svgelements"), ("lxml", "svgkit")]
+    pairs = [("svgkit", "usvg"), ("svgkit", "svgpathtools"), ("svgkit", "svgelements"), ("lxml", "svgkit")]
     out: dict[str, float] = {}
     for a, b in pairs:
         ra, rb = results.get(a), results.get(b)
@@ -361,6 +378,9 @@ def print_report(
     r = ratios(results)
     if r:
         print("", file=out)
+    if "svgkit/usvg" in r:
+        print(f"svgkit / usvg:         {r['svgkit/usvg']:.2f}x (goal >= 1.0: svgkit with tensors faster than usvg's parse)",
+              file=out)
     if "svgkit/svgpathtools" in r:
         print(
             f"svgkit / svgpathtools: {r['svgkit/svgpathtools']:.2f}x (files/s over files/s; >1 means svgkit is faster)",
