@@ -14,7 +14,9 @@ Time: ``start_timestamp`` is nanoseconds (stored as float64 in the parquet); fra
 (the Unix-epoch seconds keep about 0.1 microsecond resolution there).
 
 Everything that is wrong with an input file raises :class:`svgkit.errors.InputError` with
-a message that names the file and the problem.
+a message that names the file and the problem. That includes a scenario whose future is cut
+short (the focal track lacks some of timesteps 50-109): it would be evaluated at the wrong
+horizon, so it is refused rather than converted with a misleading future.
 """
 
 from __future__ import annotations
@@ -33,11 +35,13 @@ from ..scene import MapElement, Scene, Track
 from ..spatial import PolylineIndex
 
 __all__ = ["Scenario", "read_scenario", "read_map", "convert", "find_scenarios",
-           "OBSERVED_FRAMES", "DATASET"]
+           "OBSERVED_FRAMES", "FUTURE_FRAMES", "DATASET"]
 
 DATASET = "argoverse2"
 #: Timesteps 0..49 are the observation window (5 s at 10 Hz); 50.. are the future.
 OBSERVED_FRAMES = 50
+#: Timesteps 50..109 are the future (6 s); a scenario has all of them for the focal track, or none.
+FUTURE_FRAMES = 60
 #: Points of a centerline derived from the lane boundaries (av2's NUM_CENTERLINE_INTERP_PTS).
 CENTERLINE_POINTS = 10
 
@@ -224,6 +228,14 @@ def read_scenario(path: str | os.PathLike) -> Scenario:
     n_obs = int((focal_steps < OBSERVED_FRAMES).sum())
     if n_obs != OBSERVED_FRAMES:
         raise InputError(f"{path}: focal track {focal_id} has {n_obs} of {OBSERVED_FRAMES} observed frames")
+    if (step >= OBSERVED_FRAMES).any():
+        n_future = int((focal_steps >= OBSERVED_FRAMES).sum())
+        if n_future != FUTURE_FRAMES or int(step.max()) != OBSERVED_FRAMES + FUTURE_FRAMES - 1:
+            raise InputError(
+                f"{path}: focal track {focal_id} has {n_future} future frames and the last timestep is "
+                f"{int(step.max())}; a scenario has {FUTURE_FRAMES} (timesteps {OBSERVED_FRAMES}-"
+                f"{OBSERVED_FRAMES + FUTURE_FRAMES - 1}) or none (test split). A partial future would be "
+                "evaluated at the wrong horizon, so it is not converted")
     last = int(focal_rows[np.flatnonzero(focal_steps == OBSERVED_FRAMES - 1)[0]])
     h = float(heading[last])
     if not math.isfinite(h):
