@@ -242,7 +242,7 @@ def read_sequence(path: Path) -> dict[str, np.ndarray]:
         v = table.column(c).to_numpy(zero_copy_only=False).astype(np.float64)
         bad = ~np.isfinite(v)
         if bad.any():
-            raise InputError(f"{path}: {int(bad.sum())} rows with a missing or NaN {c} "
+            raise InputError(f"{path}: {int(bad.sum())} rows with a missing, NaN or infinite {c} "
                              f"(first at data row {int(np.argmax(bad)) + 1})")
         cols[c] = v
     for c in strings:
