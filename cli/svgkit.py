@@ -237,10 +237,23 @@ def inspect(ctx: click.Context, files: tuple[str, ...], as_json: bool, observed_
     with library_errors():
         paths = batch.find_svgs(files)
     report = batch.Report(verb="inspected")
-    for p, sc in batch.each(paths, lambda q: scene.read(q, future=not observed_only), report, verbose):
+
+    def read_one(q):
+        sc = scene.read(q, future=not observed_only)
         info = scene.inspect_dict(sc)
+        text = None
+        if as_json:  # strict JSON: a NaN would print as a bare NaN, which no JSON parser reads
+            try:
+                text = json.dumps(info, separators=(",", ":"), allow_nan=False)
+            except ValueError:
+                from svgkit.errors import InputError
+
+                raise InputError(f"{q}: holds NaN or infinite numbers, which JSON cannot represent") from None
+        return sc, info, text
+
+    for p, (sc, info, text) in batch.each(paths, read_one, report, verbose):
         if as_json:
-            click.echo(json.dumps(info, separators=(",", ":")))
+            click.echo(text)
             continue
         roles = {r: sum(a["role"] == r for a in info["agents"]) for r in ("focal", "av", "other")}
         click.echo(f"{p}: {info['dataset']} {info['city']} scene {info['scene_id']}: "

@@ -344,6 +344,20 @@ def _opt_bool(v: str | None) -> bool | None:
     return None if v is None else v == "true"
 
 
+def _finite(values, source, what: str):
+    """``values`` (a number or an array) when every one is finite; else InputError naming the
+    file and the field: a NaN or an infinity read here would spread into every tensor, loss
+    and metric downstream, so the reader is where it stops."""
+    a = np.asarray(values, dtype=np.float64)
+    bad = ~np.isfinite(a)
+    if bad.any():
+        first = a.ravel()[int(np.argmax(bad.ravel()))]
+        where = f" (value {int(np.argmax(bad.ravel())) + 1} of {a.size})" if a.size > 1 else ""
+        raise InputError(f"{source}: {what} holds {float(first)!r}{where}: positions, times and numbers "
+                         "must be finite")
+    return values
+
+
 def is_scene(drawing) -> bool:
     return "svgnet-scene" in drawing.data
 
@@ -367,10 +381,14 @@ def from_drawing(d, future: bool = False) -> Scene:
         raise InputError(f"{d.source}: not a scene file (no data-svgnet-scene on the root)")
     if version != FORMAT_VERSION:
         raise InputError(f"{d.source}: scene format version {version!r}; this svgkit reads {FORMAT_VERSION!r}")
+    src = d.source
     try:
-        t = Affine(*(float(v) for v in meta["city-to-svg"].split()))
+        matrix = _finite(_floats(meta["city-to-svg"]), src, "data-city-to-svg")
+        t = Affine(*(float(v) for v in matrix))
         to_city = t.inverse()
-        origin = tuple(float(v) for v in meta["origin"].split())
+        origin = tuple(float(v) for v in _finite(_floats(meta["origin"]), src, "data-origin"))
+        if len(origin) != 2:
+            raise InputError(f"{src}: data-origin has {len(origin)} numbers, expected 2")
         tracks: dict[str, Track] = {}
         elements: list[MapElement] = []
         pred_xy, pred_p = [], []
@@ -382,6 +400,7 @@ def from_drawing(d, future: bool = False) -> Scene:
                 xy = to_city.apply(np.concatenate([sp.points[:1, 0], sp.points[:, 3]]))
                 if data.get("points") == "1":
                     xy = xy[:1]
+                _finite(xy, src, f"map element {data.get('id', '?')}: the path data")
                 att = data.get("attention")
                 elements.append(MapElement(
                     id=data["id"], kind=data["kind"], xy=xy, closed=sp.closed,
@@ -392,7 +411,8 @@ def from_drawing(d, future: bool = False) -> Scene:
                     successors=tuple(data.get("successors", "").split()),
                     left_neighbor=data.get("left-neighbor"), right_neighbor=data.get("right-neighbor"),
                     attrs={k[5:]: v for k, v in data.items() if k.startswith("attr-")},
-                    attention=float(att) if att is not None else None,
+                    attention=_finite(float(att), src, f"map element {data['id']}: data-attention")
+                    if att is not None else None,
                 ))
             elif "agent" in cls:
                 part = "future" if "future" in cls else "observed"
@@ -401,9 +421,11 @@ def from_drawing(d, future: bool = False) -> Scene:
                 tid = data["track-id"]
                 ts, xy = _floats(data.get("timestamps")), _xy(data.get("city-xy"))
                 if len(ts) != len(xy):
-                    raise InputError(f"{d.source}: track {tid}: {len(ts)} timestamps but {len(xy)} positions")
+                    raise InputError(f"{src}: track {tid}: {len(ts)} timestamps but {len(xy)} positions")
+                _finite(ts, src, f"track {tid} ({part}): data-timestamps")
+                _finite(xy, src, f"track {tid} ({part}): data-city-xy")
                 if "attention" in data:
-                    attention[tid] = float(data["attention"])
+                    attention[tid] = _finite(float(data["attention"]), src, f"track {tid}: data-attention")
                 tr = tracks.get(tid)
                 if tr is None:
                     tr = tracks[tid] = Track(tid, data.get("object-type", ""), data.get("role", "other"),
@@ -414,12 +436,14 @@ def from_drawing(d, future: bool = False) -> Scene:
                 else:
                     tr.timestamps, tr.xy = np.concatenate([tr.timestamps, ts]), np.concatenate([tr.xy, xy])
             elif "prediction" in cls:
-                pred_xy.append(_xy(data.get("city-xy")))
-                pred_p.append(float(data.get("probability", "nan")))
+                mode = data.get("mode", len(pred_xy))
+                pred_xy.append(_finite(_xy(data.get("city-xy")), src, f"prediction {mode}: data-city-xy"))
+                pred_p.append(_finite(float(data.get("probability", "nan")), src,
+                                      f"prediction {mode}: data-probability"))
         predictions = None
         if pred_xy:
             predictions = Prediction(np.stack(pred_xy), np.array(pred_p))
-        frames = _floats(meta.get("frame-timestamps"))
+        frames = _finite(_floats(meta.get("frame-timestamps")), src, "data-frame-timestamps")
         observed_frames = int(meta["observed-frames"])
         if not future:
             frames = frames[:observed_frames]
@@ -427,11 +451,12 @@ def from_drawing(d, future: bool = False) -> Scene:
             scene_id=meta["scene-id"], dataset=meta.get("dataset", ""), city=meta.get("city", ""),
             observed_frames=observed_frames, frame_timestamps=frames,
             tracks=list(tracks.values()), map=elements, origin=(origin[0], origin[1]),
-            heading=float(meta["heading"]), radius=float(meta["radius"]),
+            heading=_finite(float(meta["heading"]), src, "data-heading"),
+            radius=_finite(float(meta["radius"]), src, "data-radius"),
             has_future=meta.get("has-future") == "true", predictions=predictions, attention=attention,
         )
     except (KeyError, ValueError, IndexError, ZeroDivisionError) as e:
-        raise InputError(f"{d.source}: broken scene metadata: {type(e).__name__}: {e}") from None
+        raise InputError(f"{src}: broken scene metadata: {type(e).__name__}: {e}") from None
 
 
 def read(path: str | os.PathLike, future: bool = False) -> Scene:
