@@ -475,24 +475,29 @@ class _Walker:
         space, cut into subpaths at ``(first segment, closed)``."""
         st = ctx.style
         ctm = ctx.ctm
-        ends = [s[0] for s in subpaths[1:]] + [len(kinds)]
-        subs = [Subpath(kinds[a:b], pts[a:b], closed) for (a, closed), b in zip(subpaths, ends)]
-        # Sibling paths usually share one computed style object: resolve it once per context.
-        key = (id(st), ctm.mean_scale, ctm.is_conformal, ctx.opacity, ctx.viewport)
+        if len(subpaths) == 1:
+            subs = [Subpath(kinds, pts, subpaths[0][1])]
+        else:
+            ends = [s[0] for s in subpaths[1:]] + [len(kinds)]
+            subs = [Subpath(kinds[a:b], pts[a:b], closed) for (a, closed), b in zip(subpaths, ends)]
+        # Sibling paths usually share one computed style object and one transform: resolve
+        # the style, the stroke check and the marker check once per context.
+        key = (id(st), id(ctm), ctx.opacity, ctx.viewport)
         hit = self._styles.get(key)
-        if hit is not None and hit[0] is st:
-            style = hit[1]
+        if hit is not None and hit[0] is st and hit[1] is ctm:
+            style, skewed_stroke, markers = hit[2], hit[3], hit[4]
         else:
             style = self.path_style(st, ctm, ctx, el)
+            skewed_stroke = style.stroke != "none" and style.stroke_width > 0 and not ctm.is_conformal
+            markers = (st.get("marker-start", "none") != "none" or st.get("marker-mid", "none") != "none"
+                       or st.get("marker-end", "none") != "none")
             if not (style.fill.startswith("url(") or st.get("fill", "").startswith("url(")
                     or st.get("stroke", "").startswith("url(")):
-                self._styles[key] = (st, style)
-        if style.stroke != "none" and style.stroke_width > 0 and not ctm.is_conformal:
+                self._styles[key] = (st, ctm, style, skewed_stroke, markers)
+        if skewed_stroke:
             self.warn("stroke-transform", f"stroke of {_describe(el)} is under a non-uniform transform; "
                                           "its width is the mean scale")
-        if name in ("path", "line", "polyline", "polygon") and (
-                st.get("marker-start", "none") != "none" or st.get("marker-mid", "none") != "none"
-                or st.get("marker-end", "none") != "none"):
+        if markers and name in ("path", "line", "polyline", "polygon"):
             self.warn("marker", f"markers on {_describe(el)} are not drawn")
         attrib = el.attrib
         cls = attrib.get("class")
