@@ -373,8 +373,9 @@ def is_scene_file(path: str | os.PathLike) -> bool:
     return root >= 0 and b"data-svgnet-scene=" in head[root:head.find(b">", root) + 1 or None]
 
 
-def from_drawing(d, future: bool = False) -> Scene:
-    """Build a Scene from a loaded scene drawing; the ground-truth future only if ``future``."""
+def from_drawing(d, future: bool = False, maps: bool = True) -> Scene:
+    """Build a Scene from a loaded scene drawing; the ground-truth future only if ``future``,
+    the map elements only if ``maps`` (a model reads the map from the drawing's paths)."""
     meta = d.data
     version = meta.get("svgnet-scene")
     if version is None:
@@ -396,6 +397,8 @@ def from_drawing(d, future: bool = False) -> Scene:
         for p in d.paths:
             cls, data = p.classes, p.data
             if "map" in cls:
+                if not maps:
+                    continue
                 sp = p.subpaths[0]
                 xy = to_city.apply(np.concatenate([sp.points[:1, 0], sp.points[:, 3]]))
                 if data.get("points") == "1":

@@ -139,10 +139,9 @@ def _map_rows(d: svgkit.Drawing, cfg: DataConfig) -> tuple[tuple[str, ...], dict
         order = np.argsort(near, kind="stable")
         order = order[near[order] <= cfg.path_radius][:P]
         maps = [maps[i] for i in order]
-    x, y, w, h = d.viewbox
     nearby = replace(d, paths=maps, warnings=[])
-    focal = nearby.transformed(_FLIP, (x, -(y + h), w, h))
-    t = focal.to_tensors(max_paths=P, max_commands=S)
+    t = nearby.to_tensors(max_paths=P, max_commands=S)
+    t.args[..., 1] *= -1  # SVG user space -> focal frame, (x, y) -> (x, -y): exact, and cheaper on the tensor
     extra = {"raster": _raster(nearby, cfg)} if cfg.raster else {}
     kind = np.zeros(P, dtype=np.int64)
     rows = t.path_mask
@@ -205,7 +204,7 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True
     """
     name = str(path)
     d = svgkit.load(path)
-    scene = svgscene.from_drawing(d, future=future)
+    scene = svgscene.from_drawing(d, future=future, maps=False)
     focal = next((t for t in scene.tracks if t.role == "focal"), None)
     if focal is None:
         raise svgkit.InputError(f"{name}: no focal track")
@@ -250,7 +249,30 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True
                agents_valid=agents_valid, future=fut, future_mask=fut_mask)
     meta = SampleMeta(scene.scene_id, name, scene.city, (float(scene.origin[0]), float(scene.origin[1])),
                       float(scene.heading), path_ids, tuple(c[3] for c in cands[:N]))
-    return {k: out[k] for k in sample_fields(cfg)}, meta
+    arrays = {k: out[k] for k in sample_fields(cfg)}
+    check_sample(arrays, name)
+    return arrays, meta
+
+
+#: Focal-frame coordinates beyond this (metres) are no road scene: a corrupt number that would
+#: overflow float32 losses (squares of 1e19 are infinite) is refused with the file's name.
+MAX_ABS_M = 1e6
+
+
+def check_sample(arrays: dict[str, np.ndarray], name: str) -> None:
+    """Raise svgkit.InputError naming the file and the field when a float array of a sample
+    holds a NaN, an infinity or a coordinate beyond :data:`MAX_ABS_M` (the last line of
+    defence: svgkit's scene reader refuses non-finite metadata before this)."""
+    for k, a in arrays.items():
+        if not np.issubdtype(a.dtype, np.floating):
+            continue
+        bad = ~np.isfinite(a)
+        if bad.any():
+            raise svgkit.InputError(f"{name}: the sample's {k} holds {int(bad.sum())} NaN or infinite values")
+        big = np.abs(a) > MAX_ABS_M
+        if big.any():
+            raise svgkit.InputError(f"{name}: the sample's {k} holds a coordinate of {float(a[big].flat[0]):.4g} m "
+                                    f"(beyond {MAX_ABS_M:.0e} m from the focal agent: a corrupt number?)")
 
 
 def load_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True) -> dict[str, np.ndarray]:
@@ -301,6 +323,7 @@ class SceneDataset(torch.utils.data.Dataset):
         self.cfg = cfg
         self.index = build_cache(files_or_folder, cfg, cache_dir, progress=progress, workers=workers)
         self.failures = self.index.failures
+        self.repairs = self.index.repairs  # damaged cache shards this build found and rebuilt
         self._dtypes = {k: dt for k, (_, dt) in item_fields(cfg).items()}
         self._views: list[dict[str, np.ndarray]] | None = None
 
