@@ -93,14 +93,15 @@ def test_round_trip_every_track_exactly(path, request, tmp_path):
 
 @pytest.mark.full_data
 @pytest.mark.skipif(not FULL.is_dir(), reason=f"optional full data set {FULL} not present")
-@pytest.mark.parametrize("path", SEQUENCES, ids=[p.stem for p in SEQUENCES])
-def test_cropped_fixture_maps_convert_as_the_full_maps(path, maps, full_maps):
+def test_cropped_fixture_maps_convert_as_the_full_maps(maps, full_maps):
     # The fixture maps are crops (scripts/make_fixtures.py): each fixture scene must come out the
     # same with them as with the whole city map, lane for lane.
-    a, b = av1.convert(path, maps), av1.convert(path, full_maps)
-    assert [m.id for m in a.map] == [m.id for m in b.map] and a.heading == b.heading
-    for m, n in zip(a.map, b.map):
-        np.testing.assert_array_equal(m.xy, n.xy)
+    for path in SEQUENCES:
+        a, b = av1.convert(path, maps), av1.convert(path, full_maps)
+        assert [m.id for m in a.map] == [m.id for m in b.map] and a.heading == b.heading, path.name
+        assert len(a.map) > 10, path.name
+        for m, n in zip(a.map, b.map):
+            np.testing.assert_array_equal(m.xy, n.xy)
 
 
 def test_observed_only_read_has_no_future(maps, tmp_path):
