@@ -30,7 +30,7 @@ SHARED_DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 #: optional extra missing ("no CUDA device", "SUMO is not installed") is not.
 _MISSING = re.compile(r"not present|not found|no such file|does not exist|missing|absent|\bno\b|"
                       r"not available|unavailable", re.IGNORECASE)
-_DATA = re.compile(r"data|fixture|shared|sample|file|folder|director|\.(csv|json|parquet|svg|png)\b",
+_DATA = re.compile(r"data|fixture|sample|folder|director|\.(csv|json|parquet|svg|png|ttf)\b",
                    re.IGNORECASE)
 _EMPTY = re.compile(r"got empty parameter set")
 

@@ -128,6 +128,9 @@ def test_in_ci_a_skip_for_missing_data_fails(tmp_path, ci):
     ("SUMO is not installed (pip install 'svgnet[sumo]')", False),
     ("could not import 'svgnet_datasets': No module named 'svgnet_datasets'", False),
     ("torch.distributed unavailable or already in use", False),
+    ("svgkit runs the pure-Python reference (SVGKIT_PURE_PYTHON is set)", False),
+    ("svgkit runs the pure-Python reference (no compiled core: libx.so: cannot open shared object file)", False),
+    ("/repo/tests/fixtures/argoverse1/x.csv: no such file", True),
 ])
 def test_missing_data_reasons(reason, missing):
     assert missing_data(reason) is missing
