@@ -4,12 +4,16 @@ The extension is optional: without a C compiler the install still succeeds and s
 runs its pure-Python reference (see svgkit/accel.py).
 """
 
+import sys
+
 from setuptools import Extension, setup
+
+# No fused multiply-add: the core's arithmetic stays term by term the reference's.
+FLAGS = ["/O2", "/fp:precise"] if sys.platform == "win32" else ["-O2", "-ffp-contract=off"]
 
 setup(ext_modules=[Extension(
     "svgkit._core",
     ["svgkit/_core.c"],
-    # No fused multiply-add: the core's arithmetic stays term by term the reference's.
-    extra_compile_args=["-O2", "-ffp-contract=off"],
+    extra_compile_args=FLAGS,
     optional=True,
 )])
