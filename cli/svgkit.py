@@ -13,6 +13,7 @@ import click
 
 import svgkit
 from svgkit import batch
+from svgkit.errors import printable
 from svgkit.write import drawing_to_dict, write_atomic
 
 from ._report import LazyBar, error, finish, library_errors
@@ -38,6 +39,17 @@ def interruptible(after: str = "finished outputs are kept; run the same command 
         sys.exit(EXIT_INTERRUPTED)
 
 
+def _find_svgs(inputs: tuple[str, ...]) -> list[Path]:
+    """:func:`svgkit.batch.find_svgs`, and an error when there is nothing at all to do (a
+    folder without SVG files would otherwise be an empty success)."""
+    from svgkit.errors import InputError
+
+    paths = batch.find_svgs(inputs)
+    if not paths:
+        raise InputError(f"{', '.join(printable(i) for i in inputs)}: no SVG files (*.svg)")
+    return paths
+
+
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(svgkit.__version__, prog_name="svgkit")
 def main() -> None:
@@ -58,7 +70,7 @@ def parse(ctx: click.Context, files: tuple[str, ...], as_json: bool, verbose: bo
     FILE may be a folder: every *.svg under it is read.
     """
     with library_errors():
-        paths = batch.find_svgs(files)
+        paths = _find_svgs(files)
     report = batch.Report(verb="parsed")
     for p, d in batch.each(paths, svgkit.load, report, verbose):
         if as_json:
@@ -66,10 +78,10 @@ def parse(ctx: click.Context, files: tuple[str, ...], as_json: bool, verbose: bo
             continue
         segs = sum(x.n_segments for x in d.paths)
         vb = " ".join(f"{v:g}" for v in d.viewbox)
-        click.echo(f"{p}: {len(d.paths)} paths, {segs} segments, viewBox {vb}, "
+        click.echo(f"{printable(p)}: {len(d.paths)} paths, {segs} segments, viewBox {vb}, "
                    f"{d.width:g}x{d.height:g} px, {len(d.warnings)} warnings")
         for w in d.warnings:
-            click.echo(f"  warning: {w.message}")
+            click.echo(f"  warning: {printable(w.message)}")  # warnings may quote the file's text
     finish(ctx, report)
 
 
@@ -119,7 +131,7 @@ def _normalize_targets(files: tuple[str, ...], out: Path) -> dict[Path, Path]:
     """Input -> output file: OUT itself for one input file (unless OUT is a folder), else
     OUT/<path below the named folder> for files found in folders and OUT/<name> for files named."""
     items = [Path(f) for f in files]
-    paths = batch.find_svgs(files)  # raises for inputs that do not exist
+    paths = _find_svgs(files)  # raises for inputs that do not exist, and when there are none
     if len(items) == 1 and len(paths) == 1 and not items[0].is_dir() and not out.is_dir():
         return {paths[0]: out}
     targets: dict[Path, Path] = {}
@@ -172,7 +184,7 @@ def tensorize(ctx: click.Context, inputs: tuple[str, ...], output: str, max_path
               quantize: int | None, report_path: str | None, verbose: bool) -> None:
     """Turn folders of SVGs into one .npz of command tensors (layout: svgkit.tensors)."""
     with library_errors(), interruptible(f"nothing written ({output} is written when every file is read)"):
-        paths = batch.find_svgs(inputs)
+        paths = _find_svgs(inputs)
         with click.progressbar(length=len(paths), label="tensorizing", file=sys.stderr) as bar:
             report = batch.tensorize_files(paths, output, max_paths, max_commands, quantize,
                                            progress=bar.update, verbose=verbose)
@@ -235,7 +247,7 @@ def inspect(ctx: click.Context, files: tuple[str, ...], as_json: bool, observed_
     from svgkit import scene
 
     with library_errors():
-        paths = batch.find_svgs(files)
+        paths = _find_svgs(files)
     report = batch.Report(verb="inspected")
 
     def read_one(q):

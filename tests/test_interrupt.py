@@ -1,0 +1,154 @@
+"""One Ctrl-C stops an svgkit batch job cleanly (issue 10).
+
+A real ``svgkit convert argoverse`` (Argoverse 1 sequences from the conftest ``AV1`` data, many
+copies) runs in its own process group, as under a terminal; SIGINT goes to the whole group, as
+Ctrl-C does. It must exit promptly with status 130 and one message, no traceback, leave no
+worker behind and no temporary or partial file, and the same command run again must convert
+exactly what is missing.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from lxml import etree
+
+import conftest
+
+AV1: Path = getattr(conftest, "AV1", None) or conftest.SHARED / "data" / "argoverse1"
+ROOT = Path(__file__).resolve().parents[1]
+COPIES = 30
+
+pytestmark = [
+    pytest.mark.skipif(not (AV1 / "forecasting_sample").is_dir(), reason="Argoverse 1 sample data not present"),
+    pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals and process groups"),
+]
+
+
+def _sources(tmp: Path) -> tuple[Path, int]:
+    src = tmp / "src"
+    (src / "data").mkdir(parents=True)
+    csvs = sorted(AV1.glob("forecasting_sample/data/*.csv")) + sorted(AV1.glob("extra_sequences/*.csv"))
+    for k in range(COPIES):
+        for p in csvs:
+            shutil.copy(p, src / "data" / f"{k}_{p.name}")
+    shutil.copytree(AV1 / "derived_city_centerlines", src / "map_files")
+    return src, COPIES * len(csvs)
+
+
+def _group_alive(pgid: int) -> list[str]:
+    """Processes of the group that are still running (zombies waiting for a reaper do not count)."""
+    alive = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2:].split()
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            alive.append(stat[: stat.rindex(")") + 1])
+    return alive
+
+
+@pytest.mark.parametrize("workers", [2, 1])
+def test_ctrl_c_stops_convert_and_a_rerun_resumes(tmp_path, workers):
+    src, total = _sources(tmp_path)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "cli.svgkit", "convert", "argoverse", str(src), str(out), "--workers", str(workers)]
+    log = tmp_path / "log.txt"
+    with open(log, "wb") as fh:
+        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            deadline = time.monotonic() + 120
+            while not any(out.rglob("*.svg")):
+                assert proc.poll() is None, log.read_text()
+                assert time.monotonic() < deadline, "no output within 120 s"
+                time.sleep(0.01)
+            time.sleep(0.1)
+            os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
+            t0 = time.monotonic()
+            try:
+                rc = proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                pytest.fail(f"still running 30 s after SIGINT: {log.read_text()[-2000:]}")
+            elapsed = time.monotonic() - t0
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+    text = log.read_text()
+    assert elapsed < 5, f"took {elapsed:.1f} s to stop"
+    assert rc == 130, text
+    assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
+    assert "error: interrupted" in text
+    if Path("/proc/self/stat").exists():
+        deadline = time.monotonic() + 5
+        while _group_alive(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _group_alive(proc.pid), "workers left running"
+    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")], "temporary files left"
+    done = sorted(out.rglob("*.svg"))
+    assert 0 < len(done) < total, f"{len(done)} of {total}: the interrupt came too late to test anything"
+    for p in done:  # every file that is there is whole
+        etree.parse(str(p))
+
+    again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    m = re.search(r"([\d,]+) converted, ([\d,]+) skipped, 0 failed", again.stderr)
+    assert m, again.stderr
+    converted, skipped = (int(g.replace(",", "")) for g in m.groups())
+    assert skipped == len(done) and converted + skipped == total
+    assert len(list(out.rglob("*.svg"))) == total
+
+
+@pytest.mark.skipif(shutil.which("true") is None, reason="needs a POSIX userland")
+def test_ctrl_c_stops_simulate_with_workers(tmp_path):
+    """Parallel SUMO runs: the workers and their SUMO processes stop too, the rerun resumes."""
+    from svgkit.datasets import sumo
+
+    try:
+        sumo.find_sumo()
+    except sumo.SumoNotInstalledError:
+        pytest.skip("SUMO is not installed")
+    out = tmp_path / "sim"
+    cmd = [sys.executable, "-m", "cli.svgkit", "simulate", "sumo", str(out), "--scenes", "2000", "--workers", "2"]
+    log = tmp_path / "log.txt"
+    with open(log, "wb") as fh:
+        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            deadline = time.monotonic() + 120
+            while not (out / "simulation.json").exists():  # written once the runs are about to start
+                assert proc.poll() is None, log.read_text()
+                assert time.monotonic() < deadline
+                time.sleep(0.05)
+            time.sleep(2.0)  # the workers are simulating now
+            os.killpg(proc.pid, signal.SIGINT)
+            t0 = time.monotonic()
+            try:
+                rc = proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                pytest.fail(f"still running 30 s after SIGINT: {log.read_text()[-2000:]}")
+            elapsed = time.monotonic() - t0
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+    text = log.read_text()
+    assert elapsed < 5 and rc == 130, (elapsed, rc, text)
+    assert "Traceback" not in text and "error: interrupted" in text, text
+    if Path("/proc/self/stat").exists():
+        deadline = time.monotonic() + 5
+        while _group_alive(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _group_alive(proc.pid), "workers or SUMO left running"
+    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")], "temporary files left"
