@@ -39,6 +39,18 @@ def interruptible(after: str = "finished outputs are kept; run the same command 
         sys.exit(EXIT_INTERRUPTED)
 
 
+def _check_report(report_path: str | None) -> None:
+    """Refuse a --report path that cannot be written before the work starts, not after."""
+    if report_path is None:
+        return
+    from svgkit.errors import OutputError
+    from svgkit.write import check_output_folder
+
+    if Path(report_path).is_dir():
+        raise OutputError(f"{report_path}: is a folder; name the JSON report file to write")
+    check_output_folder(Path(report_path).parent)
+
+
 def _find_svgs(inputs: tuple[str, ...]) -> list[Path]:
     """:func:`svgkit.batch.find_svgs`, and an error when there is nothing at all to do (a
     folder without SVG files would otherwise be an empty success)."""
@@ -184,11 +196,13 @@ def tensorize(ctx: click.Context, inputs: tuple[str, ...], output: str, max_path
               quantize: int | None, report_path: str | None, verbose: bool) -> None:
     """Turn folders of SVGs into one .npz of command tensors (layout: svgkit.tensors)."""
     with library_errors(), interruptible(f"nothing written ({output} is written when every file is read)"):
+        _check_report(report_path)
         paths = _find_svgs(inputs)
         with click.progressbar(length=len(paths), label="tensorizing", file=sys.stderr) as bar:
             report = batch.tensorize_files(paths, output, max_paths, max_commands, quantize,
                                            progress=bar.update, verbose=verbose)
-    finish(ctx, report, report_path)
+    with library_errors():
+        finish(ctx, report, report_path)
 
 
 def _shard(value: str) -> tuple[int, int]:
@@ -340,13 +354,15 @@ def fonts(ctx: click.Context, inputs: tuple[str, ...], output: str, chars: str, 
     with interruptible():
         try:
             with library_errors():
+                _check_report(report_path)
                 report = extract_fonts(inputs, output, chars, force=force, progress=bar.update, on_total=bar.total,
                                        verbose=verbose)
         finally:
             bar.close()
     for _, reason in report.skipped:
         click.echo(f"skipped: {reason}", err=True)
-    finish(ctx, report, report_path)
+    with library_errors():
+        finish(ctx, report, report_path)
 
 
 if __name__ == "__main__":  # pragma: no cover

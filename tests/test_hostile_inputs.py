@@ -385,6 +385,17 @@ def tensorize_folder_without_svgs(tmp):
 
 
 @case
+def tensorize_report_is_a_folder(tmp):
+    d = tmp / "in"
+    d.mkdir()
+    (d / "a.svg").write_text(GOOD)
+    rep = tmp / "rep"
+    rep.mkdir()
+    return Case(["tensorize", d, "-o", tmp / "t.npz", "--report", rep], 1, blame=[rep], keep=[rep],
+                not_made=[tmp / "t.npz"])
+
+
+@case
 def parse_huge_path_attribute(tmp):
     f = tmp / "huge.svg"
     f.write_text(svg(f'<path d="M0 0{" L1 1" * 2_100_000}"/>'))
@@ -427,6 +438,29 @@ def fonts_not_a_font_beside_a_good_one(tmp):
         assert len(list(out.rglob("*.svg"))) == 62
 
     return Case(["fonts", d, "-o", out], 1, blame=[bad], check=check)
+
+
+@case
+def fonts_report_is_a_folder(tmp):
+    rep = tmp / "rep"
+    rep.mkdir()
+    return Case(["fonts", FONTS, "-o", tmp / "out", "--report", rep], 1, blame=[rep], keep=[rep],
+                not_made=[tmp / "out"])
+
+
+# -- simulate ----------------------------------------------------------------------------------
+
+@case
+def simulate_out_is_a_file(tmp):
+    from svgkit.datasets import sumo
+
+    try:
+        sumo.find_sumo()
+    except sumo.SumoNotInstalledError:
+        pytest.skip("SUMO is not installed")
+    out = tmp / "sim"
+    out.write_text("precious")
+    return Case(["simulate", "sumo", out, "--scenes", "2"], 1, blame=[out], keep=[out])
 
 
 # -- the runner --------------------------------------------------------------------------------

@@ -783,6 +783,9 @@ def simulate(out: str | os.PathLike, scenes: int, network: str = "grid", seed: i
         raise ValueError(f"city must be letters and digits only (it is part of the map file name), not {city!r}")
     sumo = find_sumo()
     out = Path(out)
+    from ..write import check_output_folder
+
+    check_output_folder(out)  # a file in the way or a read-only folder: say so before simulating
     params = {"network": network, "seed": seed, "city": city, "run_scenes": run_scenes,
               "format_version": FORMAT_VERSION, "sumo_version": sumo.version}
     manifest = out / "simulation.json"
