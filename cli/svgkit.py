@@ -282,10 +282,11 @@ def inspect(ctx: click.Context, files: tuple[str, ...], as_json: bool, observed_
             click.echo(text)
             continue
         roles = {r: sum(a["role"] == r for a in info["agents"]) for r in ("focal", "av", "other")}
-        click.echo(f"{p}: {info['dataset']} {info['city']} scene {info['scene_id']}: "
-                   f"{len(info['agents'])} tracks ({roles['focal']} focal, {roles['av']} AV, {roles['other']} other), "
-                   f"{len(info['lanes'])} lanes, {info['observed_frames']} observed frames, "
-                   f"future {'yes' if sc.has_future else 'no'}")
+        click.echo(printable(  # names come from the file
+            f"{p}: {info['dataset']} {info['city']} scene {info['scene_id']}: "
+            f"{len(info['agents'])} tracks ({roles['focal']} focal, {roles['av']} AV, {roles['other']} other), "
+            f"{len(info['lanes'])} lanes, {info['observed_frames']} observed frames, "
+            f"future {'yes' if sc.has_future else 'no'}"))
     finish(ctx, report)
 
 
