@@ -227,28 +227,34 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True
     if not future:
         fut[:], fut_mask[:] = 0.0, False
 
-    # Other agents seen in the window, by distance at their last observed frame in it.
-    cands: list[tuple[float, np.ndarray, np.ndarray, str]] = []
-    for tr in scene.tracks:
-        if tr is focal or len(tr.timestamps) == 0:
-            continue
-        idx, xy = frame_xy(tr)
-        a, m = _place(xy, idx, start, T)
-        if m.any():
-            last = a[np.nonzero(m)[0][-1]]
-            cands.append((float(np.hypot(last[0], last[1])), a, m, tr.track_id))
-    cands.sort(key=lambda c: c[0])  # stable: ties keep document order
+    # Other agents seen in the window, by distance at their last observed frame in it: every
+    # track's points placed at once ([tracks, T] grids; a later point on the same frame wins).
+    others = [tr for tr in scene.tracks if tr is not focal and len(tr.timestamps)]
     agents = np.zeros((N, T, 2), dtype=np.float32)
     agents_mask = np.zeros((N, T), dtype=bool)
-    for n, (_, a, m, _) in enumerate(cands[:N]):
-        agents[n], agents_mask[n] = a, m
+    chosen: list[int] = []
+    if others:
+        counts = np.array([len(tr.timestamps) for tr in others])
+        row = np.repeat(np.arange(len(others)), counts)
+        k = _frame_index(np.concatenate([tr.timestamps for tr in others]), frames) - start
+        xy = to_focal.apply(np.concatenate([tr.xy for tr in others]))
+        keep = (k >= -start) & (k >= 0) & (k < T)  # -start: frame index >= 0, i.e. the track was matched
+        grid = np.zeros((len(others), T, 2), dtype=np.float32)
+        seen = np.zeros((len(others), T), dtype=bool)
+        grid[row[keep], k[keep]] = xy[keep]
+        seen[row[keep], k[keep]] = True
+        cand = np.nonzero(seen.any(axis=1))[0]
+        last = grid[cand, T - 1 - np.argmax(seen[cand, ::-1], axis=1)]
+        dist = np.hypot(last[:, 0], last[:, 1])
+        chosen = cand[np.argsort(dist, kind="stable")][:N].tolist()  # stable: ties keep document order
+        agents[: len(chosen)], agents_mask[: len(chosen)] = grid[chosen], seen[chosen]
     agents_valid = agents_mask.any(axis=1)
 
     path_ids, out = _map_rows(d, cfg)
     out.update(hist=hist, hist_mask=hist_mask, agents=agents, agents_mask=agents_mask,
                agents_valid=agents_valid, future=fut, future_mask=fut_mask)
     meta = SampleMeta(scene.scene_id, name, scene.city, (float(scene.origin[0]), float(scene.origin[1])),
-                      float(scene.heading), path_ids, tuple(c[3] for c in cands[:N]))
+                      float(scene.heading), path_ids, tuple(others[i].track_id for i in chosen))
     arrays = {k: out[k] for k in sample_fields(cfg)}
     check_sample(arrays, name)
     return arrays, meta
