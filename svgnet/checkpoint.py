@@ -22,7 +22,7 @@ import torch
 from svgkit.errors import InputError
 from svgkit.write import write_atomic
 
-from .config import DataConfig, ModelConfig, SvgConfig, TrainConfig
+from .config import DataConfig, ModelConfig, SvgConfig, TrainConfig, check_config
 
 _DATA_KINDS = {"scene": DataConfig, "svg": SvgConfig}
 
@@ -32,15 +32,58 @@ def _plain(cfg) -> dict:
     return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
 
 
-def _rebuild(cls, d: dict):
+def _rebuild(cls, d):
+    if not isinstance(d, dict):
+        raise InputError(f"{cls.__name__} is {type(d).__name__}, expected a dict of settings")
     names = {f.name: f for f in fields(cls)}
     unknown = set(d) - set(names)
     if unknown:
-        raise InputError(f"unknown {cls.__name__} fields {sorted(unknown)} (a newer svgnet wrote this checkpoint?)")
+        raise InputError(f"unknown {cls.__name__} fields {sorted(map(str, unknown))} "
+                         "(a newer svgnet wrote this checkpoint?)")
     kw = {}
     for k, v in d.items():
         kw[k] = tuple(v) if isinstance(v, list) else v
-    return cls(**kw)
+    try:
+        cfg = cls(**kw)
+    except TypeError as e:
+        raise InputError(f"{cls.__name__}: {e}") from None
+    check_config(cfg)
+    return cfg
+
+
+#: Top-level entries: name -> (types allowed, required).
+_LAYOUT = {
+    "model_kind": ((str,), True),
+    "model": ((dict,), True),
+    "model_config": ((dict,), True),
+    "data_config": ((dict,), True),
+    "data_kind": ((str,), False),
+    "train_config": ((dict, type(None)), False),
+    "optimizer": ((dict, type(None)), False),
+    "scheduler": ((dict, type(None)), False),
+    "epoch": ((int,), False),
+    "metrics": ((dict,), False),
+    "extra": ((dict,), False),
+}
+
+
+def _first_line(e: BaseException) -> str:
+    text = str(e).strip()
+    return f"{type(e).__name__}: {text.splitlines()[0][:200]}" if text else type(e).__name__
+
+
+def _nonfinite(tensors: dict, prefix: str = "") -> str | None:
+    """The name of the first floating tensor (nested dicts/lists searched) with a NaN or inf."""
+    for k, v in tensors.items() if isinstance(tensors, dict) else enumerate(tensors):
+        name = f"{prefix}{k}"
+        if isinstance(v, torch.Tensor):
+            if (v.is_floating_point() or v.is_complex()) and v.numel() and not bool(torch.isfinite(v).all()):
+                return name
+        elif isinstance(v, (dict, list, tuple)):
+            bad = _nonfinite(v, name + ".")
+            if bad is not None:
+                return bad
+    return None
 
 
 def save(path: str | os.PathLike, *, model: torch.nn.Module, model_config: ModelConfig,
@@ -72,27 +115,60 @@ def save(path: str | os.PathLike, *, model: torch.nn.Module, model_config: Model
 def load(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> dict:
     """Read a checkpoint safely; configs come back as dataclasses.
 
-    Raises InputError naming the file when it is missing, corrupt, or not a checkpoint.
+    Checks, each a one-line InputError naming the file: it exists and is not empty; torch can
+    read it (``weights_only``); it is a dict of the layout of the module docstring (every entry
+    of the right type, ``model`` a dict of tensors); every config rebuilds and passes
+    :func:`svgnet.config.check_config` (types, ranges, sizes that would allocate gigabytes);
+    no weight, and no optimizer state, holds a NaN or an infinity (flipped bits, a diverged run).
     """
     p = Path(path)
     try:
-        state = torch.load(p, map_location=map_location, weights_only=True)
+        size = p.stat().st_size
     except FileNotFoundError:
         raise InputError(f"{p}: no such checkpoint") from None
+    except OSError as e:
+        raise InputError(f"{p}: cannot read the checkpoint: {e.strerror or e}") from None
+    if size == 0:
+        raise InputError(f"{p}: not a readable checkpoint: the file is empty (0 bytes)")
+    try:
+        state = torch.load(p, map_location=map_location, weights_only=True)
     except Exception as e:  # torch raises many types for damaged or foreign files
-        raise InputError(f"{p}: not a readable checkpoint: {type(e).__name__}: {str(e).splitlines()[0][:200]}") from None
+        raise InputError(f"{p}: not a readable checkpoint: {_first_line(e)}") from None
     if not isinstance(state, dict) or state.get("format") != 1 or "model" not in state:
         raise InputError(f"{p}: not an svgnet checkpoint")
+    for key, (types, required) in _LAYOUT.items():
+        if key not in state:
+            if required:
+                raise InputError(f"{p}: not a complete svgnet checkpoint: no {key!r} entry")
+            continue
+        v = state[key]
+        if not isinstance(v, types) or (int in types and isinstance(v, bool)):
+            raise InputError(f"{p}: damaged checkpoint: {key!r} is {type(v).__name__}")
+    state.setdefault("data_kind", "scene")
+    for key, default in (("train_config", None), ("optimizer", None), ("scheduler", None), ("epoch", 0),
+                         ("metrics", {}), ("extra", {})):
+        state.setdefault(key, default)
+    bad = next((k for k, v in state["model"].items() if not isinstance(k, str) or not isinstance(v, torch.Tensor)),
+               None)
+    if bad is not None:
+        raise InputError(f"{p}: damaged checkpoint: model entry {bad!r} is not a tensor")
     try:
         state["model_config"] = _rebuild(ModelConfig, state["model_config"])
-        kind = state.get("data_kind", "scene")
+        kind = state["data_kind"]
         if kind not in _DATA_KINDS:
             raise InputError(f"unknown data kind {kind!r}")
         state["data_config"] = _rebuild(_DATA_KINDS[kind], state["data_config"])
         if state.get("train_config") is not None:
             state["train_config"] = _rebuild(TrainConfig, state["train_config"])
-    except (TypeError, InputError) as e:
+    except InputError as e:
         raise InputError(f"{p}: {e}") from None
+    bad = _nonfinite(state["model"])
+    if bad is not None:
+        raise InputError(f"{p}: damaged checkpoint: weight {bad} holds NaN or infinite values")
+    if state["optimizer"] is not None:
+        bad = _nonfinite(state["optimizer"].get("state", {}))
+        if bad is not None:
+            raise InputError(f"{p}: damaged checkpoint: optimizer state {bad} holds NaN or infinite values")
     return state
 
 
@@ -110,15 +186,42 @@ def load_model(path: str | os.PathLike, device: str | torch.device = "cpu",
     from .model import MODELS, build_model
 
     state = load(path, map_location=device)
-    if build is not None:
-        model = build(state)
-    elif state["model_kind"] in MODELS:
-        model = build_model(state["model_kind"], state["model_config"])
-    else:
-        raise InputError(f"{path}: a {state['model_kind']!r} checkpoint, not a trajectory model "
-                         f"({', '.join(MODELS)})")
+    if build is None:
+        if state["model_kind"] not in MODELS:
+            raise InputError(f"{path}: a {state['model_kind']!r} checkpoint, not a trajectory model "
+                             f"({', '.join(MODELS)})")
+        mc, dc = state["model_config"], state["data_config"]
+        if not isinstance(dc, DataConfig):
+            raise InputError(f"{path}: a checkpoint of SVG data, not of scenes")
+        differ = [f"{k} {getattr(mc, k)} vs {getattr(dc, k)}" for k in ("t_obs", "t_pred", "max_commands")
+                  if getattr(mc, k) != getattr(dc, k)]
+        if differ:
+            raise InputError(f"{path}: damaged checkpoint: its model and data configs disagree ({', '.join(differ)})")
+
+        def build(state: dict) -> torch.nn.Module:
+            return build_model(state["model_kind"], state["model_config"])
+
+    # First on the meta device, which allocates nothing: a config whose model does not fit
+    # the stored weights (a width of a million) is reported before it can take gigabytes.
+    try:
+        with torch.device("meta"):
+            probe = build(state)
+    except InputError:
+        raise
+    except Exception as e:  # a config the model classes refuse
+        raise InputError(f"{path}: its model config does not build: {_first_line(e)}") from None
+    want = {k: tuple(v.shape) for k, v in probe.state_dict().items()}
+    have = {k: tuple(v.shape) for k, v in state["model"].items()}
+    missing, unexpected = sorted(set(want) - set(have)), sorted(set(have) - set(want))
+    wrong = sorted(k for k in set(want) & set(have) if want[k] != have[k])
+    if missing or unexpected or wrong:
+        what = (f"{wrong[0]} is {list(have[wrong[0]])} in the file, {list(want[wrong[0]])} in the config" if wrong
+                else f"missing {missing[0]}" if missing else f"unexpected {unexpected[0]}")
+        raise InputError(f"{path}: weights do not fit its model config: {what}")
+    del probe
+    model = build(state)
     try:
         model.load_state_dict(state["model"])
     except RuntimeError as e:
-        raise InputError(f"{path}: weights do not fit its model config: {str(e).splitlines()[0]}") from None
+        raise InputError(f"{path}: weights do not fit its model config: {_first_line(e)}") from None
     return model.to(device).eval(), state

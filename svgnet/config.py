@@ -151,3 +151,135 @@ class TrainConfig:
     seed: int = 0
     max_minutes: float | None = None
     extra: dict = field(default_factory=dict)
+
+
+# -- validation ------------------------------------------------------------------------------
+#
+# Configs come from the command line and from checkpoints (files anyone can hand over): a
+# string where an int belongs, a negative width or a size that would allocate gigabytes must
+# be a one-line error, not a traceback or an out-of-memory kill. ``check_config`` is called by
+# training before anything is built and by :func:`svgnet.checkpoint.load` on every stored config.
+
+#: Upper bounds far above any sensible model or scene, low enough that nothing they allow
+#: allocates more than a few hundred MB.
+LIMITS = {
+    "width": 16384,        # d_m, d_z, d_f, speed_hidden, head_hidden
+    "layers": 64,          # transformer / residual layers
+    "steps": 10000,        # t_obs, t_pred
+    "modes": 64,
+    "rows": 4096,          # max_paths
+    "commands": 1024,      # max_commands
+    "agents": 4096,
+    "raster": 1024,
+    "kinds": 256,
+}
+#: A sample (every field of one scene or SVG) larger than this is refused.
+MAX_SAMPLE_BYTES = 64 * 2**20
+
+_ALLOWED = {
+    "inputs": ("history", "history+scene", "history+scene+agents"),
+    "path_encoder": ("transformer", "mlp", "raster"),
+    "history_encoder": ("residual", "transformer"),
+    "fit": ("viewbox", "bbox"),
+}
+
+_RANGES: dict[str, tuple[float, float]] = {
+    "t_obs": (1, LIMITS["steps"]), "t_pred": (1, LIMITS["steps"]),
+    "d_m": (1, LIMITS["width"]), "d_z": (1, LIMITS["width"]), "d_f": (1, LIMITS["width"]),
+    "speed_hidden": (1, LIMITS["width"]), "n_heads": (1, LIMITS["width"]),
+    "n_layers_path": (0, LIMITS["layers"]), "n_layers_dec": (0, LIMITS["layers"]),
+    "n_res_history": (0, LIMITS["layers"]), "n_res_dec": (0, LIMITS["layers"]),
+    "n_path_kinds": (1, LIMITS["kinds"]), "max_commands": (1, LIMITS["commands"]),
+    "modes": (1, LIMITS["modes"]), "max_paths": (1, LIMITS["rows"]), "max_agents": (0, LIMITS["agents"]),
+    "epochs": (1, 10**7), "batch_size": (1, 2**20),
+}
+
+
+def _type_ok(value, annotation: str) -> bool:
+    a = annotation.replace(" ", "")
+    if a == "float|None":
+        return value is None or _type_ok(value, "float")
+    if a == "int":
+        return isinstance(value, int) and not isinstance(value, bool)
+    if a == "float":
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if a == "bool":
+        return isinstance(value, bool)
+    if a == "str":
+        return isinstance(value, str)
+    if a == "dict":
+        return isinstance(value, dict)
+    if a.startswith("tuple[int"):
+        return isinstance(value, tuple) and all(_type_ok(v, "int") for v in value)
+    return True
+
+
+def config_problems(cfg) -> list[str]:
+    """What is wrong with a config (DataConfig, SvgConfig, ModelConfig, TrainConfig): [] when nothing."""
+    import dataclasses
+    import math
+
+    name = type(cfg).__name__
+    out: list[str] = []
+    for f in dataclasses.fields(cfg):
+        v = getattr(cfg, f.name)
+        if not _type_ok(v, str(f.type)):
+            out.append(f"{name}.{f.name} is {v!r} ({type(v).__name__}), expected {f.type}")
+            continue
+        if isinstance(v, float) and not math.isfinite(v):
+            out.append(f"{name}.{f.name} is {v!r}, expected a finite number")
+        elif f.name in _RANGES and isinstance(v, int):
+            lo, hi = _RANGES[f.name]
+            if not lo <= v <= hi:
+                out.append(f"{name}.{f.name} is {v}, expected {lo}..{hi}")
+        elif f.name in _ALLOWED and v not in _ALLOWED[f.name]:
+            out.append(f"{name}.{f.name} is {v!r}, expected one of {', '.join(_ALLOWED[f.name])}")
+    if out:
+        return out
+    if isinstance(cfg, ModelConfig):
+        if any(not 1 <= h <= LIMITS["width"] for h in cfg.head_hidden) or not 1 <= len(cfg.head_hidden) <= 8:
+            out.append(f"{name}.head_hidden is {list(cfg.head_hidden)}, expected 1..8 widths of 1..{LIMITS['width']}")
+        if not 0.0 <= cfg.dropout < 1.0:
+            out.append(f"{name}.dropout is {cfg.dropout}, expected 0 <= dropout < 1")
+        if not 1 <= cfg.raster <= LIMITS["raster"]:
+            out.append(f"{name}.raster is {cfg.raster}, expected 1..{LIMITS['raster']}")
+        for w in ("d_m", "d_z"):
+            if getattr(cfg, w) % cfg.n_heads:
+                out.append(f"{name}.{w} = {getattr(cfg, w)} is not divisible by n_heads = {cfg.n_heads}")
+    elif isinstance(cfg, (DataConfig, SvgConfig)):
+        if not 0 <= cfg.raster <= LIMITS["raster"]:
+            out.append(f"{name}.raster is {cfg.raster}, expected 0..{LIMITS['raster']}")
+        size = cfg.path_radius if isinstance(cfg, DataConfig) else cfg.box
+        if not size > 0:
+            out.append(f"{name}.{'path_radius' if isinstance(cfg, DataConfig) else 'box'} is {size}, expected > 0")
+        if not out:
+            if isinstance(cfg, DataConfig):
+                from .data import sample_fields as fields_of
+            else:
+                from .svgdata import svg_fields as fields_of
+            import numpy as np
+
+            nbytes = sum(int(np.prod(s)) * dt.itemsize for s, dt in fields_of(cfg).values())
+            if nbytes > MAX_SAMPLE_BYTES:
+                out.append(f"{name} makes samples of {nbytes / 2**20:,.0f} MiB (at most "
+                           f"{MAX_SAMPLE_BYTES // 2**20} MiB): max_paths {cfg.max_paths}, max_commands "
+                           f"{cfg.max_commands}" + (f", max_agents {cfg.max_agents}" if isinstance(cfg, DataConfig) else ""))
+    elif isinstance(cfg, TrainConfig):
+        for k in ("lr", "lr_decay", "lr_decay_every"):
+            if not getattr(cfg, k) > 0:
+                out.append(f"{name}.{k} is {getattr(cfg, k)}, expected > 0")
+        if cfg.weight_decay < 0:
+            out.append(f"{name}.weight_decay is {cfg.weight_decay}, expected >= 0")
+        if cfg.max_minutes is not None and not cfg.max_minutes > 0:
+            out.append(f"{name}.max_minutes is {cfg.max_minutes}, expected > 0")
+    return out
+
+
+def check_config(cfg, where: str = "") -> None:
+    """Raise svgkit.InputError (prefixed with ``where``) when :func:`config_problems` finds anything."""
+    problems = config_problems(cfg)
+    if problems:
+        from svgkit.errors import InputError
+
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise InputError(f"{where}{': ' if where else ''}{problems[0]}{more}")
