@@ -60,7 +60,8 @@ from .config import DataConfig, SvgConfig
 from .data import SampleMeta, SceneDataset, collate, read_sample, sample_fields  # noqa: F401 (re-exported)
 from .svgdata import read_svg, svg_fields
 
-FORMAT = 1
+#: 2: samples are checked finite when parsed (a format-1 cache may hold NaN rows: rebuilt).
+FORMAT = 2
 #: Samples per shard (about 190 MB of arrays at the default config).
 SHARD_SIZE = 4096
 #: Compact when this share of stored rows belongs to changed or deleted files.
@@ -137,13 +138,27 @@ def _write_json_atomic(path: Path, obj) -> None:
 
 
 class _Lock:
-    """An exclusive flock on ``<folder>/.lock`` while a build runs (no-op without fcntl)."""
+    """An exclusive flock on ``<folder>/.lock`` while a build runs (no-op without fcntl).
+
+    A lock file this user cannot write (another user's cache) is opened read-only, which
+    flock accepts; one it cannot open at all is an InputError naming it.
+    """
 
     def __init__(self, folder: Path):
         self.path = folder / ".lock"
 
     def __enter__(self):
-        self.fh = open(self.path, "a")
+        try:
+            self.fh = open(self.path, "a")
+        except PermissionError:
+            try:
+                self.fh = open(self.path, "r")
+            except OSError as e:
+                raise svgkit.InputError(f"{self.path}: cannot open the cache lock: {e.strerror or e} "
+                                        "(another user's cache?); pass --cache-dir DIR, a folder of your own") from None
+        except OSError as e:
+            raise svgkit.InputError(f"{self.path}: cannot open the cache lock: {e.strerror or e}; "
+                                    "pass --cache-dir DIR, a writable folder") from None
         try:
             import fcntl
 
@@ -169,6 +184,7 @@ class CacheIndex:
     failures : (file, reason) of the files that could not be read.
     parsed_files : the files this build parsed (new or changed); reused : how many files
         were taken from the cache as they were. compacted : the build rewrote the shards.
+    repairs : one line per damaged shard this build found and rebuilt (its files re-parsed).
     """
 
     folder: Path
@@ -184,6 +200,7 @@ class CacheIndex:
     parsed_files: list[str] = field(default_factory=list)
     reused: int = 0
     compacted: bool = False
+    repairs: list[str] = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.files)
@@ -305,6 +322,44 @@ def _read_manifest(folder: Path, cfg: Config) -> dict | None:
     return m
 
 
+def _shard_problem(folder: Path, name: str, rows: int, fields: dict, verify: bool = False) -> str | None:
+    """Why a shard cannot be used (a field file missing, truncated, of another shape or dtype;
+    with ``verify`` also non-finite floats in it), or None when it is sound.
+
+    Without ``verify`` only each file's header and size are read: microseconds per shard.
+    """
+    d = folder / name
+    for k, (shape, dt) in fields.items():
+        f = d / f"{k}.npy"
+        try:
+            with open(f, "rb") as fh:
+                version = np.lib.format.read_magic(fh)
+                read = {(1, 0): np.lib.format.read_array_header_1_0,
+                        (2, 0): np.lib.format.read_array_header_2_0}.get(version)
+                if read is None:
+                    return f"{k}.npy has .npy format {version}"
+                fshape, fortran, fdt = read(fh)
+                offset = fh.tell()
+            size = f.stat().st_size
+        except FileNotFoundError:
+            return f"{k}.npy is missing"
+        except (OSError, ValueError, SyntaxError, TypeError) as e:
+            return f"{k}.npy is not a readable array ({type(e).__name__})"
+        # A shard may have room beyond its rows (files that failed while it was filled).
+        if len(fshape) != 1 + len(shape) or tuple(fshape[1:]) != tuple(shape) or fshape[0] < rows \
+                or np.dtype(fdt) != dt or fortran:
+            return f"{k}.npy holds {np.dtype(fdt)} {list(fshape)}, expected {dt} {[rows, *shape]}"
+        want = offset + int(fshape[0]) * int(np.prod(shape, dtype=np.int64)) * dt.itemsize
+        if size != want:
+            return f"{k}.npy has {size:,} bytes, expected {want:,} (truncated or damaged)"
+        if verify and np.issubdtype(dt, np.floating):
+            a = np.load(f, mmap_mode="r")
+            for i in range(0, rows, 256):  # the rows in use only
+                if not np.isfinite(a[i:min(i + 256, rows)]).all():
+                    return f"{k}.npy holds NaN or infinite values (row {i} onwards)"
+    return None
+
+
 def _compact(folder: Path, fields: dict, shards: dict[str, int], files: dict[str, dict]) -> dict[str, int]:
     """Copy every live row into fresh full shards, in path order; rewrites the entries' places."""
     live = sorted(p for p, e in files.items() if "shard" in e)
@@ -324,7 +379,7 @@ def _compact(folder: Path, fields: dict, shards: dict[str, int], files: dict[str
 
 def build_cache(files, cfg: Config, cache_dir: str | os.PathLike | None = None,
                 progress: Callable[[int], None] | None = None, workers: int = 1,
-                on_total: Callable[[int], None] | None = None) -> CacheIndex:
+                on_total: Callable[[int], None] | None = None, verify: bool = False) -> CacheIndex:
     """Bring the cache of ``files`` under ``cfg`` up to date and index it.
 
     Parameters
@@ -335,6 +390,9 @@ def build_cache(files, cfg: Config, cache_dir: str | os.PathLike | None = None,
     progress : called with the number of files just finished: once with the count taken
         from the cache, then 1 per parsed file. ``on_total`` once with the file count.
     workers : parsing processes (fork where available); 1 parses in this process.
+    verify : also read every shard through and check its floats are finite (a bit flip on
+        disk); without it each shard's files are checked by header and size only. A damaged
+        shard is dropped and its files re-parsed; ``repairs`` says so.
 
     Returns
     -------
@@ -343,7 +401,8 @@ def build_cache(files, cfg: Config, cache_dir: str | os.PathLike | None = None,
 
     Raises
     ------
-    svgkit.InputError : an input does not exist, or the cache folder cannot be created.
+    svgkit.InputError : an input does not exist, or the cache folder cannot be created or
+        written (the message says to pass ``--cache-dir``).
     """
     paths = scene_files(files)
     if not paths:
@@ -355,14 +414,32 @@ def build_cache(files, cfg: Config, cache_dir: str | os.PathLike | None = None,
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise svgkit.InputError(f"{folder}: cannot create the cache folder: {e.strerror or e}; "
-                                "pass cache_dir") from None
-    fields = store_fields(cfg)
+                                "pass --cache-dir DIR, a writable folder for the cache") from None
     if on_total is not None:
         on_total(len(paths))
+    try:
+        return _build(paths, folder, cfg, progress, workers, verify)
+    except PermissionError as e:
+        raise svgkit.InputError(f"{folder}: cannot write the cache: {e.strerror or e}"
+                                f"{f' ({e.filename})' if e.filename else ''}; "
+                                "pass --cache-dir DIR, a writable folder for the cache") from None
+
+
+def _build(paths: list[Path], folder: Path, cfg: Config, progress, workers: int, verify: bool) -> CacheIndex:
+    fields = store_fields(cfg)
+    repairs: list[str] = []
     with _Lock(folder):
         m = _read_manifest(folder, cfg)
         shards: dict[str, int] = dict(m["shards"]) if m else {}
         old_files: dict[str, dict] = m["files"] if m else {}
+        for name, rows in list(shards.items()):
+            why = _shard_problem(folder, name, rows, fields, verify)
+            if why is not None:
+                lost = [p for p, e in old_files.items() if e.get("shard") == name]
+                repairs.append(f"{folder / name}: damaged cache shard ({why}): dropped, its "
+                               f"{len(lost)} files parsed again")
+                del shards[name]
+                old_files = {p: e for p, e in old_files.items() if e.get("shard") != name}
         entries: dict[str, dict] = {}
         todo: list[str] = []
         for p in paths:
@@ -427,7 +504,7 @@ def build_cache(files, cfg: Config, cache_dir: str | os.PathLike | None = None,
         scene_ids=[entries[p].get("scene_id", "") for p in ok], cities=[entries[p].get("city", "") for p in ok],
         infos=[entries[p].get("info", {}) for p in ok],
         failures=[(str(p), entries[str(p)]["error"]) for p in paths if "error" in entries[str(p)]],
-        parsed_files=todo, reused=reused, compacted=compacted,
+        parsed_files=todo, reused=reused, compacted=compacted, repairs=repairs,
     )
 
 
@@ -439,29 +516,33 @@ class CacheReport(Report):
 
     cache_dir: str = ""
     samples: int = 0
+    repairs: list[str] = field(default_factory=list)
 
     def summary(self) -> str:
-        return f"{super().summary()}; {self.samples:,} samples in {self.cache_dir}"
+        fixed = f"; rebuilt {len(self.repairs)} damaged shard(s)" if self.repairs else ""
+        return f"{super().summary()}; {self.samples:,} samples in {self.cache_dir}{fixed}"
 
     def as_dict(self) -> dict:
         d = super().as_dict()
-        d.update(cache_dir=self.cache_dir, samples=self.samples)
+        d.update(cache_dir=self.cache_dir, samples=self.samples, repairs=self.repairs)
         return d
 
 
 def cache_command(data, cfg: Config, workers: int = 1, progress: Callable[[int], None] | None = None,
                   cache_dir: str | os.PathLike | None = None,
-                  on_total: Callable[[int], None] | None = None) -> CacheReport:
+                  on_total: Callable[[int], None] | None = None, verify: bool = False) -> CacheReport:
     """``svgnet cache DATA``: build or update the cache of a folder (or files); returns its report.
 
     ``done``: files parsed now; ``skipped``: files already cached ("up to date");
     ``failed``: files that cannot be read, also those remembered from an earlier build,
     so the exit code stays 1 while any file is broken.
     """
-    index = build_cache(data, cfg, cache_dir, progress=progress, workers=workers, on_total=on_total)
+    index = build_cache(data, cfg, cache_dir, progress=progress, workers=workers, on_total=on_total,
+                        verify=verify)
     fresh = set(index.parsed_files)
     return CacheReport(
         done=[f for f in index.files if f in fresh],
         skipped=[(f, "up to date") for f in index.files if f not in fresh],
         failed=sorted(index.failures), verb="cached", cache_dir=str(index.folder), samples=len(index),
+        repairs=index.repairs,
     )
