@@ -88,6 +88,7 @@ class _Walker:
         self._sizes: dict = {}
         self._styles: dict = {}
         self._inherits: dict = {}
+        self._sheet_only: dict = {}
         sheets = [el.text or "" for el in root.iter("{%s}style" % SVG_NS, "style")
                   if (el.get("type") or "text/css").strip().lower() in ("text/css", "")]
         self.sheets = StyleSheets(root, sheets, self.warn) if any(s.strip() for s in sheets) else None
@@ -154,9 +155,18 @@ class _Walker:
         return out
 
     def declarations(self, el) -> dict[str, str]:
+        """The element's declarations in cascade order (style.declared); read-only, since
+        elements styled by the sheets alone share one dict per matching rule list."""
         attrib = el.attrib
         sheet = self.sheets.declarations(el) if self.sheets is not None else ()
         st = attrib.get("style")
+        if st is None and sheet and not css_style.PROPERTIES.intersection(attrib.keys()):
+            hit = self._sheet_only.get(id(sheet))
+            if hit is not None and hit[0] is sheet:
+                return hit[1]
+            out = css_style.declared({}, sheet, ())
+            self._sheet_only[id(sheet)] = (sheet, out)
+            return out
         return css_style.declared(attrib, sheet, parse_declarations(st) if st else ())
 
     def paint(self, value: str, color: str, el) -> str:
