@@ -157,7 +157,7 @@ def _normalize_targets(files: tuple[str, ...], out: Path) -> dict[Path, Path]:
 @main.command()
 @click.argument("file", type=_PATHS, metavar="FILE")
 @click.option("-o", "--output", required=True, type=click.Path(path_type=str), metavar="OUT.png", help="PNG to write.")
-@click.option("--size", type=int, default=None, help="Longer side in pixels (default: the SVG's own size).")
+@click.option("--size", type=click.IntRange(min=1), default=None, help="Longer side in pixels (default: the SVG's own size).")
 @click.option("--background", default=None, help="Background color (default: transparent; scene figures: white).")
 @click.option("--raw", is_flag=True, help="Scene files: render the file as it is, not as a figure.")
 def render(file: str, output: str, size: int | None, background: str | None, raw: bool) -> None:
@@ -186,9 +186,10 @@ def render(file: str, output: str, size: int | None, background: str | None, raw
 @main.command()
 @click.argument("inputs", nargs=-1, required=True, type=_PATHS, metavar="DIR...")
 @click.option("-o", "--output", required=True, type=click.Path(path_type=str), metavar="OUT.npz", help="Tensor file.")
-@click.option("--max-paths", default=64, show_default=True, help="Rows per drawing (P).")
-@click.option("--max-commands", default=64, show_default=True, help="Commands per row (S); longer paths are split.")
-@click.option("--quantize", type=int, default=None, help="Normalize into [0, BINS-1] and round (default: float user units).")
+@click.option("--max-paths", type=click.IntRange(min=1), default=64, show_default=True, help="Rows per drawing (P).")
+@click.option("--max-commands", type=click.IntRange(min=2), default=64, show_default=True,
+              help="Commands per row (S); longer paths are split.")
+@click.option("--quantize", type=click.IntRange(min=2), default=None, help="Normalize into [0, BINS-1] and round (default: float user units).")
 @click.option("--report", "report_path", type=click.Path(path_type=str), default=None, help="Write a JSON report.")
 @click.option("-v", "--verbose", is_flag=True, help="Tracebacks for unexpected errors.")
 @click.pass_context
@@ -227,7 +228,8 @@ def convert() -> None:
               help="Argoverse 1 city maps: vector-map XMLs or lane centerline JSONs (also looked for in map_files/).")
 @click.option("--radius", type=float, default=150.0, show_default=True,
               help="Keep map elements within this many metres of the focal agent.")
-@click.option("--workers", type=int, default=os.cpu_count() or 1, show_default=True, help="Worker processes.")
+@click.option("--workers", type=click.IntRange(min=1), default=os.cpu_count() or 1, show_default=True,
+              help="Worker processes.")
 @click.option("--shard", type=str, default="0/1", show_default=True, metavar="i/n",
               help="Convert only every n-th input starting at the i-th (0-based), for job arrays.")
 @click.option("--force", is_flag=True, help="Convert even the inputs whose outputs are up to date.")
@@ -297,10 +299,10 @@ def simulate() -> None:
 
 @simulate.command("sumo")
 @click.argument("out", type=click.Path(path_type=str), metavar="OUT")
-@click.option("--scenes", type=int, required=True, help="Number of sequences to write.")
+@click.option("--scenes", type=click.IntRange(min=1), required=True, help="Number of sequences to write.")
 @click.option("--network", type=click.Choice(["grid", "spider", "random"]), default="grid", show_default=True)
-@click.option("--seed", type=int, default=0, show_default=True, help="Same seed, same bytes.")
-@click.option("--workers", type=int, default=1, show_default=True, help="Parallel simulations.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Same seed, same bytes.")
+@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True, help="Parallel simulations.")
 @click.pass_context
 def simulate_sumo(ctx: click.Context, out: str, scenes: int, network: str, seed: int, workers: int) -> None:
     """Simulate traffic with Eclipse SUMO into an Argoverse-1-format dataset (CSVs + vector map).

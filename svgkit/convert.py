@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import re
 from dataclasses import dataclass
@@ -201,6 +202,8 @@ def run(src: str | os.PathLike, out: str | os.PathLike, *, maps: str | os.PathLi
     i, n = shard
     if not (n >= 1 and 0 <= i < n):
         raise InputError(f"shard {i}/{n}: need 0 <= i < n")
+    if not (math.isfinite(radius) and radius > 0):
+        raise InputError(f"radius {radius!r}: must be a positive number of metres")
     kind = detect(src)
     map_files: dict[str, Path] = {}
     if kind == "argoverse1":

@@ -240,6 +240,12 @@ def convert_report_is_a_folder(tmp):
 
 
 @case
+def convert_nan_radius(tmp):
+    src = av1_src(tmp, ["2645"])
+    return Case(convert_args(src, tmp, "--radius", "nan"), 1, blame=["radius nan"], not_made=[tmp / "out"])
+
+
+@case
 def convert_read_only_out(tmp):
     if os.geteuid() == 0:
         pytest.skip("root writes into read-only folders (see test_read_only_output_names_the_output)")
@@ -461,6 +467,12 @@ def simulate_out_is_a_file(tmp):
     out = tmp / "sim"
     out.write_text("precious")
     return Case(["simulate", "sumo", out, "--scenes", "2"], 1, blame=[out], keep=[out])
+
+
+@case
+def simulate_zero_scenes(tmp):
+    return Case(["simulate", "sumo", tmp / "sim", "--scenes", "0"], 2, not_made=[tmp / "sim"],
+                says=["Invalid value for '--scenes'"])
 
 
 # -- the runner --------------------------------------------------------------------------------
