@@ -49,6 +49,10 @@ _NOT_GEOMETRY = {
 _PAINT_SERVERS = frozenset({"linearGradient", "radialGradient", "pattern", "solidcolor", "meshgradient", "hatch"})
 
 
+#: Resolved PathStyles by (computed style items, mean scale, opacity, viewport), across documents.
+_SHARED_STYLES: dict[tuple, PathStyle] = {}
+
+
 class _Ctx(NamedTuple):
     ctm: Affine
     style: dict
@@ -497,7 +501,18 @@ class _Walker:
         if hit is not None and hit[0] is st and hit[1] is ctm:
             style, skewed_stroke, markers = hit[2], hit[3], hit[4]
         else:
-            style = self.path_style(st, ctm, ctx, el)
+            if st.get("fill", "").startswith("url(") or st.get("stroke", "").startswith("url("):
+                style = self.path_style(st, ctm, ctx, el)  # paint servers: this document's
+            else:
+                # Without paint servers the style is a function of these values alone, so
+                # documents that share a look (an icon set) share the resolved PathStyle.
+                shared = (tuple(st.items()), ctm.mean_scale, ctx.opacity, ctx.viewport)
+                style = _SHARED_STYLES.get(shared)
+                if style is None:
+                    style = self.path_style(st, ctm, ctx, el)
+                    if len(_SHARED_STYLES) > 4096:
+                        _SHARED_STYLES.clear()
+                    _SHARED_STYLES[shared] = style
             skewed_stroke = style.stroke != "none" and style.stroke_width > 0 and not ctm.is_conformal
             markers = (st.get("marker-start", "none") != "none" or st.get("marker-mid", "none") != "none"
                        or st.get("marker-end", "none") != "none")
