@@ -11,6 +11,16 @@ import click
 from ._report import LazyBar, error, finish, library_errors
 
 _PATH = click.Path(exists=True, path_type=str)
+_CACHE_DIR = click.option("--cache-dir", type=click.Path(file_okay=False, path_type=str), default=None,
+                          metavar="DIR", help="Keep the tensor cache here (default: DATA/.svgnet-cache; "
+                                              "for read-only data folders).")
+
+
+def _strict(row: dict) -> dict:
+    """A result row as strict JSON: NaN and infinities (a metric over no scene) become null."""
+    import math
+
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()}
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -54,19 +64,29 @@ def data_options(f):
 @main.command()
 @click.argument("data", type=_PATH, metavar="DATA")
 @data_options
-@click.option("--workers", type=int, default=os.cpu_count() or 1, show_default=True, help="Parsing processes.")
+@click.option("--workers", type=click.IntRange(min=1), default=os.cpu_count() or 1, show_default=True,
+              help="Parsing processes.")
+@_CACHE_DIR
+@click.option("--verify", is_flag=True, help="Also read every cached shard through and rebuild damaged ones.")
 @click.pass_context
-def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int, max_agents: int, workers: int) -> None:
-    """Build (or bring up to date) the tensor cache of a folder of scene SVGs."""
+def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int, max_agents: int, workers: int,
+          cache_dir: str | None, verify: bool) -> None:
+    """Build (or bring up to date) the tensor cache of a folder of scene SVGs.
+
+    Damaged shards (truncated, missing files; with --verify also NaN values) are rebuilt
+    from their scene files, and a warning line says so.
+    """
     from svgnet.cache import cache_command
 
     bar = LazyBar("caching")
     try:
         with library_errors():
             report = cache_command(data, _data_config(t_obs, t_pred, max_paths, max_agents), workers=workers,
-                                   progress=bar.update, on_total=bar.total)
+                                   progress=bar.update, on_total=bar.total, cache_dir=cache_dir, verify=verify)
     finally:
         bar.close()
+    for line in report.repairs:
+        click.echo(f"warning: {line}", err=True)
     finish(ctx, report)
 
 
@@ -79,22 +99,26 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
               help="svgnet; lstm: history-only LSTM baseline; mlp: plain MLP over history, 8 centerlines, 8 agents.")
 @click.option("--preset", type=click.Choice(["paper", "cpu"]), default="paper", show_default=True,
               help="paper: the paper's sizes; cpu: narrower and shallower, for CPUs.")
-@click.option("--modes", type=int, default=1, show_default=True, help="K predicted trajectories.")
+@click.option("--modes", type=click.IntRange(1, 64), default=1, show_default=True, help="K predicted trajectories.")
 @click.option("--inputs", type=click.Choice(["history", "history+scene", "history+scene+agents"]),
               default="history+scene+agents", show_default=True, help="Input ablation.")
-@click.option("--epochs", type=int, default=20, show_default=True)
-@click.option("--batch-size", type=int, default=32, show_default=True, help="Per process (DDP: times the world size).")
-@click.option("--lr", type=float, default=1e-4, show_default=True)
+@click.option("--epochs", type=click.IntRange(min=1), default=20, show_default=True)
+@click.option("--batch-size", type=click.IntRange(min=1), default=32, show_default=True,
+              help="Per process (DDP: times the world size).")
+@click.option("--lr", type=click.FloatRange(min=0, min_open=True), default=1e-4, show_default=True)
 @click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--max-minutes", type=float, default=None, help="Stop after this much training time.")
-@click.option("--resume", is_flag=True, help="Continue from RUN/last.pt.")
+@click.option("--max-minutes", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Stop after this much training time.")
+@click.option("--resume", is_flag=True,
+              help="Continue from RUN/last.pt (when there is none yet, say so and start at epoch 1).")
+@_CACHE_DIR
 @click.option("--device", default=None, help="cpu, cuda, cuda:1, mps (default: automatic).")
 @click.option("--init-scene-encoder", type=_PATH, default=None, metavar="CKPT", help="Scene encoder weights to start from.")
 @click.option("--freeze-scene-encoder", is_flag=True, help="Keep the initialized scene encoder fixed.")
 @data_options
 def train(data: str, val: str | None, out: str, model_kind: str, preset: str, modes: int, inputs: str, epochs: int,
           batch_size: int, lr: float, seed: int, max_minutes: float | None, resume: bool, device: str | None,
-          init_scene_encoder: str | None, freeze_scene_encoder: bool,
+          init_scene_encoder: str | None, freeze_scene_encoder: bool, cache_dir: str | None,
           t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
     """Train SVG-Net (or the LSTM or MLP baseline) on a folder of scene SVGs.
 
@@ -110,7 +134,8 @@ def train(data: str, val: str | None, out: str, model_kind: str, preset: str, mo
                      train_config=TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed,
                                               max_minutes=max_minutes),
                      resume=resume, device=device, init_scene_encoder=init_scene_encoder,
-                     freeze_scene_encoder=freeze_scene_encoder, log=lambda m: click.echo(m, err=True))
+                     freeze_scene_encoder=freeze_scene_encoder, cache_dir=cache_dir,
+                     log=lambda m: click.echo(m, err=True))
     click.echo(json.dumps(result))
 
 
@@ -119,13 +144,20 @@ def train(data: str, val: str | None, out: str, model_kind: str, preset: str, mo
 @click.option("--checkpoint", "checkpoints", multiple=True, type=_PATH, metavar="CKPT", help="Checkpoint(s) to evaluate.")
 @click.option("--baseline", "baselines", multiple=True, type=click.Choice(["cv", "nn"]), help="Baseline(s) to evaluate.")
 @click.option("--train", "train_data", type=_PATH, default=None, metavar="DATA", help="Training scenes (for nn).")
-@click.option("--modes", type=int, default=1, show_default=True, help="K for the nn baseline.")
+@click.option("--modes", type=click.IntRange(1, 64), default=1, show_default=True, help="K for the nn baseline.")
 @click.option("--json", "as_json", is_flag=True, help="One JSON object per predictor instead of a table.")
 @click.option("--device", default=None)
+@_CACHE_DIR
 @data_options
-def evaluate(data: str, checkpoints: tuple[str, ...], baselines: tuple[str, ...], train_data: str | None, modes: int,
-             as_json: bool, device: str | None, t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
-    """ADE, FDE, MR (and minADE/minFDE/MR/brier-minFDE for K > 1) on a folder of scenes."""
+@click.pass_context
+def evaluate(ctx: click.Context, data: str, checkpoints: tuple[str, ...], baselines: tuple[str, ...],
+             train_data: str | None, modes: int, as_json: bool, device: str | None, cache_dir: str | None,
+             t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
+    """ADE, FDE, MR (and minADE/minFDE/MR/brier-minFDE for K > 1) on a folder of scenes.
+
+    Scenes that cannot be read are left out of the metrics: each is reported on stderr, the
+    rows say how many ("failed"), and the exit code is 1.
+    """
     from svgnet.evaluate import evaluate as run, markdown
 
     if not checkpoints and not baselines:
@@ -133,15 +165,24 @@ def evaluate(data: str, checkpoints: tuple[str, ...], baselines: tuple[str, ...]
     rows = []
     with library_errors():
         for c in checkpoints:
-            rows.append(run(data, checkpoint_path=c, device=device))
+            rows.append(run(data, checkpoint_path=c, device=device, cache_dir=cache_dir))
         for b in baselines:
             rows.append(run(data, baseline=b, train_data=train_data, modes=modes, device=device,
-                            data_config=_data_config(t_obs, t_pred, max_paths, max_agents)))
+                            data_config=_data_config(t_obs, t_pred, max_paths, max_agents), cache_dir=cache_dir))
+    failures = {}
+    for r in rows:
+        failures.update({f: reason for f, reason in r.pop("failures")})
     if as_json:
         for r in rows:
-            click.echo(json.dumps(r))
+            click.echo(json.dumps(_strict(r)))
     else:
         click.echo(markdown(rows))
+    for reason in failures.values():
+        error(reason)
+    if failures:
+        error(f"{len(failures)} scene(s) could not be read and are not in the metrics "
+              f"({max(r['scenes'] for r in rows)} evaluated)")
+        ctx.exit(1)
 
 
 @main.command()

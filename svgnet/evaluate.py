@@ -21,13 +21,20 @@ from .config import DataConfig
 from .data import collate
 from .device import pick_device
 from .checkpoint import load_model
-from .train import validate
+from .train import NonFinitePrediction, validate
 
 
 def evaluate(data: str | os.PathLike, *, checkpoint_path: str | os.PathLike | None = None,
              baseline: str | None = None, train_data: str | os.PathLike | None = None, modes: int = 1,
-             batch_size: int = 64, data_config: DataConfig | None = None, device: str | None = None) -> dict:
-    """Metrics of one predictor on ``data``; returns ``{"model": name, "scenes": n, <metrics>}``."""
+             batch_size: int = 64, data_config: DataConfig | None = None, device: str | None = None,
+             cache_dir: str | os.PathLike | None = None) -> dict:
+    """Metrics of one predictor on ``data``; returns ``{"model": name, "scenes": n, "failed": f,
+    <metrics>, "failures": [[file, reason], ...]}``.
+
+    ``scenes`` counts the scenes evaluated; ``failed`` those that could not be read (left out
+    of the metrics, so the caller must report them: ``svgnet eval`` prints each and exits 1).
+    Raises InputError naming the checkpoint when its model predicts NaN or infinite positions.
+    """
     dev = pick_device(device)
     if checkpoint_path is not None:
         model, state = load_model(checkpoint_path, dev)
@@ -40,19 +47,26 @@ def evaluate(data: str | os.PathLike, *, checkpoint_path: str | os.PathLike | No
         elif baseline == "nn":
             if train_data is None:
                 raise InputError("the nn baseline needs --train DATA (the scenes to look neighbours up in)")
-            fit = DataLoader(SceneDataset(train_data, dc), batch_size=256, collate_fn=collate)
+            fit = DataLoader(SceneDataset(train_data, dc, cache_dir=cache_dir), batch_size=256, collate_fn=collate)
             model, name = NearestNeighbour.fit(fit, modes=modes), f"nearest neighbour (K={modes})"
         else:
             raise InputError(f"unknown baseline {baseline!r} (cv or nn; train an lstm with svgnet train --model lstm)")
     else:
         raise InputError("give a checkpoint or a baseline")
-    ds = SceneDataset(data, dc)
+    if modes < 1:
+        raise InputError(f"--modes is {modes}, expected at least 1")
+    ds = SceneDataset(data, dc, cache_dir=cache_dir)
     if len(ds) == 0:
-        raise InputError(f"{data}: no usable scenes")
+        raise InputError(f"{data}: no usable scenes" + (f" ({len(ds.failures)} could not be read: "
+                                                        f"{ds.failures[0][1]})" if ds.failures else ""))
     loader = DataLoader(ds, batch_size=batch_size, collate_fn=collate)
-    metrics = validate(model.to(dev), loader, dev, modes)
+    try:
+        metrics = validate(model.to(dev), loader, dev, modes)
+    except NonFinitePrediction as e:
+        raise InputError(f"{checkpoint_path or name}: {e}") from None
     metrics.pop("loss", None)  # a training quantity, not an evaluation metric
-    return {"model": name, "scenes": len(ds), **metrics}
+    return {"model": name, "scenes": len(ds), "failed": len(ds.failures), **metrics,
+            "failures": [list(f) for f in ds.failures]}
 
 
 def markdown(rows: list[dict]) -> str:

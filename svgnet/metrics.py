@@ -53,8 +53,9 @@ def fde(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor | None = No
 
 
 def miss_rate(fde_m: torch.Tensor, threshold_m: float = MISS_THRESHOLD_M) -> torch.Tensor:
-    """1.0 where the final displacement error (metres) exceeds ``threshold_m``, else 0.0 (same shape)."""
-    return (fde_m > threshold_m).float()
+    """1.0 where the final displacement error (metres) exceeds ``threshold_m`` or is not a number
+    (a NaN prediction is a miss, never a hit), else 0.0 (same shape)."""
+    return (~(fde_m <= threshold_m)).float()
 
 
 def displacement_metrics(traj: torch.Tensor, logits: torch.Tensor | None, target: torch.Tensor,

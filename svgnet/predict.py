@@ -18,6 +18,7 @@ import numpy as np
 import torch
 
 from svgkit import scene as svgscene
+from svgkit.errors import InputError
 from svgkit.batch import Report, describe_error, find_svgs
 
 from .checkpoint import load_model
@@ -33,8 +34,11 @@ def predict_file(path: Path, model, state: dict, device: torch.device, out: Path
     batch = {k: torch.from_numpy(np.asarray(v))[None].to(device) for k, v in arrays.items()}
     pred = model(batch)
     traj = pred.traj[0].float().cpu().numpy()  # [K, H, 2] focal frame
-    probs = pred.probs[0].cpu().numpy() if pred.probs is not None else np.ones(len(traj)) / len(traj)
+    probs = pred.probs[0].float().cpu().numpy() if pred.probs is not None else np.ones(len(traj)) / len(traj)
     city = meta.to_city(traj)  # [K, H, 2]
+    if not (np.isfinite(city).all() and np.isfinite(probs).all()):
+        # Never written into the scene (it would read "Mnan nan..."): the file stays as it was.
+        raise InputError(f"{path}: the model predicted NaN or infinite positions; the file was not written")
     scene = svgscene.read(path, future=True)
     scene.predictions = svgscene.Prediction(city, probs, model=f"{state['model_kind']}")
     if pred.attention is not None:
@@ -42,6 +46,8 @@ def predict_file(path: Path, model, state: dict, device: torch.device, out: Path
         per_path = state["model_config"].path_encoder != "raster"  # a raster: one weight, no map element's
         pa = parts["paths"][0].cpu().numpy() if per_path else np.zeros(0)
         aa = parts["agents"][0].cpu().numpy() if "agents" in parts else np.zeros(0)
+        if not (np.isfinite(pa).all() and np.isfinite(aa).all()):
+            raise InputError(f"{path}: the model's attention is NaN or infinite; the file was not written")
         by_id: dict[str, float] = {}
         for pid, w in zip(meta.path_ids, pa):
             by_id[pid] = by_id.get(pid, 0.0) + float(w)  # a long path split into rows: one weight
