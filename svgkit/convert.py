@@ -4,7 +4,7 @@ A batch job in the sense of :mod:`svgkit.batch`:
 
 - **auto-detects** the dataset: ``*.parquet`` scenarios are Argoverse 2, ``*.csv``
   sequences Argoverse 1 (layouts ``train/data``, ``val/data``, ``test_obs/data`` or flat);
-  A folder that holds both is refused (convert each dataset's folder on its own);
+  a folder that holds both is refused (convert each dataset's folder on its own);
 - **maps**: Argoverse 1 city maps are found in ``--maps`` and in ``map_files`` folders
   next to or inside the source, and each is read the first time a sequence of its city
   needs it, so a damaged map only fails its own city's sequences (with a message naming
@@ -52,8 +52,12 @@ class Job:
     map_path: Path | None = None
 
 
+def _iter_av1_csvs(src: Path):
+    return (p for p in src.rglob("*.csv") if "map_files" not in p.relative_to(src).parts)
+
+
 def _av1_csvs(src: Path) -> list[Path]:
-    return sorted(p for p in src.rglob("*.csv") if "map_files" not in p.relative_to(src).parts)
+    return sorted(_iter_av1_csvs(src))
 
 
 def detect(src: Path) -> str:
@@ -65,7 +69,7 @@ def detect(src: Path) -> str:
     if src.is_file():
         return "argoverse2" if src.suffix == ".parquet" else "argoverse1"
     parquet = next(src.rglob("*.parquet"), None)
-    csv = next(iter(_av1_csvs(src)), None)
+    csv = next(_iter_av1_csvs(src), None)
     if parquet is not None and csv is not None:
         raise InputError(f"{src}: holds both Argoverse 2 scenarios (*.parquet, e.g. {parquet}) and Argoverse 1 "
                          f"sequences (*.csv, e.g. {csv}); convert each dataset's folder separately")
