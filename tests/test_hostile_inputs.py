@@ -10,7 +10,7 @@ states what the command must do. For every case the test checks
 - no temporary or partial files, outputs that must not change are unchanged, and the good
   files of the same batch are still processed.
 
-Argoverse 1 data comes from the shared test data (the ``AV1`` constant of conftest).
+Argoverse 1 data is the test data of conftest (``AV1``, tests/fixtures/argoverse1).
 """
 
 from __future__ import annotations
@@ -29,11 +29,9 @@ import pytest
 from click.testing import CliRunner
 from lxml import etree
 
-import conftest
 from cli.svgkit import main
-from conftest import FIXTURES, svg
+from conftest import AV1, FIXTURES, svg
 
-AV1: Path = getattr(conftest, "AV1", None) or conftest.SHARED / "data" / "argoverse1"
 SAMPLE = AV1 / "forecasting_sample" / "data"
 CENTERLINES = AV1 / "derived_city_centerlines"
 FONTS = FIXTURES / "fonts"

@@ -21,9 +21,8 @@ from pathlib import Path
 import pytest
 from lxml import etree
 
-import conftest
+from conftest import AV1
 
-AV1: Path = getattr(conftest, "AV1", None) or conftest.SHARED / "data" / "argoverse1"
 ROOT = Path(__file__).resolve().parents[1]
 COPIES = 30
 
