@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -290,14 +291,65 @@ def load_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True) -
     return read_sample(path, cfg, future)[0]
 
 
-def collate(batch: list[dict[str, torch.Tensor]]) -> dict[str, torch.Tensor]:
-    """Stack samples into a batch: every key gets a leading ``B``.
+def collate(batch: list[dict[str, torch.Tensor] | None]) -> dict[str, torch.Tensor]:
+    """Stack samples into a batch: every key gets a leading ``B``. ``None`` items (scenes
+    that :class:`SceneFiles` could not read) are left out.
 
-    >>> b = collate([{"hist": torch.zeros(20, 2)}, {"hist": torch.ones(20, 2)}])
+    >>> b = collate([{"hist": torch.zeros(20, 2)}, None, {"hist": torch.ones(20, 2)}])
     >>> tuple(b["hist"].shape)
     (2, 20, 2)
     """
+    batch = [s for s in batch if s is not None]
+    if not batch:
+        raise svgkit.InputError("a batch in which no scene could be read (see the warnings above)")
     return {k: torch.stack([s[k] for s in batch]) for k in batch[0]}
+
+
+class SceneFiles(torch.utils.data.Dataset):
+    """Scene SVGs as a torch Dataset read straight from the files: no cache, each item parsed
+    by :func:`read_sample` when it is asked for (in the DataLoader's workers).
+
+    The files are the dataset: nothing is built first and nothing is written. A scene that
+    cannot be read gives ``None`` (which :func:`collate` leaves out) and one warning per
+    process naming the file, as it is met; :class:`SceneDataset` (the cache) finds them all
+    up front instead and lists them in ``failures``. Items and ``meta(i)`` as SceneDataset's.
+    """
+
+    def __init__(self, files_or_folder, cfg: DataConfig, warn=None):
+        from .cache import scene_files
+
+        self.cfg = cfg
+        self.files = [str(p) for p in scene_files(files_or_folder)]
+        self.failures: list[tuple[str, str]] = []  # (file, reason), as met in this process
+        self.repairs: list[str] = []
+        self._warn = warn
+
+    def __len__(self) -> int:
+        return len(self.files)
+
+    def _read(self, i: int):
+        name = self.files[i]
+        try:
+            return read_sample(name, self.cfg)
+        except svgkit.SvgkitError as e:
+            if not any(f == name for f, _ in self.failures):
+                self.failures.append((name, str(e)))
+                msg = f"warning: skipped {e}" if name in str(e) else f"warning: skipped {name}: {e}"
+                (self._warn or (lambda m: print(m, file=sys.stderr)))(msg)
+            return None
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor] | None:
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"index {i} out of range for {len(self)} scenes")
+        got = self._read(i)
+        return None if got is None else {k: torch.from_numpy(v) for k, v in got[0].items()}
+
+    def meta(self, i: int) -> SampleMeta:
+        """Item i's scene id, file, city, and focal origin and heading (city frame); parses the file."""
+        got = self._read(i)
+        if got is None:
+            raise svgkit.InputError(dict(self.failures)[self.files[i]])
+        return got[1]
 
 
 class SceneDataset(torch.utils.data.Dataset):

@@ -1,0 +1,51 @@
+"""svgnet.data.SceneFiles: training straight from scene SVG files, no cache."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+import torch
+
+from svgkit import convert
+from svgnet.config import DataConfig
+from svgnet.data import SceneDataset, SceneFiles, collate
+from conftest import AV1
+
+
+@pytest.fixture(scope="module")
+def scenes(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("scene-files")
+    report = convert.run(AV1 / "forecasting_sample" / "data", out, maps=AV1 / "derived_city_centerlines")
+    assert not report.failed and len(report.done) == 5
+    return out
+
+
+def test_items_equal_the_cache_items(scenes, tmp_path):
+    cfg = DataConfig()
+    files = SceneFiles(scenes, cfg)
+    cached = SceneDataset(scenes, cfg, cache_dir=tmp_path)
+    assert len(files) == len(cached) == 5
+    at = {f: i for i, f in enumerate(files.files)}
+    for j, f in enumerate(cached.index.files):
+        a, b = files[at[str(f)]], cached[j]
+        assert a.keys() == b.keys()
+        for k in a:
+            assert a[k].dtype == b[k].dtype and torch.equal(a[k], b[k]), k
+        assert files.meta(at[str(f)]).origin == cached.meta(j).origin
+    assert not list(scenes.rglob("*.npy"))  # nothing was written beside the data
+
+
+def test_an_unreadable_scene_is_skipped_with_one_warning(scenes, tmp_path):
+    data = tmp_path / "data"
+    shutil.copytree(scenes, data, ignore=shutil.ignore_patterns("*.json"))
+    (data / "broken.svg").write_text("<svg")
+    said: list[str] = []
+    ds = SceneFiles(data, DataConfig(), warn=said.append)
+    assert len(ds) == 6
+    loader = torch.utils.data.DataLoader(ds, batch_size=3, collate_fn=collate)
+    sizes = [b["hist"].shape[0] for b in loader] + [b["hist"].shape[0] for b in loader]
+    assert sorted(sizes) == [2, 2, 3, 3]  # the broken file is left out of its batch, both epochs
+    assert len(said) == 1 and "broken.svg" in said[0] and said[0].startswith("warning: skipped")
+    assert ds.failures[0][0].endswith("broken.svg")
