@@ -151,6 +151,13 @@ def convert_missing_map_of_one_city(tmp):
 
 
 @case
+def convert_no_maps_at_all(tmp):
+    src = av1_src(tmp, ["2645"], maps={"PIT": None, "MIA": None})
+    return Case(convert_args(src, tmp), 1, blame=[src], not_made=[out_svg(tmp, "2645")],
+                says=["no Argoverse 1 city maps"])
+
+
+@case
 def convert_sequence_cut_short(tmp):
     src = av1_src(tmp, ["2645", "3828"])
     csv = src / "data" / "3828.csv"
