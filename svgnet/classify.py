@@ -57,7 +57,7 @@ from .device import pick_device
 from .model.classifier import CLASSIFIERS, build_classifier
 from .progress import Progress, append_csv
 from .svgdata import KEYS as PATH_KEYS
-from .train import seed_everything, step_decay, to_device
+from .train import check_epoch, seed_everything, step_decay, to_device
 
 #: Class sets: the characters, in the order of the logits.
 CLASS_SETS = {"all": string.digits + string.ascii_lowercase + string.ascii_uppercase,
@@ -362,6 +362,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                "epoch_s": elapsed, "val_s": time.monotonic() - t1, "samples_per_s": seen / max(elapsed, 1e-9)}
         append_csv(log_path, row)
         log(" ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()))
+        check_epoch(net, running, out, epoch)
         score = val_acc if not math.isnan(val_acc) else row["train_accuracy"]
         improved = best is None or score > best
         if improved:

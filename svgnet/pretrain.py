@@ -91,7 +91,7 @@ from .model.layers import COORD_SCALE_M
 from .model.reconstruct import Reconstruction, SVGAutoencoder
 from .progress import Progress, append_csv
 from .svgdata import KEYS as PATH_KEYS
-from .train import seed_everything, to_device
+from .train import check_epoch, seed_everything, to_device
 
 MODEL_KIND = "svg-autoencoder"
 #: Weights of the two loss terms (see the module docstring).
@@ -519,6 +519,7 @@ def pretrain(icons, out: str | os.PathLike, *, preset: str = "cpu", svg_config: 
                "seconds": epoch_seconds[-1], **{f"val_{k}": v for k, v in metrics.items() if k != "icons"}}
         append_csv(out / "log.csv", row)
         log(" ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()))
+        check_epoch(model, running, out, epoch)
         improved = best is None or metrics["loss"] < best
         if improved:
             best, best_epoch = metrics["loss"], epoch + 1

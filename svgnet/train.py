@@ -132,6 +132,17 @@ def _finite_params(model: torch.nn.Module) -> str | None:
     return None
 
 
+def check_epoch(model: torch.nn.Module, train_loss: float | None, out: Path, epoch: int) -> None:
+    """Before an epoch's checkpoints are written (pretraining and classification too): raise
+    TrainingError when the training loss or a weight is NaN or infinite, so a good checkpoint
+    is never replaced by a diverged one."""
+    bad = _finite_params(model)
+    if bad is not None or (train_loss is not None and not math.isfinite(train_loss)):
+        what = f"weight {bad}" if bad is not None else f"the training loss ({train_loss})"
+        raise TrainingError(f"{out}: training stopped at epoch {epoch + 1}: {what} became NaN or infinite; "
+                            "nothing of this epoch was saved (lower --lr, or check the data)")
+
+
 def _stored_best(path: Path, score_key: str, log) -> float | None:
     """The score best.pt was saved with (for a resumed run, so it is never replaced by a worse one)."""
     if not path.exists():

@@ -677,3 +677,20 @@ def test_resume_reads_the_score_of_a_newer_best_checkpoint(scenes, good_run, tmp
     r = invoke(svgnet_main, "train", scenes, "--out", run, *CPU, "--epochs", 3, "--resume")
     assert r.exit_code == 0 and "resumed" in r.output, r.output
     assert (run / "best.pt").read_bytes() == best
+
+
+@pytest.mark.parametrize("loss", [float("nan"), float("inf"), 1.0])
+def test_check_epoch_refuses_a_diverged_epoch(tmp_path, loss):
+    """The guard pretraining and classification run before saving an epoch."""
+    from svgnet.train import TrainingError, check_epoch
+
+    net = torch.nn.Linear(2, 2)
+    if loss == 1.0:
+        check_epoch(net, loss, tmp_path, 0)
+        with torch.no_grad():
+            net.weight[0, 0] = float("nan")
+        with pytest.raises(TrainingError, match="weight weight became NaN"):
+            check_epoch(net, loss, tmp_path, 0)
+    else:
+        with pytest.raises(TrainingError, match=f"epoch 1: the training loss \\({loss}\\)"):
+            check_epoch(net, loss, tmp_path, 0)
