@@ -34,11 +34,12 @@ from .tensors import CommandTensors, from_tensors, to_tensors
 from .transform import Affine
 from .tree import parse_tree
 from .xmlsafe import DEFAULT_LIMITS, Limits, parse_xml
+from .ingest import tensorize
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "load", "loads", "parse_tree", "from_tensors", "to_tensors", "check_normalized",
+    "load", "loads", "tensorize", "parse_tree", "from_tensors", "to_tensors", "check_normalized",
     "Drawing", "Path", "PathStyle", "Subpath", "Segment", "CommandTensors", "Affine", "Limits",
     "LINE", "CUBIC",
     "SvgkitError", "InputError", "ParseError", "RefusedError", "UnsupportedError", "SvgWarning",

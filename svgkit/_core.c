@@ -16,29 +16,15 @@
  * non-ASCII characters, whose whitespace and digits follow Unicode in Python's regex)
  * is answered with None, and the caller uses the reference.
  */
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "_core.h"
+
 #include <float.h>
 #include <math.h>
-#include <stdint.h>
 #include <string.h>
-
-#define LINE 1
-#define CUBIC 2
-#define CMD_M 0
-#define CMD_L 1
-#define CMD_C 2
-#define CMD_Z 3
-#define CMD_END 4
 
 /* ---------------------------------------------------------------- growable buffers */
 
-typedef struct {
-    char *data;
-    size_t len, cap; /* bytes */
-} Buf;
-
-static int buf_reserve(Buf *b, size_t extra) {
+int svgk_buf_reserve(Buf *b, size_t extra) {
     if (b->len + extra <= b->cap) return 0;
     size_t cap = b->cap ? b->cap : 256;
     while (cap < b->len + extra) cap *= 2;
@@ -49,7 +35,7 @@ static int buf_reserve(Buf *b, size_t extra) {
     return 0;
 }
 
-static void buf_free(Buf *b) { PyMem_Free(b->data); b->data = NULL; b->len = b->cap = 0; }
+void svgk_buf_free(Buf *b) { PyMem_Free(b->data); b->data = NULL; b->len = b->cap = 0; }
 
 /* ---------------------------------------------------------------- tokens */
 
@@ -61,10 +47,9 @@ typedef struct {
     int type;
 } Tok;
 
-/* Python's str.isspace() on ASCII, which is what re's \s matches there. */
-static inline int is_space(unsigned char c) {
-    return c == ' ' || (c >= 9 && c <= 13) || (c >= 28 && c <= 31);
-}
+#define is_space svgk_is_space
+#define buf_reserve svgk_buf_reserve
+#define buf_free svgk_buf_free
 
 static inline int is_digit(unsigned char c) { return c >= '0' && c <= '9'; }
 
@@ -79,8 +64,7 @@ static inline int is_command(unsigned char c) {
     }
 }
 
-/* Length of the SVG number [-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)? at s[i:n], 0 if none. */
-static Py_ssize_t number_len(const char *s, Py_ssize_t i, Py_ssize_t n) {
+Py_ssize_t svgk_number_len(const char *s, Py_ssize_t i, Py_ssize_t n) {
     Py_ssize_t j = i;
     if (j < n && (s[j] == '-' || s[j] == '+')) j++;
     if (j < n && is_digit(s[j])) {
@@ -105,6 +89,8 @@ static Py_ssize_t number_len(const char *s, Py_ssize_t i, Py_ssize_t n) {
     }
     return j - i;
 }
+
+#define number_len svgk_number_len
 
 /* The tokens of svgkit.pathdata._TOKEN: commands, numbers, any other single character. */
 static Tok *tokenize(const char *s, Py_ssize_t n, Py_ssize_t *count) {
@@ -131,18 +117,18 @@ static Tok *tokenize(const char *s, Py_ssize_t n, Py_ssize_t *count) {
     return toks;
 }
 
-/* float(token): 0 on success. A span is a float exactly when it matches the number grammar
+/* float(s[a:b]): 0 on success. A span is a float exactly when it matches the number grammar
  * in full (a packed-flag remainder such as "." or "e5" does not, and float() refuses it). */
-static int tok_float(const char *s, const Tok *t, double *out) {
-    Py_ssize_t len = t->end - t->start;
-    if (len <= 0 || number_len(s, t->start, t->end) != len) return -1;
+int svgk_span_float(const char *s, Py_ssize_t a, Py_ssize_t b, double *out) {
+    Py_ssize_t len = b - a;
+    if (len <= 0 || number_len(s, a, b) != len) return -1;
     char small[64];
     char *tmp = small;
     if (len >= (Py_ssize_t)sizeof(small)) {
         tmp = PyMem_Malloc((size_t)len + 1);
         if (!tmp) return -1;
     }
-    memcpy(tmp, s + t->start, (size_t)len);
+    memcpy(tmp, s + a, (size_t)len);
     tmp[len] = 0;
     char *end;
     double v = PyOS_string_to_double(tmp, &end, NULL); /* no overflow exception: +-inf, as float() */
@@ -153,14 +139,13 @@ static int tok_float(const char *s, const Tok *t, double *out) {
     return 0;
 }
 
+static inline int tok_float(const char *s, const Tok *t, double *out) {
+    return svgk_span_float(s, t->start, t->end, out);
+}
+
 /* ---------------------------------------------------------------- curves (svgkit.curves) */
 
-typedef struct {
-    Buf kinds;  /* uint8 */
-    Buf coords; /* double, 8 per segment */
-} Segs;
-
-static int push_seg(Segs *g, int kind, double x0, double y0, double x1, double y1,
+int svgk_push_seg(Segs *g, int kind, double x0, double y0, double x1, double y1,
                     double x2, double y2, double x3, double y3) {
     if (buf_reserve(&g->kinds, 1) || buf_reserve(&g->coords, 8 * sizeof(double))) return -1;
     g->kinds.data[g->kinds.len++] = (char)kind;
@@ -169,6 +154,8 @@ static int push_seg(Segs *g, int kind, double x0, double y0, double x1, double y
     g->coords.len += 8 * sizeof(double);
     return 0;
 }
+
+#define push_seg svgk_push_seg
 
 static int push_quad(Segs *g, double x0, double y0, double qx, double qy, double x3, double y3) {
     return push_seg(g, CUBIC, x0, y0,
@@ -189,7 +176,7 @@ static double py_mod(double x, double m) {
 }
 
 /* arc_to_cubics: 1 = pieces pushed (possibly none), 0 = draw a line instead, -1 = error. */
-static int push_arc(Segs *g, double x1, double y1, double rx, double ry, double phi_deg,
+int svgk_push_arc(Segs *g, double x1, double y1, double rx, double ry, double phi_deg,
                     int large_arc, int sweep, double x2, double y2) {
     const double half_pi = M_PI / 2;
     if (x1 == x2 && y1 == y2) return 1;
@@ -249,6 +236,22 @@ static int push_arc(Segs *g, double x1, double y1, double rx, double ry, double 
 
 /* ---------------------------------------------------------------- parse_path */
 
+#define push_arc svgk_push_arc
+
+void svgk_transform(Segs *g, const double *m) {
+    double *c = (double *)g->coords.data;
+    Py_ssize_t npts = (Py_ssize_t)(g->coords.len / (2 * sizeof(double)));
+    for (Py_ssize_t j = 0; j < npts; j++) {
+        double px = c[2 * j], py = c[2 * j + 1];
+        c[2 * j] = m[0] * px + m[2] * py + m[4];
+        c[2 * j + 1] = m[1] * px + m[3] * py + m[5];
+    }
+}
+
+int svgk_not_identity(const double *m) {
+    return !(m[0] == 1 && m[1] == 0 && m[2] == 0 && m[3] == 1 && m[4] == 0 && m[5] == 0);
+}
+
 static int arity(char up) {
     switch (up) {
     case 'M': case 'L': case 'T': return 2;
@@ -259,8 +262,6 @@ static int arity(char up) {
     }
 }
 
-typedef struct { Py_ssize_t first; int closed; } Sub;
-
 PyDoc_STRVAR(parse_path_doc,
 "parse_path(d, ctm) -> (kinds, points, subpaths, error) or None\n\n"
 "svgkit.pathdata.parse_path, then every point mapped by ctm (a, b, c, d, e, f; None for\n"
@@ -268,27 +269,15 @@ PyDoc_STRVAR(parse_path_doc,
 "segment; subpaths: list of (first segment, closed); error: str or None.\n"
 "None when d is not ASCII (the caller then uses the reference).");
 
-static PyObject *py_parse_path(PyObject *self, PyObject *args) {
-    PyObject *dobj, *ctmobj;
-    if (!PyArg_ParseTuple(args, "UO", &dobj, &ctmobj)) return NULL;
-    if (!PyUnicode_IS_ASCII(dobj)) Py_RETURN_NONE;
-    double m[6] = {1, 0, 0, 1, 0, 0};
-    int transform = 0;
-    if (ctmobj != Py_None) {
-        if (!PyArg_ParseTuple(ctmobj, "dddddd", &m[0], &m[1], &m[2], &m[3], &m[4], &m[5])) return NULL;
-        transform = !(m[0] == 1 && m[1] == 0 && m[2] == 0 && m[3] == 1 && m[4] == 0 && m[5] == 0);
-    }
-    Py_ssize_t len;
-    const char *s = PyUnicode_AsUTF8AndSize(dobj, &len);
-    if (!s) return NULL;
+int svgk_path_parse(const char *s, Py_ssize_t len, const double *m, Segs *out, Buf *subs_out,
+                    const char **err_out, char errbuf[64], Py_ssize_t *err_off) {
     Py_ssize_t n;
     Tok *toks = tokenize(s, len, &n);
-    if (!toks) return NULL;
-
-    Segs g = {{0}, {0}};
+    if (!toks) return -1;
+    Segs g = *out; /* its buffers are reused */
+    g.kinds.len = g.coords.len = 0;
     Buf subs = {0};
     const char *err = NULL;
-    char errbuf[64];
     Py_ssize_t err_at = 0;
     double x = 0, y = 0, sx = 0, sy = 0;
     char cmd = 0;
@@ -320,7 +309,7 @@ static PyObject *py_parse_path(PyObject *self, PyObject *args) {
                 continue;
             }
             if (i >= n || toks[i].type == TOK_CMD) {
-                snprintf(errbuf, sizeof errbuf, "no numbers after %c", tc);
+                snprintf(errbuf, 64, "no numbers after %c", tc);
                 err = errbuf; err_at = i; break;
             }
             continue;
@@ -353,7 +342,7 @@ static PyObject *py_parse_path(PyObject *self, PyObject *args) {
                 else i += 2;
             }
             if (bad) {
-                snprintf(errbuf, sizeof errbuf, "bad arc arguments after %c", cmd);
+                snprintf(errbuf, 64, "bad arc arguments after %c", cmd);
                 err = errbuf; err_at = start_i; break;
             }
         } else {
@@ -362,7 +351,7 @@ static PyObject *py_parse_path(PyObject *self, PyObject *args) {
             for (int j = 0; j < k && !bad; j++)
                 if (tok_float(s, &toks[i + j], &v[j])) bad = 1;
             if (bad) {
-                snprintf(errbuf, sizeof errbuf, "expected %d numbers after %c", k, cmd);
+                snprintf(errbuf, 64, "expected %d numbers after %c", k, cmd);
                 err = errbuf; err_at = i; break;
             }
             i += k;
@@ -435,56 +424,88 @@ static PyObject *py_parse_path(PyObject *self, PyObject *args) {
     }
 
 done:;
-    PyObject *result = NULL;
-    if (!fail) {
+    int rc = 0;
+    if (fail) {
+        rc = -1;
+    } else {
         Py_ssize_t nseg = NSEG;
-        if (transform) {
-            double *c = (double *)g.coords.data;
-            for (Py_ssize_t j = 0; j < nseg * 4; j++) {
-                double px = c[2 * j], py = c[2 * j + 1];
-                c[2 * j] = m[0] * px + m[2] * py + m[4];
-                c[2 * j + 1] = m[1] * px + m[3] * py + m[5];
+        if (m && svgk_not_identity(m)) svgk_transform(&g, m);
+        /* Drop subpaths without segments (a lone "M x y" draws nothing). */
+        subs_out->len = 0;
+        for (Py_ssize_t j = 0; j < NSUBS; j++) {
+            Py_ssize_t end = j + 1 < NSUBS ? SUBS[j + 1].first : nseg;
+            if (end > SUBS[j].first) {
+                if (buf_reserve(subs_out, sizeof(Sub))) { rc = -1; break; }
+                ((Sub *)subs_out->data)[subs_out->len / sizeof(Sub)] = SUBS[j];
+                subs_out->len += sizeof(Sub);
             }
         }
-        PyObject *kinds = PyByteArray_FromStringAndSize(g.kinds.data ? g.kinds.data : "", nseg);
-        PyObject *pts = PyByteArray_FromStringAndSize(g.coords.data ? g.coords.data : "",
-                                                      (Py_ssize_t)g.coords.len);
-        PyObject *sublist = PyList_New(0);
-        PyObject *error = Py_None;
-        Py_INCREF(Py_None);
-        if (kinds && pts && sublist) {
-            /* Drop subpaths without segments (a lone "M x y" draws nothing). */
-            for (Py_ssize_t j = 0; j < NSUBS; j++) {
-                Py_ssize_t end = j + 1 < NSUBS ? SUBS[j + 1].first : nseg;
-                if (end > SUBS[j].first) {
-                    PyObject *item = Py_BuildValue("(nO)", SUBS[j].first, SUBS[j].closed ? Py_True : Py_False);
-                    if (!item || PyList_Append(sublist, item) < 0) { Py_XDECREF(item); fail = 1; break; }
-                    Py_DECREF(item);
-                }
-            }
-            if (err && !fail) {
-                Py_ssize_t off = err_at < n ? toks[err_at].orig : len;
-                Py_DECREF(error);
-                error = PyUnicode_FromFormat("path data error at char %zd: %s", off, err);
-                if (!error) fail = 1;
-            }
-            if (!fail) result = PyTuple_Pack(4, kinds, pts, sublist, error);
-        }
-        Py_XDECREF(kinds);
-        Py_XDECREF(pts);
-        Py_XDECREF(sublist);
-        Py_XDECREF(error);
+        *err_out = err;
+        *err_off = err ? (err_at < n ? toks[err_at].orig : len) : 0;
     }
     PyMem_Free(toks);
-    buf_free(&g.kinds);
-    buf_free(&g.coords);
     buf_free(&subs);
-    return result;
+    *out = g;
+    return rc;
 #undef NSEG
 #undef SUBS
 #undef NSUBS
 #undef ADD_SUB
 #undef PUSH
+}
+
+static PyObject *py_parse_path(PyObject *self, PyObject *args) {
+    PyObject *dobj, *ctmobj;
+    if (!PyArg_ParseTuple(args, "UO", &dobj, &ctmobj)) return NULL;
+    if (!PyUnicode_IS_ASCII(dobj)) Py_RETURN_NONE;
+    double m[6] = {1, 0, 0, 1, 0, 0};
+    int transform = 0;
+    if (ctmobj != Py_None) {
+        if (!PyArg_ParseTuple(ctmobj, "dddddd", &m[0], &m[1], &m[2], &m[3], &m[4], &m[5])) return NULL;
+        transform = 1;
+    }
+    Py_ssize_t len;
+    const char *s = PyUnicode_AsUTF8AndSize(dobj, &len);
+    if (!s) return NULL;
+    Segs g = {{0}, {0}};
+    Buf subs = {0};
+    const char *err = NULL;
+    char errbuf[64];
+    Py_ssize_t err_off = 0;
+    if (svgk_path_parse(s, len, transform ? m : NULL, &g, &subs, &err, errbuf, &err_off) < 0) {
+        buf_free(&g.kinds);
+        buf_free(&g.coords);
+        buf_free(&subs);
+        return NULL;
+    }
+    PyObject *result = NULL;
+    Py_ssize_t nseg = (Py_ssize_t)g.kinds.len;
+    Py_ssize_t nsubs = (Py_ssize_t)(subs.len / sizeof(Sub));
+    const Sub *sp = (const Sub *)subs.data;
+    PyObject *kinds = PyByteArray_FromStringAndSize(g.kinds.data ? g.kinds.data : "", nseg);
+    PyObject *pts = PyByteArray_FromStringAndSize(g.coords.data ? g.coords.data : "", (Py_ssize_t)g.coords.len);
+    PyObject *sublist = PyList_New(nsubs);
+    PyObject *error = NULL;
+    int fail = !(kinds && pts && sublist);
+    for (Py_ssize_t j = 0; j < nsubs && !fail; j++) {
+        PyObject *item = Py_BuildValue("(nO)", sp[j].first, sp[j].closed ? Py_True : Py_False);
+        if (!item) fail = 1;
+        else PyList_SET_ITEM(sublist, j, item);
+    }
+    if (!fail) {
+        if (err) error = PyUnicode_FromFormat("path data error at char %zd: %s", err_off, err);
+        else { error = Py_None; Py_INCREF(Py_None); }
+        if (!error) fail = 1;
+    }
+    if (!fail) result = PyTuple_Pack(4, kinds, pts, sublist, error);
+    Py_XDECREF(kinds);
+    Py_XDECREF(pts);
+    Py_XDECREF(sublist);
+    Py_XDECREF(error);
+    buf_free(&g.kinds);
+    buf_free(&g.coords);
+    buf_free(&subs);
+    return result;
 }
 
 /* ---------------------------------------------------------------- pack (svgkit.tensors) */
@@ -497,10 +518,87 @@ static const unsigned char SLOTS[5][4] = {
     {0, 0, 0, 0}, /* END */
 };
 
-typedef struct {
-    unsigned char cmd;
-    double a[8];
-} Entry;
+int svgk_stream_sub(Buf *stream, const unsigned char *kinds, const double *pts, Py_ssize_t ns, int closed) {
+    if (buf_reserve(stream, sizeof(Entry) * (size_t)(ns + 2)) < 0) return -1;
+    Entry *e = (Entry *)(stream->data + stream->len);
+    memset(e, 0, sizeof(Entry) * (size_t)(ns + 1 + closed));
+    e[0].cmd = CMD_M;
+    e[0].a[6] = pts[0];
+    e[0].a[7] = pts[1];
+    for (Py_ssize_t j = 0; j < ns; j++) {
+        Entry *q = &e[1 + j];
+        const double *p = pts + 8 * j;
+        if (kinds[j] == LINE) {
+            q->cmd = CMD_L;
+            q->a[0] = p[0]; q->a[1] = p[1]; q->a[6] = p[6]; q->a[7] = p[7];
+        } else if (kinds[j] == CUBIC) {
+            q->cmd = CMD_C;
+            memcpy(q->a, p, 8 * sizeof(double));
+        } else {
+            return 1;
+        }
+    }
+    if (closed) {
+        Entry *z = &e[1 + ns];
+        z->cmd = CMD_Z;
+        z->a[0] = pts[8 * (ns - 1) + 6];
+        z->a[1] = pts[8 * (ns - 1) + 7];
+        z->a[6] = pts[0];
+        z->a[7] = pts[1];
+    }
+    stream->len += sizeof(Entry) * (size_t)(ns + 1 + closed);
+    return 0;
+}
+
+int svgk_stream_too_big(const Entry *st, Py_ssize_t n) {
+    const double fmax = FLT_MAX;
+    for (Py_ssize_t j = 0; j < n; j++)
+        for (int q = 0; q < 8; q++)
+            if (fabs(st[j].a[q]) > fmax) return 1;
+    return 0;
+}
+
+void svgk_place(Rows *r, const Entry *st, Py_ssize_t end, Py_ssize_t pi) {
+    Py_ssize_t P = r->P, S = r->S;
+    unsigned char *cmds = r->cmds, *mask = r->mask;
+    if (r->row >= P) { r->dropped++; return; }
+    Py_ssize_t i = 0;
+    int first = 1;
+    while (i < end && r->row < P) {
+        Py_ssize_t col = 0;
+        Py_ssize_t base = r->row * S;
+        if (!first) {
+            /* A continuation row starts with an M at the current point. */
+            cmds[base] = CMD_M;
+            memcpy(mask + base * 4, SLOTS[CMD_M], 4);
+            for (int q = 0; q < 8; q++) {
+                double val = q >= 6 ? st[i - 1].a[q] : 0.0;
+                if (r->f64) r->a64[base * 8 + q] = val; else r->a32[base * 8 + q] = (float)val;
+            }
+            col = 1;
+        }
+        Py_ssize_t take = S - col < end - i ? S - col : end - i;
+        /* Never end a row on an M when more follows: it moves to the next row with its subpath. */
+        if (take > 1 && i + take < end && st[i + take - 1].cmd == CMD_M) take--;
+        for (Py_ssize_t j = 0; j < take; j++) {
+            const Entry *src = &st[i + j];
+            Py_ssize_t at = base + col + j;
+            cmds[at] = src->cmd;
+            memcpy(mask + at * 4, SLOTS[src->cmd], 4);
+            if (r->f64) memcpy(r->a64 + at * 8, src->a, 8 * sizeof(double));
+            else {
+                float *d32 = r->a32 + at * 8;
+                for (int q = 0; q < 8; q++) d32[q] = (float)src->a[q];
+            }
+        }
+        r->pidx[r->row] = (int32_t)pi;
+        r->cont[r->row] = !first;
+        i += take;
+        r->row++;
+        first = 0;
+    }
+    if (i < end) r->dropped++;
+}
 
 /* A writable C-contiguous buffer of exactly `count` items of `itemsize` bytes. */
 static int out_buffer(PyObject *obj, Py_buffer *view, Py_ssize_t count, Py_ssize_t itemsize, const char *what) {
@@ -511,6 +609,46 @@ static int out_buffer(PyObject *obj, Py_buffer *view, Py_ssize_t count, Py_ssize
         return -1;
     }
     return 0;
+}
+
+int svgk_rows_acquire(Rows *r, Py_buffer views[5], Py_ssize_t P, Py_ssize_t S, PyObject *o_cmd,
+                      PyObject *o_args, PyObject *o_mask, PyObject *o_pidx, PyObject *o_cont, int *have) {
+    *have = 0;
+    if (P < 1 || S < 2) {
+        PyErr_SetString(PyExc_ValueError, "pack: P must be at least 1 and S at least 2");
+        return -1;
+    }
+    if (out_buffer(o_cmd, &views[0], P * S, 1, "commands") < 0) return -1;
+    *have = 1;
+    if (PyObject_GetBuffer(o_args, &views[1], PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) < 0) return -1;
+    *have = 2;
+    int f64 = views[1].len == P * S * 8 * 8;
+    if (!f64 && views[1].len != P * S * 8 * 4) {
+        PyErr_SetString(PyExc_ValueError, "pack: args must hold P*S*8 float32 or float64");
+        return -1;
+    }
+    if (out_buffer(o_mask, &views[2], P * S * 4, 1, "arg_mask") < 0) return -1;
+    *have = 3;
+    if (out_buffer(o_pidx, &views[3], P, 4, "path_index") < 0) return -1;
+    *have = 4;
+    if (out_buffer(o_cont, &views[4], P, 1, "continues") < 0) return -1;
+    *have = 5;
+    r->cmds = views[0].buf;
+    r->a32 = views[1].buf;
+    r->a64 = views[1].buf;
+    r->f64 = f64;
+    r->mask = views[2].buf;
+    r->pidx = views[3].buf;
+    r->cont = views[4].buf;
+    r->P = P;
+    r->S = S;
+    r->row = 0;
+    r->dropped = 0;
+    return 0;
+}
+
+void svgk_rows_release(Py_buffer views[5], int have) {
+    for (int k = 0; k < have; k++) PyBuffer_Release(&views[k]);
 }
 
 /* A subpath's kinds (uint8) and points (float64, n x 8) as contiguous buffers; 1 = not usable here. */
@@ -555,34 +693,14 @@ static PyObject *py_pack(PyObject *self, PyObject *args) {
         return NULL;
     PyObject *seq = PySequence_Fast(paths, "pack: paths must be a sequence");
     if (!seq) return NULL;
-    Py_buffer bc = {0}, ba = {0}, bm = {0}, bp = {0}, bn = {0};
+    Py_buffer views[5];
+    Rows rows;
     PyObject *result = NULL;
     Buf stream = {0};
     int have = 0;
-    if (out_buffer(o_cmd, &bc, P * S, 1, "commands") < 0) goto out;
-    have = 1;
-    if (PyObject_GetBuffer(o_args, &ba, PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) < 0) goto out;
-    have = 2;
-    int f64 = ba.len == P * S * 8 * 8;
-    if (!f64 && ba.len != P * S * 8 * 4) {
-        PyErr_SetString(PyExc_ValueError, "pack: args must hold P*S*8 float32 or float64");
-        goto out;
-    }
-    if (out_buffer(o_mask, &bm, P * S * 4, 1, "arg_mask") < 0) goto out;
-    have = 3;
-    if (out_buffer(o_pidx, &bp, P, 4, "path_index") < 0) goto out;
-    have = 4;
-    if (out_buffer(o_cont, &bn, P, 1, "continues") < 0) goto out;
-    have = 5;
-
-    unsigned char *cmds = bc.buf, *mask = bm.buf, *cont = bn.buf;
-    int32_t *pidx = bp.buf;
-    float *a32 = ba.buf;
-    double *a64 = ba.buf;
+    if (svgk_rows_acquire(&rows, views, P, S, o_cmd, o_args, o_mask, o_pidx, o_cont, &have) < 0) goto out;
     Py_ssize_t npaths = PySequence_Fast_GET_SIZE(seq);
-    Py_ssize_t row = 0, dropped = 0;
     int too_big = 0, unusable = 0;
-    const double fmax = FLT_MAX;
     for (Py_ssize_t pi = 0; pi < npaths && !unusable; pi++) {
         /* 1. this path's command stream: per subpath M, its segments, Z when closed. */
         stream.len = 0;
@@ -598,98 +716,24 @@ static PyObject *py_pack(PyObject *self, PyObject *args) {
             int r = sub_buffers(PySequence_Fast_GET_ITEM(sseq, si), &kb, &pb, &closed);
             if (r < 0) { Py_DECREF(sseq); goto out; }
             if (r > 0) { unusable = 1; break; }
-            Py_ssize_t ns = kb.len;
-            const unsigned char *kinds = kb.buf;
-            const double *pts = pb.buf;
-            if (buf_reserve(&stream, sizeof(Entry) * (size_t)(ns + 2)) < 0) {
-                PyBuffer_Release(&kb); PyBuffer_Release(&pb); Py_DECREF(sseq); goto out;
-            }
-            Entry *e = (Entry *)(stream.data + stream.len);
-            memset(e, 0, sizeof(Entry) * (size_t)(ns + 1 + closed));
-            e[0].cmd = CMD_M;
-            e[0].a[6] = pts[0];
-            e[0].a[7] = pts[1];
-            for (Py_ssize_t j = 0; j < ns; j++) {
-                Entry *q = &e[1 + j];
-                const double *p = pts + 8 * j;
-                if (kinds[j] == LINE) {
-                    q->cmd = CMD_L;
-                    q->a[0] = p[0]; q->a[1] = p[1]; q->a[6] = p[6]; q->a[7] = p[7];
-                } else if (kinds[j] == CUBIC) {
-                    q->cmd = CMD_C;
-                    memcpy(q->a, p, 8 * sizeof(double));
-                } else {
-                    unusable = 1;
-                }
-            }
-            if (closed) {
-                Entry *z = &e[1 + ns];
-                z->cmd = CMD_Z;
-                z->a[0] = pts[8 * (ns - 1) + 6];
-                z->a[1] = pts[8 * (ns - 1) + 7];
-                z->a[6] = pts[0];
-                z->a[7] = pts[1];
-            }
-            stream.len += sizeof(Entry) * (size_t)(ns + 1 + closed);
+            r = svgk_stream_sub(&stream, kb.buf, pb.buf, kb.len, closed);
             PyBuffer_Release(&kb);
             PyBuffer_Release(&pb);
-            if (unusable) break;
+            if (r < 0) { Py_DECREF(sseq); goto out; }
+            if (r > 0) { unusable = 1; break; }
         }
         Py_DECREF(sseq);
         if (unusable) break;
         Entry *st = (Entry *)stream.data;
         Py_ssize_t end = (Py_ssize_t)(stream.len / sizeof(Entry));
-        for (Py_ssize_t j = 0; check && j < end && !too_big; j++)
-            for (int q = 0; q < 8; q++)
-                if (fabs(st[j].a[q]) > fmax) { too_big = 1; break; }
-        if (too_big) break; /* the caller raises: nothing written counts */
+        if (check && svgk_stream_too_big(st, end)) { too_big = 1; break; } /* the caller raises */
         /* 2. rows, as svgkit.tensors._split_rows places them. */
-        if (row >= P) { dropped++; continue; }
-        Py_ssize_t i = 0;
-        int first = 1;
-        while (i < end && row < P) {
-            Py_ssize_t col = 0;
-            Py_ssize_t base = row * S;
-            if (!first) {
-                /* A continuation row starts with an M at the current point. */
-                cmds[base] = CMD_M;
-                memcpy(mask + base * 4, SLOTS[CMD_M], 4);
-                double *dst = NULL;
-                float *dst32 = NULL;
-                if (f64) dst = a64 + base * 8; else dst32 = a32 + base * 8;
-                for (int q = 0; q < 8; q++) {
-                    double val = q >= 6 ? st[i - 1].a[q] : 0.0;
-                    if (f64) dst[q] = val; else dst32[q] = (float)val;
-                }
-                col = 1;
-            }
-            Py_ssize_t take = S - col < end - i ? S - col : end - i;
-            /* Never end a row on an M when more follows: it moves to the next row with its subpath. */
-            if (take > 1 && i + take < end && st[i + take - 1].cmd == CMD_M) take--;
-            for (Py_ssize_t j = 0; j < take; j++) {
-                const Entry *src = &st[i + j];
-                Py_ssize_t at = base + col + j;
-                cmds[at] = src->cmd;
-                memcpy(mask + at * 4, SLOTS[src->cmd], 4);
-                if (f64) memcpy(a64 + at * 8, src->a, 8 * sizeof(double));
-                else for (int q = 0; q < 8; q++) a32[at * 8 + q] = (float)src->a[q];
-            }
-            pidx[row] = (int32_t)pi;
-            cont[row] = !first;
-            i += take;
-            row++;
-            first = 0;
-        }
-        if (i < end) dropped++;
+        svgk_place(&rows, st, end, pi);
     }
     if (unusable) { Py_INCREF(Py_None); result = Py_None; }
-    else result = Py_BuildValue("(nO)", dropped, too_big ? Py_True : Py_False);
+    else result = Py_BuildValue("(nO)", rows.dropped, too_big ? Py_True : Py_False);
 out:
-    if (have >= 1) PyBuffer_Release(&bc);
-    if (have >= 2) PyBuffer_Release(&ba);
-    if (have >= 3) PyBuffer_Release(&bm);
-    if (have >= 4) PyBuffer_Release(&bp);
-    if (have >= 5) PyBuffer_Release(&bn);
+    svgk_rows_release(views, have);
     buf_free(&stream);
     Py_DECREF(seq);
     return result;
@@ -700,6 +744,7 @@ out:
 static PyMethodDef methods[] = {
     {"parse_path", py_parse_path, METH_VARARGS, parse_path_doc},
     {"pack", py_pack, METH_VARARGS, pack_doc},
+    {"tensorize", svgk_tensorize, METH_VARARGS, svgk_tensorize_doc},
     {NULL, NULL, 0, NULL},
 };
 

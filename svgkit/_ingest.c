@@ -1,0 +1,1074 @@
+/* svgkit._core.tensorize: SVG bytes -> command tensors in one pass, for the documents it
+ * fully understands; None (the caller then runs svgkit.loads(...).to_tensors(...)) for
+ * everything else. What it accepts is listed in svgkit/ingest.py.
+ *
+ * It is the exact counterpart of the reference for those documents: the XML is checked
+ * as strictly as libxml2 checks it (anything doubtful is answered with None, so that
+ * lxml's own error is raised by the fallback), and the walk mirrors svgkit.tree._Walker
+ * step by step, with svgkit.transform, svgkit.units, svgkit.lexer and svgkit.shapes
+ * ported expression by expression (compiled with -ffp-contract=off). Path data, arcs,
+ * the command stream and the row placement are the functions of _core.c.
+ */
+#include "_core.h"
+
+#include <float.h>
+#include <math.h>
+#include <string.h>
+
+#define OK 0
+#define BAIL 1
+#define ERR (-1)
+#define TRY(expr) do { int r_ = (expr); if (r_) return r_; } while (0)
+
+static const char SVG_NS[] = "http://www.w3.org/2000/svg";
+static const char XML_NS[] = "http://www.w3.org/XML/1998/namespace";
+static const char XMLNS_NS[] = "http://www.w3.org/2000/xmlns/";
+
+/* libxml2 itself stops at 256 levels; the fast path stays well inside. */
+#define DEPTH_CAP 200
+
+typedef struct { const char *p; Py_ssize_t n; } Span;
+
+static inline int span_is(Span s, const char *lit) {
+    size_t n = strlen(lit);
+    return (size_t)s.n == n && memcmp(s.p, lit, n) == 0;
+}
+
+static inline int span_eq(Span a, Span b) { return a.n == b.n && memcmp(a.p, b.p, (size_t)a.n) == 0; }
+
+enum { NS_SVG, NS_EMPTY, NS_OTHER };
+typedef struct { Span prefix; int kind; } NsBind;
+
+typedef struct {
+    Span qname, prefix, local;
+    const char *v;       /* the value after XML attribute-value normalization */
+    Py_ssize_t vn, voff; /* voff >= 0: decoded into Doc.vals at that offset (v set after the tag) */
+    int nonascii;
+} Attr;
+
+enum { MODE_WALK, MODE_SKIP };
+typedef struct {
+    Span qname;
+    int mode, hidden;
+    double ctm[6];
+    Py_ssize_t ns_mark;
+} Frame;
+
+/* The attributes the walk reads (unprefixed). */
+enum {
+    K_TRANSFORM, K_STYLE, K_DISPLAY, K_VISIBILITY, K_REQEXT, K_SYSLANG, K_TORIGIN, K_D,
+    K_X, K_Y, K_WIDTH, K_HEIGHT, K_RX, K_RY, K_CX, K_CY, K_R, K_X1, K_Y1, K_X2, K_Y2,
+    K_POINTS, K_VIEWBOX, NKEYS
+};
+static const char *const KEY_NAMES[NKEYS] = {
+    "transform", "style", "display", "visibility", "requiredExtensions", "systemLanguage",
+    "transform-origin", "d", "x", "y", "width", "height", "rx", "ry", "cx", "cy", "r",
+    "x1", "y1", "x2", "y2", "points", "viewBox",
+};
+
+enum { E_OTHER, E_SVG, E_G, E_PATH, E_RECT, E_CIRCLE, E_ELLIPSE, E_LINE, E_POLYLINE, E_POLYGON, E_BAIL };
+
+typedef struct {
+    const char *s;
+    Py_ssize_t n, i;
+    Buf attrs, vals, ns, frames;
+    Py_ssize_t nframes, elements, max_depth, max_elements;
+    int have_root;
+    /* geometry and output */
+    Segs g;
+    Buf subs, stream;
+    Rows rows;
+    Py_ssize_t npaths;
+    double vb[4], width, height;
+} Doc;
+
+/* ---------------------------------------------------------------- characters */
+
+static inline int xml_space(unsigned char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; }
+static inline int is_alpha(unsigned char c) { return (c | 0x20) >= 'a' && (c | 0x20) <= 'z'; }
+static inline int name_start(unsigned char c) { return is_alpha(c) || c == '_' || c == ':'; }
+static inline int name_char(unsigned char c) {
+    return name_start(c) || (c >= '0' && c <= '9') || c == '.' || c == '-';
+}
+
+/* Every byte is UTF-8 of an XML Char (tab, line feed, carriage return, U+0020 up, no
+ * surrogates, no U+FFFE/U+FFFF). */
+static int check_chars(const unsigned char *s, Py_ssize_t n) {
+    Py_ssize_t i = 0;
+    while (i < n) {
+        unsigned char c = s[i];
+        if (c < 0x80) {
+            if (c < 0x20 && c != '\t' && c != '\n' && c != '\r') return BAIL;
+            i++;
+            continue;
+        }
+        uint32_t cp;
+        int len;
+        if (c >= 0xC2 && c <= 0xDF) { len = 2; cp = c & 0x1F; }
+        else if (c >= 0xE0 && c <= 0xEF) { len = 3; cp = c & 0x0F; }
+        else if (c >= 0xF0 && c <= 0xF4) { len = 4; cp = c & 0x07; }
+        else return BAIL;
+        if (i + len > n) return BAIL;
+        for (int k = 1; k < len; k++) {
+            unsigned char d = s[i + k];
+            if ((d & 0xC0) != 0x80) return BAIL;
+            cp = (cp << 6) | (d & 0x3F);
+        }
+        if (len == 3 && (cp < 0x800 || (cp >= 0xD800 && cp <= 0xDFFF) || cp >= 0xFFFE)) return BAIL;
+        if (len == 4 && (cp < 0x10000 || cp > 0x10FFFF)) return BAIL;
+        i += len;
+    }
+    return OK;
+}
+
+static inline int xml_char(uint32_t v) {
+    return v == 9 || v == 10 || v == 13 || (v >= 0x20 && v <= 0xD7FF) || (v >= 0xE000 && v <= 0xFFFD)
+           || (v >= 0x10000 && v <= 0x10FFFF);
+}
+
+/* A reference at s[i] == '&': its length (0: not one the fast path takes) and code point. */
+static Py_ssize_t parse_ref(const char *s, Py_ssize_t i, Py_ssize_t n, uint32_t *cp) {
+    Py_ssize_t j = i + 1;
+    if (j < n && s[j] == '#') {
+        j++;
+        uint32_t v = 0;
+        int digits = 0;
+        if (j < n && s[j] == 'x') {
+            j++;
+            for (; j < n; j++) {
+                unsigned char c = s[j];
+                int h;
+                if (c >= '0' && c <= '9') h = c - '0';
+                else if ((c | 0x20) >= 'a' && (c | 0x20) <= 'f') h = (c | 0x20) - 'a' + 10;
+                else break;
+                v = v * 16 + (uint32_t)h;
+                if (v > 0x10FFFF) return 0;
+                digits++;
+            }
+        } else {
+            for (; j < n && s[j] >= '0' && s[j] <= '9'; j++) {
+                v = v * 10 + (uint32_t)(s[j] - '0');
+                if (v > 0x10FFFF) return 0;
+                digits++;
+            }
+        }
+        if (!digits || j >= n || s[j] != ';' || !xml_char(v)) return 0;
+        *cp = v;
+        return j + 1 - i;
+    }
+    static const struct { const char *name; char c; } named[] = {
+        {"lt;", '<'}, {"gt;", '>'}, {"amp;", '&'}, {"quot;", '"'}, {"apos;", '\''},
+    };
+    for (int k = 0; k < 5; k++) {
+        size_t ln = strlen(named[k].name);
+        if ((size_t)(n - j) >= ln && memcmp(s + j, named[k].name, ln) == 0) {
+            *cp = (uint32_t)(unsigned char)named[k].c;
+            return 1 + (Py_ssize_t)ln;
+        }
+    }
+    return 0;
+}
+
+/* Character data s[a:b]: references well formed, no "]]>". */
+static int check_text(const char *s, Py_ssize_t a, Py_ssize_t b) {
+    for (Py_ssize_t j = a; j < b; j++) {
+        char c = s[j];
+        if (c == '&') {
+            uint32_t cp;
+            Py_ssize_t k = parse_ref(s, j, b, &cp);
+            if (!k) return BAIL;
+            j += k - 1;
+        } else if (c == ']' && j + 2 < b && s[j + 1] == ']' && s[j + 2] == '>') {
+            return BAIL;
+        }
+    }
+    return OK;
+}
+
+/* A Name at s[i]: its length; 0 when none; -1 when it holds a non-ASCII character. */
+static Py_ssize_t name_len(const char *s, Py_ssize_t i, Py_ssize_t n) {
+    if (i >= n) return 0;
+    if ((unsigned char)s[i] >= 0x80) return -1;
+    if (!name_start((unsigned char)s[i])) return 0;
+    Py_ssize_t j = i + 1;
+    while (j < n && name_char((unsigned char)s[j])) j++;
+    if (j < n && (unsigned char)s[j] >= 0x80) return -1;
+    return j - i;
+}
+
+/* Split a QName; BAIL unless it is NCName or NCName:NCName. */
+static int split_qname(Span q, Span *prefix, Span *local) {
+    const char *colon = memchr(q.p, ':', (size_t)q.n);
+    if (!colon) {
+        prefix->p = q.p; prefix->n = 0;
+        *local = q;
+        return OK;
+    }
+    Py_ssize_t k = colon - q.p;
+    if (k == 0 || k == q.n - 1 || memchr(colon + 1, ':', (size_t)(q.n - k - 1))) return BAIL;
+    prefix->p = q.p; prefix->n = k;
+    local->p = colon + 1; local->n = q.n - k - 1;
+    return OK;
+}
+
+/* ---------------------------------------------------------------- markup */
+
+static int skip_comment(Doc *d) { /* at "<!--" */
+    Py_ssize_t j = d->i + 4;
+    for (;;) {
+        const char *dash = memchr(d->s + j, '-', (size_t)(d->n - j));
+        if (!dash) return BAIL;
+        j = dash - d->s;
+        if (j + 1 < d->n && d->s[j + 1] == '-') {
+            if (j + 2 < d->n && d->s[j + 2] == '>') { d->i = j + 3; return OK; }
+            return BAIL; /* "--" inside a comment */
+        }
+        j++;
+    }
+}
+
+static int skip_pi(Doc *d) { /* at "<?", not the XML declaration */
+    Py_ssize_t j = d->i + 2;
+    Py_ssize_t k = name_len(d->s, j, d->n);
+    if (k <= 0) return BAIL;
+    Span target = {d->s + j, k};
+    if (memchr(target.p, ':', (size_t)k)) return BAIL;
+    if (k == 3 && (target.p[0] | 0x20) == 'x' && (target.p[1] | 0x20) == 'm' && (target.p[2] | 0x20) == 'l')
+        return BAIL;
+    j += k;
+    if (j + 1 < d->n && d->s[j] == '?' && d->s[j + 1] == '>') { d->i = j + 2; return OK; }
+    if (j >= d->n || !xml_space((unsigned char)d->s[j])) return BAIL;
+    for (; j + 1 < d->n; j++)
+        if (d->s[j] == '?' && d->s[j + 1] == '>') { d->i = j + 2; return OK; }
+    return BAIL;
+}
+
+static void skip_s(Doc *d) { while (d->i < d->n && xml_space((unsigned char)d->s[d->i])) d->i++; }
+
+/* One pseudo-attribute of the XML declaration: S name Eq quoted; value span out. */
+static int decl_attr(Doc *d, const char *name, Span *value) {
+    Py_ssize_t save = d->i;
+    skip_s(d);
+    if (d->i == save) return BAIL;
+    size_t ln = strlen(name);
+    if ((size_t)(d->n - d->i) < ln || memcmp(d->s + d->i, name, ln) != 0) { d->i = save; return BAIL; }
+    d->i += (Py_ssize_t)ln;
+    skip_s(d);
+    if (d->i >= d->n || d->s[d->i] != '=') return ERR - 1; /* malformed: caller bails */
+    d->i++;
+    skip_s(d);
+    if (d->i >= d->n || (d->s[d->i] != '"' && d->s[d->i] != '\'')) return ERR - 1;
+    char q = d->s[d->i];
+    const char *end = memchr(d->s + d->i + 1, q, (size_t)(d->n - d->i - 1));
+    if (!end) return ERR - 1;
+    value->p = d->s + d->i + 1;
+    value->n = end - value->p;
+    d->i = end - d->s + 1;
+    return OK;
+}
+
+static int xml_decl(Doc *d) { /* at "<?xml" + S */
+    d->i += 5;
+    Span v;
+    if (decl_attr(d, "version", &v) != OK || !span_is(v, "1.0")) return BAIL;
+    int r = decl_attr(d, "encoding", &v);
+    if (r == OK) {
+        if (v.n != 5) return BAIL;
+        char low[5];
+        for (int k = 0; k < 5; k++) low[k] = (char)(v.p[k] | (is_alpha((unsigned char)v.p[k]) ? 0x20 : 0));
+        if (memcmp(low, "utf-8", 5) != 0) return BAIL;
+    } else if (r != BAIL) {
+        return BAIL;
+    }
+    r = decl_attr(d, "standalone", &v);
+    if (r == OK) {
+        if (!span_is(v, "yes") && !span_is(v, "no")) return BAIL;
+    } else if (r != BAIL) {
+        return BAIL;
+    }
+    skip_s(d);
+    if (d->i + 1 < d->n && d->s[d->i] == '?' && d->s[d->i + 1] == '>') { d->i += 2; return OK; }
+    return BAIL;
+}
+
+/* ---------------------------------------------------------------- numbers (svgkit.lexer, units) */
+
+/* numbers(): up to cap values; *count = how many; BAIL on a token that is not a number
+ * (then *count is the valid prefix, for numbers_prefix). */
+static int numbers(const char *s, Py_ssize_t a, Py_ssize_t b, double *vals, int cap, int *count, int *over) {
+    int k = 0;
+    *over = 0;
+    Py_ssize_t i = a;
+    while (i < b) {
+        unsigned char c = (unsigned char)s[i];
+        if (svgk_is_space(c) || c == ',') { i++; continue; }
+        Py_ssize_t m = svgk_number_len(s, i, b);
+        if (!m) { *count = k; return BAIL; }
+        if (k < cap) {
+            if (svgk_span_float(s, i, i + m, &vals[k])) { *count = k; return BAIL; }
+        } else {
+            *over = 1;
+        }
+        k++;
+        i += m;
+    }
+    *count = k;
+    return OK;
+}
+
+static void strip(const char *s, Py_ssize_t *a, Py_ssize_t *b) {
+    while (*a < *b && svgk_is_space((unsigned char)s[*a])) (*a)++;
+    while (*b > *a && svgk_is_space((unsigned char)s[*b - 1])) (*b)--;
+}
+
+#define LEN_VALUE 0
+#define LEN_BAIL 1
+#define LEN_INVALID 2
+
+/* units.to_user for what needs no context: plain numbers and absolute units. Relative
+ * units (%, em, ex, rem), '_' and non-ASCII text, and non-finite results: LEN_BAIL. */
+static int to_user(const Attr *at, double *out) {
+    if (at->nonascii || memchr(at->v, '_', (size_t)at->vn)) return LEN_BAIL;
+    const char *s = at->v;
+    Py_ssize_t a = 0, b = at->vn;
+    strip(s, &a, &b);
+    Py_ssize_t m = svgk_number_len(s, a, b);
+    if (m == 0) return LEN_INVALID; /* float() refuses it, and so does the length grammar */
+    double v;
+    if (svgk_span_float(s, a, a + m, &v)) return LEN_BAIL;
+    if (a + m == b) { /* float(text) */
+        if (!(v - v == 0.0)) return LEN_INVALID;
+        *out = v;
+        return LEN_VALUE;
+    }
+    Py_ssize_t j = a + m;
+    while (j < b && svgk_is_space((unsigned char)s[j])) j++;
+    Py_ssize_t u0 = j;
+    if (j < b && s[j] == '%') j++;
+    else while (j < b && is_alpha((unsigned char)s[j])) j++;
+    Py_ssize_t u1 = j;
+    while (j < b && svgk_is_space((unsigned char)s[j])) j++;
+    if (j != b) return LEN_INVALID;
+    char unit[3] = {0, 0, 0};
+    Py_ssize_t un = u1 - u0;
+    if (un == 1 && s[u0] == '%') return LEN_BAIL;
+    if (un > 3) return LEN_INVALID;
+    for (Py_ssize_t k = 0; k < un; k++) unit[k] = (char)(s[u0 + k] | 0x20);
+    double scale;
+    if (un == 2 && !memcmp(unit, "px", 2)) scale = 1.0;
+    else if (un == 2 && !memcmp(unit, "pt", 2)) scale = 96.0 / 72.0;
+    else if (un == 2 && !memcmp(unit, "pc", 2)) scale = 16.0;
+    else if (un == 2 && !memcmp(unit, "mm", 2)) scale = 96.0 / 25.4;
+    else if (un == 2 && !memcmp(unit, "cm", 2)) scale = 96.0 / 2.54;
+    else if (un == 2 && !memcmp(unit, "in", 2)) scale = 96.0;
+    else if ((un == 2 && (!memcmp(unit, "em", 2) || !memcmp(unit, "ex", 2))) || (un == 3 && !memcmp(unit, "rem", 3)))
+        return LEN_BAIL;
+    else return LEN_INVALID;
+    double r = v * scale;
+    if (!isfinite(r)) return LEN_BAIL;
+    *out = r;
+    return LEN_VALUE;
+}
+
+/* tree._Walker.length: attribute absent or invalid -> the default (has = 0 for None). */
+static int length(const Attr *at, double def, int def_has, double *out, int *has) {
+    *out = def;
+    *has = def_has;
+    if (!at) return OK;
+    double v;
+    int r = to_user(at, &v);
+    if (r == LEN_BAIL) return BAIL;
+    if (r == LEN_VALUE) { *out = v; *has = 1; }
+    return OK;
+}
+
+/* ---------------------------------------------------------------- transforms (svgkit.transform) */
+
+static void matmul(const double *p, const double *q, double *out) {
+    double a1 = p[0], b1 = p[1], c1 = p[2], d1 = p[3], e1 = p[4], f1 = p[5];
+    double a2 = q[0], b2 = q[1], c2 = q[2], d2 = q[3], e2 = q[4], f2 = q[5];
+    out[0] = a1 * a2 + c1 * b2;
+    out[1] = b1 * a2 + d1 * b2;
+    out[2] = a1 * c2 + c1 * d2;
+    out[3] = b1 * c2 + d1 * d2;
+    out[4] = a1 * e2 + c1 * f2 + e1;
+    out[5] = b1 * e2 + d1 * f2 + f1;
+}
+
+static inline double radians(double x) { return x * (M_PI / 180.0); } /* math.radians */
+
+/* parse_transform: 1 = valid (out set), 0 = invalid (the attribute is ignored). */
+static int parse_transform(const char *t, Py_ssize_t n0, double out[6]) {
+    Py_ssize_t a = 0, b = n0;
+    strip(t, &a, &b);
+    double r[6] = {1.0, 0.0, 0.0, 1.0, 0.0, 0.0};
+    Py_ssize_t pos = a;
+    while (pos < b) {
+        Py_ssize_t j = pos;
+        while (j < b && svgk_is_space((unsigned char)t[j])) j++;
+        if (j < b && t[j] == ',') j++;
+        while (j < b && svgk_is_space((unsigned char)t[j])) j++;
+        Py_ssize_t ns = j;
+        while (j < b && is_alpha((unsigned char)t[j])) j++;
+        Py_ssize_t nn = j - ns;
+        if (nn == 0) return 0;
+        while (j < b && svgk_is_space((unsigned char)t[j])) j++;
+        if (j >= b || t[j] != '(') return 0;
+        Py_ssize_t as = ++j;
+        while (j < b && t[j] != ')') j++;
+        if (j >= b) return 0;
+        Py_ssize_t ae = j++;
+        double v[7];
+        int k, over;
+        if (numbers(t, as, ae, v, 7, &k, &over) != OK || over) return 0;
+        Span name = {t + ns, nn};
+        double m[6];
+        if (span_is(name, "matrix")) {
+            if (k != 6) return 0;
+            memcpy(m, v, sizeof m);
+        } else if (span_is(name, "translate")) {
+            if (k != 1 && k != 2) return 0;
+            m[0] = 1.0; m[1] = 0.0; m[2] = 0.0; m[3] = 1.0; m[4] = v[0]; m[5] = k == 2 ? v[1] : 0.0;
+        } else if (span_is(name, "scale")) {
+            if (k != 1 && k != 2) return 0;
+            m[0] = v[0]; m[1] = 0.0; m[2] = 0.0; m[3] = k == 2 ? v[1] : v[0]; m[4] = 0.0; m[5] = 0.0;
+        } else if (span_is(name, "rotate")) {
+            if (k != 1 && k != 3) return 0;
+            double th = radians(v[0]);
+            double c = cos(th), s = sin(th);
+            double rot[6] = {c, s, -s, c, 0.0, 0.0};
+            if (k == 3 && (v[1] != 0 || v[2] != 0)) {
+                double t1[6] = {1.0, 0.0, 0.0, 1.0, v[1], v[2]};
+                double t2[6] = {1.0, 0.0, 0.0, 1.0, -v[1], -v[2]};
+                double tmp[6];
+                matmul(t1, rot, tmp);
+                matmul(tmp, t2, m);
+            } else {
+                memcpy(m, rot, sizeof m);
+            }
+        } else if (span_is(name, "skewX")) {
+            if (k != 1) return 0;
+            m[0] = 1.0; m[1] = 0.0; m[2] = tan(radians(v[0])); m[3] = 1.0; m[4] = 0.0; m[5] = 0.0;
+        } else if (span_is(name, "skewY")) {
+            if (k != 1) return 0;
+            m[0] = 1.0; m[1] = tan(radians(v[0])); m[2] = 0.0; m[3] = 1.0; m[4] = 0.0; m[5] = 0.0;
+        } else {
+            return 0;
+        }
+        double nr[6];
+        matmul(r, m, nr);
+        memcpy(r, nr, sizeof r);
+        pos = j;
+        while (pos < b && (t[pos] == ' ' || t[pos] == '\t' || t[pos] == '\r' || t[pos] == '\n' || t[pos] == ','))
+            pos++;
+    }
+    memcpy(out, r, sizeof r);
+    return 1;
+}
+
+/* ---------------------------------------------------------------- shapes (svgkit.shapes) */
+
+static const double K_ARC_HANDLE_UNSET = -1.0;
+static double k_handle = -1.0; /* 4/3 tan(pi/8), shapes._K */
+
+static int seg_line(Segs *g, double x0, double y0, double x1, double y1) {
+    return svgk_push_seg(g, LINE, x0, y0, x0, y0, x1, y1, x1, y1);
+}
+
+static int seg_arc(Segs *g, double x0, double y0, double rx, double ry, double x1, double y1) {
+    int r = svgk_push_arc(g, x0, y0, rx, ry, 0.0, 0, 1, x1, y1);
+    return r < 0 ? -1 : 0; /* a line instead (None) adds nothing, as shapes._arc */
+}
+
+/* Python's min(a, b): a unless b < a. */
+static inline double py_min(double a, double b) { return b < a ? b : a; }
+
+static int shape_rect(Segs *g, double x, double y, double width, double height,
+                      double rx, int has_rx, double ry, int has_ry, int *closed) {
+    if (!(width > 0 && height > 0)) return 0;
+    if (!has_rx || rx < 0) rx = (has_ry && ry >= 0) ? ry : 0.0;
+    if (!has_ry || ry < 0) ry = rx;
+    rx = py_min(rx, width / 2);
+    ry = py_min(ry, height / 2);
+    double x1 = x + width, y1 = y + height;
+    if (rx <= 0 || ry <= 0) {
+        if (seg_line(g, x, y, x1, y) || seg_line(g, x1, y, x1, y1) || seg_line(g, x1, y1, x, y1)) return -1;
+    } else {
+        if (x + rx < x1 - rx && seg_line(g, x + rx, y, x1 - rx, y)) return -1;
+        if (seg_arc(g, x1 - rx, y, rx, ry, x1, y + ry)) return -1;
+        if (y + ry < y1 - ry && seg_line(g, x1, y + ry, x1, y1 - ry)) return -1;
+        if (seg_arc(g, x1, y1 - ry, rx, ry, x1 - rx, y1)) return -1;
+        if (x + rx < x1 - rx && seg_line(g, x1 - rx, y1, x + rx, y1)) return -1;
+        if (seg_arc(g, x + rx, y1, rx, ry, x, y1 - ry)) return -1;
+        if (y + ry < y1 - ry && seg_line(g, x, y1 - ry, x, y + ry)) return -1;
+        if (seg_arc(g, x, y + ry, rx, ry, x + rx, y)) return -1;
+    }
+    *closed = 1;
+    return 0;
+}
+
+static int shape_ellipse(Segs *g, double cx, double cy, double rx, double ry, int *closed) {
+    if (!(rx > 0 && ry > 0)) return 0;
+    double kx = k_handle * rx, ky = k_handle * ry;
+    double px[5] = {cx + rx, cx, cx - rx, cx, cx + rx};
+    double py[5] = {cy, cy + ry, cy, cy - ry, cy};
+    double tx[5] = {0.0, -kx, 0.0, kx, 0.0};
+    double ty[5] = {ky, 0.0, -ky, 0.0, ky};
+    for (int i = 0; i < 4; i++) {
+        double x0 = px[i], y0 = py[i], x3 = px[i + 1], y3 = py[i + 1];
+        if (svgk_push_seg(g, CUBIC, x0, y0, x0 + tx[i], y0 + ty[i], x3 - tx[i + 1], y3 - ty[i + 1], x3, y3))
+            return -1;
+    }
+    *closed = 1;
+    return 0;
+}
+
+/* ---------------------------------------------------------------- the walk (svgkit.tree) */
+
+static int classify(Span local) {
+    switch (local.n) {
+    case 1:
+        if (local.p[0] == 'g' || local.p[0] == 'a') return E_G;
+        break;
+    case 3:
+        if (span_is(local, "svg")) return E_SVG;
+        if (span_is(local, "use")) return E_BAIL;
+        break;
+    case 4:
+        if (span_is(local, "path")) return E_PATH;
+        if (span_is(local, "rect")) return E_RECT;
+        if (span_is(local, "line")) return E_LINE;
+        break;
+    case 6:
+        if (span_is(local, "circle")) return E_CIRCLE;
+        if (span_is(local, "switch")) return E_BAIL;
+        break;
+    case 7:
+        if (span_is(local, "ellipse")) return E_ELLIPSE;
+        if (span_is(local, "polygon")) return E_POLYGON;
+        break;
+    case 8:
+        if (span_is(local, "polyline")) return E_POLYLINE;
+        break;
+    }
+    return E_OTHER;
+}
+
+static int stripped_is(const Attr *at, const char *lit) {
+    Py_ssize_t a = 0, b = at->vn;
+    strip(at->v, &a, &b);
+    Span s = {at->v + a, b - a};
+    return span_is(s, lit);
+}
+
+/* A style attribute the fast path can ignore: none of its declarations can touch geometry. */
+static int style_ok(const Attr *at) {
+    static const char *const words[] = {"display", "visibility", "transform"};
+    const char *s = at->v;
+    Py_ssize_t n = at->vn;
+    if (memchr(s, '\\', (size_t)n)) return 0;
+    for (int w = 0; w < 3; w++) {
+        size_t ln = strlen(words[w]);
+        for (Py_ssize_t i = 0; i + (Py_ssize_t)ln <= n; i++) {
+            size_t k = 0;
+            while (k < ln && (char)(s[i + (Py_ssize_t)k] | 0x20) == words[w][k]) k++;
+            if (k == ln) return 0;
+        }
+    }
+    return 1;
+}
+
+/* Emit the path in d->g (subpaths d->subs): its command stream, placed into rows. */
+static int emit(Doc *d) {
+    Py_ssize_t nsubs = (Py_ssize_t)(d->subs.len / sizeof(Sub));
+    if (nsubs == 0) return OK;
+    const Sub *sp = (const Sub *)d->subs.data;
+    Py_ssize_t nseg = (Py_ssize_t)d->g.kinds.len;
+    const unsigned char *kinds = (const unsigned char *)d->g.kinds.data;
+    const double *pts = (const double *)d->g.coords.data;
+    d->stream.len = 0;
+    for (Py_ssize_t j = 0; j < nsubs; j++) {
+        Py_ssize_t a = sp[j].first, b = j + 1 < nsubs ? sp[j + 1].first : nseg;
+        int r = svgk_stream_sub(&d->stream, kinds + a, pts + 8 * a, b - a, sp[j].closed);
+        if (r < 0) return ERR;
+        if (r > 0) return BAIL;
+    }
+    const Entry *st = (const Entry *)d->stream.data;
+    Py_ssize_t end = (Py_ssize_t)(d->stream.len / sizeof(Entry));
+    const double fmax = FLT_MAX;
+    for (Py_ssize_t j = 0; j < end; j++)
+        for (int q = 0; q < 8; q++)
+            if (!(fabs(st[j].a[q]) <= fmax)) return BAIL; /* the reference raises (or keeps a NaN) */
+    svgk_place(&d->rows, st, end, d->npaths++);
+    return OK;
+}
+
+static int one_sub(Doc *d, int closed) {
+    d->subs.len = 0;
+    if (d->g.kinds.len == 0) return OK;
+    if (svgk_buf_reserve(&d->subs, sizeof(Sub))) return ERR;
+    Sub *s = (Sub *)d->subs.data;
+    s->first = 0;
+    s->closed = closed;
+    d->subs.len = sizeof(Sub);
+    return OK;
+}
+
+/* tree._Walker.shape for one shape element, with its ctm. */
+static int shape(Doc *d, int kind, const Attr *const *kv, const double *ctm) {
+    Segs *g = &d->g;
+    g->kinds.len = g->coords.len = 0;
+    d->subs.len = 0;
+    int closed = 0;
+    double v[8];
+    int h[8];
+    if (kind == E_PATH) {
+        const Attr *at = kv[K_D];
+        if (!at || at->vn == 0) return OK;
+        if (at->nonascii) return BAIL;
+        const char *err;
+        char errbuf[64];
+        Py_ssize_t off;
+        if (svgk_path_parse(at->v, at->vn, svgk_not_identity(ctm) ? ctm : NULL, g, &d->subs, &err, errbuf, &off))
+            return ERR;
+        return emit(d);
+    }
+    int r = 0;
+    if (kind == E_RECT) {
+        TRY(length(kv[K_X], 0.0, 1, &v[0], &h[0]));
+        TRY(length(kv[K_Y], 0.0, 1, &v[1], &h[1]));
+        TRY(length(kv[K_WIDTH], 0.0, 1, &v[2], &h[2]));
+        TRY(length(kv[K_HEIGHT], 0.0, 1, &v[3], &h[3]));
+        TRY(length(kv[K_RX], 0.0, 0, &v[4], &h[4]));
+        TRY(length(kv[K_RY], 0.0, 0, &v[5], &h[5]));
+        if (kv[K_RX] && stripped_is(kv[K_RX], "auto")) h[4] = 0;
+        r = shape_rect(g, v[0], v[1], v[2], v[3], v[4], h[4], v[5], h[5], &closed);
+    } else if (kind == E_CIRCLE) {
+        TRY(length(kv[K_R], 0.0, 1, &v[0], &h[0]));
+        TRY(length(kv[K_CX], 0.0, 1, &v[1], &h[1]));
+        TRY(length(kv[K_CY], 0.0, 1, &v[2], &h[2]));
+        r = shape_ellipse(g, v[1], v[2], v[0], v[0], &closed);
+    } else if (kind == E_ELLIPSE) {
+        TRY(length(kv[K_RX], 0.0, 0, &v[0], &h[0]));
+        TRY(length(kv[K_RY], 0.0, 0, &v[1], &h[1]));
+        if (h[0] && v[0] < 0) h[0] = 0;
+        if (h[1] && v[1] < 0) h[1] = 0;
+        if (!h[0]) { v[0] = v[1]; h[0] = h[1]; }
+        if (!h[1]) { v[1] = v[0]; h[1] = h[0]; }
+        double rx = (h[0] && v[0] != 0.0) ? v[0] : 0.0; /* rx or 0.0 */
+        double ry = (h[1] && v[1] != 0.0) ? v[1] : 0.0;
+        TRY(length(kv[K_CX], 0.0, 1, &v[2], &h[2]));
+        TRY(length(kv[K_CY], 0.0, 1, &v[3], &h[3]));
+        r = shape_ellipse(g, v[2], v[3], rx, ry, &closed);
+    } else if (kind == E_LINE) {
+        TRY(length(kv[K_X1], 0.0, 1, &v[0], &h[0]));
+        TRY(length(kv[K_Y1], 0.0, 1, &v[1], &h[1]));
+        TRY(length(kv[K_X2], 0.0, 1, &v[2], &h[2]));
+        TRY(length(kv[K_Y2], 0.0, 1, &v[3], &h[3]));
+        r = seg_line(g, v[0], v[1], v[2], v[3]);
+        closed = 0;
+    } else { /* polyline, polygon */
+        const Attr *at = kv[K_POINTS];
+        Py_ssize_t n = at ? at->vn : 0;
+        if (at && at->nonascii) return BAIL;
+        const char *s = at ? at->v : "";
+        /* numbers_prefix: the valid prefix, an odd count loses its last number. */
+        Py_ssize_t i = 0;
+        double prev = 0.0;
+        Py_ssize_t count = 0;
+        double cur[2] = {0, 0};
+        while (i < n) {
+            unsigned char c = (unsigned char)s[i];
+            if (svgk_is_space(c) || c == ',') { i++; continue; }
+            Py_ssize_t m = svgk_number_len(s, i, n);
+            double val;
+            if (!m || svgk_span_float(s, i, i + m, &val)) break;
+            i += m;
+            if (count % 2 == 0) { prev = val; count++; continue; }
+            count++;
+            if (count == 2) { cur[0] = prev; cur[1] = val; continue; }
+            if (seg_line(g, cur[0], cur[1], prev, val)) return ERR;
+            cur[0] = prev; cur[1] = val;
+        }
+        closed = kind == E_POLYGON;
+    }
+    if (r < 0) return ERR;
+    if (g->kinds.len == 0) return OK;
+    if (svgk_not_identity(ctm)) svgk_transform(g, ctm);
+    TRY(one_sub(d, closed));
+    return emit(d);
+}
+
+/* Root size, as tree._root_size and parse_tree compute it; BAIL where they raise or where
+ * the size comes from the content. */
+static int root_size(Doc *d, const Attr *const *kv) {
+    double vb[4];
+    int has_vb = 0;
+    if (kv[K_VIEWBOX]) {
+        const Attr *at = kv[K_VIEWBOX];
+        if (at->nonascii) return BAIL;
+        int k, over;
+        if (numbers(at->v, 0, at->vn, vb, 4, &k, &over) == OK && !over && k == 4 && vb[2] > 0 && vb[3] > 0) {
+            has_vb = 1;
+            for (int q = 0; q < 4; q++) if (!isfinite(vb[q])) return BAIL;
+        }
+    }
+    double w = 0, hgt = 0;
+    int hw = 0, hh = 0;
+    for (int axis = 0; axis < 2; axis++) {
+        const Attr *at = kv[axis ? K_HEIGHT : K_WIDTH];
+        if (!at) continue;
+        Py_ssize_t a = 0, b = at->vn;
+        strip(at->v, &a, &b);
+        if (b > a && at->v[b - 1] == '%') return BAIL;
+        double v;
+        int r = to_user(at, &v);
+        if (r == LEN_BAIL) return BAIL;
+        if (r == LEN_VALUE) {
+            if (axis) { hgt = v; hh = 1; } else { w = v; hw = 1; }
+        }
+    }
+    if (has_vb) {
+        if (!hw && !hh) { w = vb[2]; hgt = vb[3]; hw = hh = 1; }
+        else if (!hw) { w = hgt * vb[2] / vb[3]; hw = 1; }
+        else if (!hh) { hgt = w * vb[3] / vb[2]; hh = 1; }
+    }
+    if ((hw && w <= 0) || (hh && hgt <= 0)) return BAIL;
+    if (!hw || !hh) return BAIL;
+    if (!isfinite(w) || !isfinite(hgt)) return BAIL;
+    if (has_vb) memcpy(d->vb, vb, sizeof vb);
+    else { d->vb[0] = 0.0; d->vb[1] = 0.0; d->vb[2] = w; d->vb[3] = hgt; }
+    d->width = w;
+    d->height = hgt;
+    return OK;
+}
+
+static int lookup_ns(const Doc *d, Span prefix, int *kind) {
+    const NsBind *b = (const NsBind *)d->ns.data;
+    for (Py_ssize_t k = (Py_ssize_t)(d->ns.len / sizeof(NsBind)) - 1; k >= 0; k--)
+        if (span_eq(b[k].prefix, prefix)) { *kind = b[k].kind; return 1; }
+    return 0;
+}
+
+/* Attribute value s[a:b] -> Attr (normalized; decoded into d->vals when it must change). */
+static int attr_value(Doc *d, Attr *at, Py_ssize_t a, Py_ssize_t b) {
+    const char *s = d->s;
+    int special = 0, nonascii = 0;
+    for (Py_ssize_t j = a; j < b; j++) {
+        unsigned char c = (unsigned char)s[j];
+        if (c == '<') return BAIL;
+        if (c == '&' || c == '\t' || c == '\n' || c == '\r') special = 1;
+        else if (c >= 0x80) nonascii = 1;
+    }
+    at->nonascii = nonascii;
+    if (!special) { at->v = s + a; at->vn = b - a; at->voff = -1; return OK; }
+    if (svgk_buf_reserve(&d->vals, (size_t)(b - a) + 1)) return ERR; /* a reference never grows */
+    at->voff = (Py_ssize_t)d->vals.len;
+    char *o = d->vals.data + d->vals.len;
+    Py_ssize_t k = 0;
+    for (Py_ssize_t j = a; j < b; j++) {
+        unsigned char c = (unsigned char)s[j];
+        if (c == '&') {
+            uint32_t cp;
+            Py_ssize_t len = parse_ref(s, j, b, &cp);
+            if (!len) return BAIL;
+            j += len - 1;
+            if (cp < 0x80) o[k++] = (char)cp;
+            else {
+                at->nonascii = 1;
+                if (cp < 0x800) { o[k++] = (char)(0xC0 | (cp >> 6)); o[k++] = (char)(0x80 | (cp & 0x3F)); }
+                else if (cp < 0x10000) {
+                    o[k++] = (char)(0xE0 | (cp >> 12)); o[k++] = (char)(0x80 | ((cp >> 6) & 0x3F));
+                    o[k++] = (char)(0x80 | (cp & 0x3F));
+                } else {
+                    o[k++] = (char)(0xF0 | (cp >> 18)); o[k++] = (char)(0x80 | ((cp >> 12) & 0x3F));
+                    o[k++] = (char)(0x80 | ((cp >> 6) & 0x3F)); o[k++] = (char)(0x80 | (cp & 0x3F));
+                }
+            }
+        } else if (c == '\r') {
+            if (!(j + 1 < b && s[j + 1] == '\n')) o[k++] = ' '; /* \r\n is one line end */
+        } else if (c == '\t' || c == '\n') {
+            o[k++] = ' ';
+        } else {
+            o[k++] = (char)c;
+        }
+    }
+    at->vn = k;
+    d->vals.len += (size_t)k;
+    return OK;
+}
+
+/* A start tag at d->i ('<' then a name): scan it, resolve it, walk it. */
+static int start_tag(Doc *d) {
+    const char *s = d->s;
+    Py_ssize_t n = d->n;
+    Py_ssize_t j = d->i + 1;
+    Py_ssize_t k = name_len(s, j, n);
+    if (k <= 0) return BAIL;
+    Span qname = {s + j, k};
+    j += k;
+    d->attrs.len = 0;
+    d->vals.len = 0;
+    int self_closing = 0;
+    for (;;) {
+        Py_ssize_t ws = j;
+        while (j < n && xml_space((unsigned char)s[j])) j++;
+        if (j >= n) return BAIL;
+        if (s[j] == '>') { j++; break; }
+        if (s[j] == '/') {
+            if (j + 1 < n && s[j + 1] == '>') { j += 2; self_closing = 1; break; }
+            return BAIL;
+        }
+        if (j == ws) return BAIL; /* attributes need white space between them */
+        k = name_len(s, j, n);
+        if (k <= 0) return BAIL;
+        if (svgk_buf_reserve(&d->attrs, sizeof(Attr))) return ERR;
+        Attr *at = (Attr *)(d->attrs.data + d->attrs.len);
+        at->qname.p = s + j;
+        at->qname.n = k;
+        j += k;
+        while (j < n && xml_space((unsigned char)s[j])) j++;
+        if (j >= n || s[j] != '=') return BAIL;
+        j++;
+        while (j < n && xml_space((unsigned char)s[j])) j++;
+        if (j >= n || (s[j] != '"' && s[j] != '\'')) return BAIL;
+        const char *close = memchr(s + j + 1, s[j], (size_t)(n - j - 1));
+        if (!close) return BAIL;
+        Py_ssize_t va = j + 1, vb = close - s;
+        TRY(split_qname(at->qname, &at->prefix, &at->local));
+        TRY(attr_value(d, at, va, vb));
+        d->attrs.len += sizeof(Attr);
+        j = vb + 1;
+    }
+    d->i = j;
+    Attr *attrs = (Attr *)d->attrs.data;
+    Py_ssize_t na = (Py_ssize_t)(d->attrs.len / sizeof(Attr));
+    for (Py_ssize_t a = 0; a < na; a++)
+        if (attrs[a].voff >= 0) attrs[a].v = d->vals.data + attrs[a].voff;
+
+    /* Limits: the reference raises past them (or libxml2 refuses the depth). */
+    d->elements++;
+    Py_ssize_t depth = d->nframes;
+    if (d->elements > d->max_elements || depth > d->max_depth || depth >= DEPTH_CAP) return BAIL;
+
+    /* Namespaces: this element's declarations, then its name and its attributes' prefixes. */
+    Py_ssize_t ns_mark = (Py_ssize_t)d->ns.len;
+    for (Py_ssize_t a = 0; a < na; a++) {
+        Attr *at = &attrs[a];
+        for (Py_ssize_t b = 0; b < a; b++)
+            if (span_eq(attrs[b].qname, at->qname)) return BAIL; /* duplicate attribute */
+        int is_default = at->prefix.n == 0 && span_is(at->local, "xmlns");
+        if (!is_default && !span_is(at->prefix, "xmlns")) continue;
+        NsBind nb;
+        if (is_default) { nb.prefix.p = at->local.p; nb.prefix.n = 0; }
+        else {
+            nb.prefix = at->local;
+            if (span_is(at->local, "xml") || span_is(at->local, "xmlns") || at->vn == 0) return BAIL;
+        }
+        Span val = {at->v, at->vn};
+        if (span_is(val, XML_NS) || span_is(val, XMLNS_NS)) return BAIL;
+        nb.kind = span_is(val, SVG_NS) ? NS_SVG : at->vn == 0 ? NS_EMPTY : NS_OTHER;
+        if (svgk_buf_reserve(&d->ns, sizeof(NsBind))) return ERR;
+        memcpy(d->ns.data + d->ns.len, &nb, sizeof nb);
+        d->ns.len += sizeof(NsBind);
+    }
+    Span eprefix, elocal;
+    TRY(split_qname(qname, &eprefix, &elocal));
+    int ekind = NS_EMPTY;
+    if (eprefix.n) {
+        if (span_is(eprefix, "xml") || span_is(eprefix, "xmlns")) return BAIL;
+        if (!lookup_ns(d, eprefix, &ekind) || ekind == NS_EMPTY) return BAIL;
+    } else if (!lookup_ns(d, eprefix, &ekind)) {
+        ekind = NS_EMPTY;
+    }
+    const Attr *kv[NKEYS];
+    memset(kv, 0, sizeof kv);
+    for (Py_ssize_t a = 0; a < na; a++) {
+        Attr *at = &attrs[a];
+        if (at->prefix.n) {
+            if (span_is(at->prefix, "xmlns")) continue;
+            int kind;
+            if (!span_is(at->prefix, "xml") && (!lookup_ns(d, at->prefix, &kind) || kind == NS_EMPTY)) return BAIL;
+            for (Py_ssize_t b = 0; b < a; b++)
+                if (attrs[b].prefix.n && !span_is(attrs[b].prefix, "xmlns") && span_eq(attrs[b].local, at->local))
+                    return BAIL; /* possibly the same namespaced attribute twice */
+            continue;
+        }
+        for (int key = 0; key < NKEYS; key++) {
+            const char *kn = KEY_NAMES[key];
+            if ((size_t)at->local.n == strlen(kn) && memcmp(at->local.p, kn, (size_t)at->local.n) == 0) {
+                kv[key] = at;
+                break;
+            }
+        }
+    }
+    int svg_name = ekind != NS_OTHER; /* tree._local: the SVG namespace or none */
+    if (svg_name && span_is(elocal, "style")) return BAIL; /* a style sheet applies everywhere */
+
+    /* The walk. */
+    Frame fr;
+    fr.qname = qname;
+    fr.ns_mark = ns_mark;
+    fr.mode = MODE_SKIP;
+    const Frame *parent = d->nframes ? &((const Frame *)d->frames.data)[d->nframes - 1] : NULL;
+    if (!parent) {
+        if (!svg_name || !span_is(elocal, "svg")) return BAIL; /* the reference raises */
+        if (kv[K_TRANSFORM] || kv[K_REQEXT] || kv[K_SYSLANG]) return BAIL;
+        if (kv[K_STYLE] && !style_ok(kv[K_STYLE])) return BAIL;
+        TRY(root_size(d, kv));
+        d->have_root = 1;
+        fr.ctm[0] = 1.0; fr.ctm[1] = 0.0; fr.ctm[2] = 0.0; fr.ctm[3] = 1.0; fr.ctm[4] = 0.0; fr.ctm[5] = 0.0;
+        fr.hidden = 0;
+        if (kv[K_VISIBILITY]) {
+            if (kv[K_VISIBILITY]->nonascii) return BAIL;
+            fr.hidden = stripped_is(kv[K_VISIBILITY], "hidden") || stripped_is(kv[K_VISIBILITY], "collapse");
+        }
+        fr.mode = kv[K_DISPLAY] && stripped_is(kv[K_DISPLAY], "none") ? MODE_SKIP : MODE_WALK;
+    } else if (parent->mode == MODE_WALK && svg_name) {
+        int kind = classify(elocal);
+        if (kind == E_SVG || kind == E_BAIL) return BAIL;
+        if (kind != E_OTHER) {
+            if (kv[K_REQEXT] || kv[K_SYSLANG] || kv[K_TORIGIN]) return BAIL;
+            if (kv[K_STYLE] && !style_ok(kv[K_STYLE])) return BAIL;
+            int display_none = kv[K_DISPLAY] && stripped_is(kv[K_DISPLAY], "none");
+            if (!display_none) {
+                fr.hidden = parent->hidden;
+                if (kv[K_VISIBILITY]) {
+                    const Attr *vis = kv[K_VISIBILITY];
+                    if (vis->nonascii) return BAIL;
+                    if (!stripped_is(vis, "inherit"))
+                        fr.hidden = stripped_is(vis, "hidden") || stripped_is(vis, "collapse");
+                }
+                memcpy(fr.ctm, parent->ctm, sizeof fr.ctm);
+                if (kv[K_TRANSFORM]) {
+                    if (kv[K_TRANSFORM]->nonascii) return BAIL;
+                    double t[6];
+                    if (parse_transform(kv[K_TRANSFORM]->v, kv[K_TRANSFORM]->vn, t)) matmul(parent->ctm, t, fr.ctm);
+                }
+                if (kind == E_G) fr.mode = MODE_WALK;
+                else if (!fr.hidden) TRY(shape(d, kind, kv, fr.ctm));
+            }
+        }
+    }
+    if (self_closing) {
+        d->ns.len = (size_t)ns_mark;
+        return OK;
+    }
+    if (svgk_buf_reserve(&d->frames, sizeof(Frame))) return ERR;
+    memcpy(d->frames.data + (size_t)d->nframes * sizeof(Frame), &fr, sizeof fr);
+    d->nframes++;
+    d->frames.len = (size_t)d->nframes * sizeof(Frame);
+    return OK;
+}
+
+static int end_tag(Doc *d) { /* at "</" */
+    Py_ssize_t j = d->i + 2;
+    Py_ssize_t k = name_len(d->s, j, d->n);
+    if (k <= 0 || d->nframes == 0) return BAIL;
+    Span name = {d->s + j, k};
+    j += k;
+    while (j < d->n && xml_space((unsigned char)d->s[j])) j++;
+    if (j >= d->n || d->s[j] != '>') return BAIL;
+    Frame *top = &((Frame *)d->frames.data)[d->nframes - 1];
+    if (!span_eq(top->qname, name)) return BAIL;
+    d->ns.len = (size_t)top->ns_mark;
+    d->nframes--;
+    d->i = j + 1;
+    return OK;
+}
+
+/* Misc before or after the root: white space, comments, PIs. 1 in *elem at a '<' + name. */
+static int misc(Doc *d, int *elem) {
+    *elem = 0;
+    while (d->i < d->n) {
+        char c = d->s[d->i];
+        if (xml_space((unsigned char)c)) { d->i++; continue; }
+        if (c != '<' || d->i + 1 >= d->n) return BAIL;
+        char c1 = d->s[d->i + 1];
+        if (c1 == '!') {
+            if (d->i + 3 < d->n && d->s[d->i + 2] == '-' && d->s[d->i + 3] == '-') { TRY(skip_comment(d)); continue; }
+            return BAIL; /* DOCTYPE, CDATA */
+        }
+        if (c1 == '?') { TRY(skip_pi(d)); continue; }
+        *elem = 1;
+        return OK;
+    }
+    return OK;
+}
+
+static int document(Doc *d) {
+    const char *s = d->s;
+    TRY(check_chars((const unsigned char *)s, d->n));
+    if (d->n >= 3 && (unsigned char)s[0] == 0xEF && (unsigned char)s[1] == 0xBB && (unsigned char)s[2] == 0xBF)
+        d->i = 3;
+    if (d->n - d->i >= 6 && memcmp(s + d->i, "<?xml", 5) == 0 && xml_space((unsigned char)s[d->i + 5]))
+        TRY(xml_decl(d));
+    int elem;
+    TRY(misc(d, &elem));
+    if (!elem) return BAIL; /* no root */
+    TRY(start_tag(d));
+    while (d->nframes > 0) {
+        const char *lt = memchr(s + d->i, '<', (size_t)(d->n - d->i));
+        if (!lt) return BAIL;
+        Py_ssize_t at = lt - s;
+        TRY(check_text(s, d->i, at));
+        d->i = at;
+        if (at + 1 >= d->n) return BAIL;
+        char c1 = s[at + 1];
+        if (c1 == '/') TRY(end_tag(d));
+        else if (c1 == '!') {
+            if (at + 3 < d->n && s[at + 2] == '-' && s[at + 3] == '-') TRY(skip_comment(d));
+            else return BAIL; /* CDATA or a stray declaration */
+        } else if (c1 == '?') TRY(skip_pi(d));
+        else TRY(start_tag(d));
+    }
+    TRY(misc(d, &elem));
+    if (elem) return BAIL; /* a second root */
+    return OK;
+}
+
+const char svgk_tensorize_doc[] =
+"tensorize(data, P, S, commands, args, arg_mask, path_index, continues, max_depth, max_elements)\n"
+"-> (dropped, viewbox, width, height) or None\n\n"
+"svgkit.loads(data).to_tensors(P, S) in one pass over the bytes, written into the zeroed\n"
+"buffers of pack(); None for any document outside the subset that svgkit.ingest lists\n"
+"(the caller then runs the reference, which gives the same result or raises).";
+
+PyObject *svgk_tensorize(PyObject *self, PyObject *args) {
+    const char *data;
+    Py_ssize_t n, P, S, max_depth, max_elements;
+    PyObject *o_cmd, *o_args, *o_mask, *o_pidx, *o_cont;
+    if (!PyArg_ParseTuple(args, "y#nnOOOOOnn", &data, &n, &P, &S, &o_cmd, &o_args, &o_mask, &o_pidx, &o_cont,
+                          &max_depth, &max_elements))
+        return NULL;
+    if (k_handle == K_ARC_HANDLE_UNSET) {
+        volatile double eighth = M_PI / 8.0; /* libm's tan at run time, as math.tan: not folded */
+        k_handle = 4.0 / 3.0 * tan(eighth);
+    }
+    Doc d;
+    memset(&d, 0, sizeof d);
+    d.s = data;
+    d.n = n;
+    d.max_depth = max_depth;
+    d.max_elements = max_elements;
+    Py_buffer views[5];
+    int have = 0;
+    PyObject *result = NULL;
+    if (svgk_rows_acquire(&d.rows, views, P, S, o_cmd, o_args, o_mask, o_pidx, o_cont, &have) == 0) {
+        int r = document(&d);
+        if (r == OK)
+            result = Py_BuildValue("(n(dddd)dd)", d.rows.dropped, d.vb[0], d.vb[1], d.vb[2], d.vb[3],
+                                   d.width, d.height);
+        else if (r == BAIL) { Py_INCREF(Py_None); result = Py_None; }
+    }
+    svgk_rows_release(views, have);
+    svgk_buf_free(&d.attrs);
+    svgk_buf_free(&d.vals);
+    svgk_buf_free(&d.ns);
+    svgk_buf_free(&d.frames);
+    svgk_buf_free(&d.g.kinds);
+    svgk_buf_free(&d.g.coords);
+    svgk_buf_free(&d.subs);
+    svgk_buf_free(&d.stream);
+    return result;
+}

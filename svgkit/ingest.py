@@ -1,0 +1,127 @@
+"""SVG source -> command tensors in one call, by a whole-document fast path where it applies.
+
+:func:`tensorize` gives exactly ``load(source).to_tensors(max_paths, max_commands, quantize)``
+(every field ``np.array_equal``, same dtypes and shapes, same ``dropped_paths``, same
+exceptions). For the documents the compiled core fully understands it goes from the bytes
+straight to the tensors in C (``svgkit._core.tensorize``: its own XML scanner, walk,
+shapes and packing, no lxml, no Python objects per element); every other document, and
+any call with ``quantize`` or on the pure-Python reference, runs the reference
+(:func:`svgkit.loads` then :meth:`Drawing.to_tensors`). :data:`stats` counts which one
+answered.
+
+What the fast path accepts (anything else falls back, so it is never wrong, only slower):
+
+* **XML**: UTF-8 bytes (optional BOM) of XML Chars; an optional ``<?xml version="1.0"
+  [encoding="utf-8"] [standalone=...]?>`` declaration; comments, processing instructions,
+  elements and attributes in ``'`` or ``"`` quotes; the references ``&lt; &gt; &amp;
+  &quot; &apos; &#N; &#xN;``. No DOCTYPE (so no entities), no CDATA, ASCII names only,
+  at most ``min(limits.max_depth, 200)`` levels and ``limits.max_elements`` elements,
+  well formed in every respect libxml2 checks (a doubt is a fallback, which then raises
+  lxml's own error).
+* **Namespaces**: ``xmlns`` and ``xmlns:p`` declarations per element scope; SVG elements
+  unprefixed or prefixed, in the SVG namespace or none; elements of other namespaces are
+  skipped with their subtree; prefixed attributes are ignored.
+* **Root** ``<svg>``: a viewBox or both width and height (numbers or px, pt, pc, mm, cm,
+  in); no ``transform``, ``requiredExtensions`` or ``systemLanguage``.
+* **Anywhere**: no ``<style>`` element.
+* **Walked elements** (children of the root, ``g`` and ``a``): ``g``, ``a``, ``path``,
+  ``rect``, ``circle``, ``ellipse``, ``line``, ``polyline``, ``polygon``; non-rendering,
+  non-geometry and unknown elements are skipped with their subtree as the reference
+  skips them. Nested ``svg``, ``use`` and ``switch`` fall back.
+* **Attributes** of those: ``transform`` (every SVG 1.1 function; an invalid list is
+  ignored, as the reference ignores it), ``display`` and ``visibility`` presentation
+  attributes, lengths as numbers or absolute units (``%``, ``em``, ``ex``, ``rem``, or a
+  ``_`` fall back; an invalid value takes the default, as the reference does), path
+  data, points; a ``style`` attribute only when it mentions none of ``display``,
+  ``visibility`` and ``transform`` (and has no CSS escape); no ``requiredExtensions``,
+  ``systemLanguage`` or ``transform-origin``; ASCII values wherever they are read.
+* **Output**: every coordinate finite and within the float32 range (the reference raises
+  beyond it).
+
+Only the tensors are produced: no :class:`~svgkit.drawing.Drawing`, no styles and no
+warnings. ``benchmarks/fast_agreement.py`` measures the fast path's share of a corpus
+and checks it against the reference file by file.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import Counter
+from pathlib import Path as _FsPath
+
+import numpy as np
+
+from . import accel
+from .errors import InputError, RefusedError
+from .tensors import CMD_END, CommandTensors
+from .xmlsafe import DEFAULT_LIMITS, Limits
+
+__all__ = ["tensorize", "stats"]
+
+#: How many calls the fast path answered ("fast") and how many ran the reference ("fallback").
+stats: Counter = Counter()
+
+_IDENTITY = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
+
+
+def _read(source, limits: Limits) -> tuple[bytes, str]:
+    """The bytes and the source name, as :func:`svgkit.load` takes its argument."""
+    if isinstance(source, bytes):
+        return source, "<svg>"
+    if isinstance(source, str) and source.lstrip().lstrip("\ufeff").lstrip()[:1] == "<":
+        return source.encode("utf-8"), "<svg>"
+    p = _FsPath(source)
+    try:
+        size = p.stat().st_size
+        if size > limits.max_bytes:
+            raise RefusedError(f"{p}: {size} bytes is over the limit of {limits.max_bytes}")
+        data = p.read_bytes()
+    except OSError as e:
+        raise InputError(f"{p}: cannot read: {e.strerror or e}") from None
+    return data, str(p)
+
+
+def tensorize(source: bytes | str | os.PathLike, max_paths: int = 64, max_commands: int = 64,
+              quantize: int | None = None, limits: Limits = DEFAULT_LIMITS) -> CommandTensors:
+    """``load(source, limits).to_tensors(max_paths, max_commands, quantize)``, fast where it can be.
+
+    ``source`` is what :func:`svgkit.load` takes: a path, SVG bytes, or a ``str`` of SVG
+    text. See the module docstring for the documents the fast path answers.
+
+    >>> t = tensorize(b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10"><path d="M1 1L9 1L9 9Z"/></svg>', 2, 6)
+    >>> t.commands.tolist()
+    [[0, 1, 1, 3, 4, 4], [4, 4, 4, 4, 4, 4]]
+    """
+    data, name = _read(source, limits)
+    core = accel.core
+    fast = getattr(core, "tensorize", None) if core is not None else None
+    P, S = max_paths, max_commands
+    if (fast is not None and quantize is None and type(P) is int and type(S) is int and P >= 1 and S >= 2
+            and len(data) <= limits.max_bytes and P * S <= 1 << 26):
+        commands = np.full((P, S), CMD_END, dtype=np.uint8)
+        args = np.zeros((P, S, 4, 2), dtype=np.float32)
+        arg_mask = np.zeros((P, S, 4), dtype=bool)
+        path_index = np.full(P, -1, dtype=np.int32)
+        continues = np.zeros(P, dtype=bool)
+        r = fast(data, P, S, commands, args, arg_mask, path_index, continues,
+                 limits.max_depth, limits.max_elements)
+        if r is not None:
+            stats["fast"] += 1
+            dropped, viewbox, width, height = r
+            return CommandTensors(
+                commands=commands,
+                args=args,
+                arg_mask=arg_mask,
+                command_mask=commands != CMD_END,
+                path_mask=path_index >= 0,
+                path_index=path_index,
+                continues=continues,
+                to_source=np.array(_IDENTITY, dtype=np.float64),
+                viewbox=np.array(viewbox, dtype=np.float64),
+                size=np.array([width, height], dtype=np.float64),
+                dropped_paths=dropped,
+            )
+    stats["fallback"] += 1
+    from . import loads
+
+    return loads(data, name, limits).to_tensors(max_paths, max_commands, quantize)
