@@ -32,10 +32,12 @@ def evaluate(data: str | os.PathLike, *, checkpoint_path: str | os.PathLike | No
     <metrics>, "failures": [[file, reason], ...]}``.
 
     ``scenes`` counts the scenes evaluated; ``failed`` those that could not be read (left out
-    of the metrics, so the caller must report them: ``svgnet eval`` prints each and exits 1).
+    of the metrics, so the caller must report them: ``svgnet eval`` prints each and exits 1);
+    ``failures`` also lists the nn baseline's training scenes that could not be read.
     Raises InputError naming the checkpoint when its model predicts NaN or infinite positions.
     """
     dev = pick_device(device)
+    lost: list[tuple[str, str]] = []
     if checkpoint_path is not None:
         model, state = load_model(checkpoint_path, dev)
         dc, modes = state["data_config"], state["model_config"].modes
@@ -47,7 +49,9 @@ def evaluate(data: str | os.PathLike, *, checkpoint_path: str | os.PathLike | No
         elif baseline == "nn":
             if train_data is None:
                 raise InputError("the nn baseline needs --train DATA (the scenes to look neighbours up in)")
-            fit = DataLoader(SceneDataset(train_data, dc, cache_dir=cache_dir), batch_size=256, collate_fn=collate)
+            fit_set = SceneDataset(train_data, dc, cache_dir=cache_dir)
+            lost = fit_set.failures  # training scenes the baseline could not look up: reported too
+            fit = DataLoader(fit_set, batch_size=256, collate_fn=collate)
             model, name = NearestNeighbour.fit(fit, modes=modes), f"nearest neighbour (K={modes})"
         else:
             raise InputError(f"unknown baseline {baseline!r} (cv or nn; train an lstm with svgnet train --model lstm)")
@@ -66,7 +70,7 @@ def evaluate(data: str | os.PathLike, *, checkpoint_path: str | os.PathLike | No
         raise InputError(f"{checkpoint_path or name}: {e}") from None
     metrics.pop("loss", None)  # a training quantity, not an evaluation metric
     return {"model": name, "scenes": len(ds), "failed": len(ds.failures), **metrics,
-            "failures": [list(f) for f in ds.failures]}
+            "failures": [list(f) for f in ds.failures + lost]}
 
 
 def markdown(rows: list[dict]) -> str:

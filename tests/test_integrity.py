@@ -694,3 +694,14 @@ def test_check_epoch_refuses_a_diverged_epoch(tmp_path, loss):
     else:
         with pytest.raises(TrainingError, match=f"epoch 1: the training loss \\({loss}\\)"):
             check_epoch(net, loss, tmp_path, 0)
+
+
+@needs_av1
+def test_eval_reports_unreadable_training_scenes_of_the_nn_baseline(scenes, tmp_path):
+    train_data = copy_scenes(scenes, tmp_path / "train")
+    (train_data / "broken.svg").write_text("<svg")
+    r = invoke(svgnet_main, "eval", scenes, "--baseline", "nn", "--train", train_data, "--json")
+    assert r.exit_code == 1
+    row = json.loads(r.output.splitlines()[0])
+    assert row["failed"] == 0 and math.isfinite(row["FDE"])
+    assert errors(r.output)[0].startswith(f"error: {train_data / 'broken.svg'}:")
