@@ -34,6 +34,13 @@ the ``ceil(live / SHARD_SIZE)`` needed, live rows are copied into fresh full sha
 (no re-parse). A different config or cache format gives
 another folder or a rebuild. Shards are written in a temporary folder then renamed, and
 the manifest last (temp file then ``os.replace``): a crash leaves the previous cache.
+
+Damage: every build checks each shard's field files by their ``.npy`` header and size
+(microseconds per shard): a missing, truncated or foreign file drops the shard, its files are
+parsed again, and ``CacheIndex.repairs`` (``svgnet cache``: a warning line) says so.
+``verify=True`` (``svgnet cache --verify``) also reads every float through for NaN or
+infinite values (a flipped bit), which costs a full read of the cache. Samples are checked
+finite when parsed (:func:`svgnet.data.check_sample`), so a sound shard never holds a NaN.
 """
 
 from __future__ import annotations
