@@ -49,6 +49,11 @@ _NOT_GEOMETRY = {
 _PAINT_SERVERS = frozenset({"linearGradient", "radialGradient", "pattern", "solidcolor", "meshgradient", "hatch"})
 
 
+_NO_DECLARATIONS: dict = {}  # shared, never written to
+
+#: Declarations whose effect on the child context differs per element (warnings name it).
+_PER_ELEMENT = frozenset({"transform", "clip-path", "mask", "filter"})
+
 #: Resolved PathStyles by (computed style items, mean scale, opacity, viewport), across documents.
 _SHARED_STYLES: dict[tuple, PathStyle] = {}
 
@@ -93,6 +98,7 @@ class _Walker:
         self._styles: dict = {}
         self._inherits: dict = {}
         self._sheet_only: dict = {}
+        self._subs: dict = {}
         sheets = [el.text or "" for el in root.iter("{%s}style" % SVG_NS, "style")
                   if (el.get("type") or "text/css").strip().lower() in ("text/css", "")]
         self.sheets = StyleSheets(root, sheets, self.warn) if any(s.strip() for s in sheets) else None
@@ -237,12 +243,21 @@ class _Walker:
         attrib = el.attrib
         if attrib and not self.conditions_pass(el):
             return
-        decl = self.declarations(el) if attrib else {}
+        decl = self.declarations(el) if attrib else _NO_DECLARATIONS
         if decl.get("display") == "none":
             return
+        t = attrib.get("transform")
+        # Siblings styled alike (scene map paths, icon strokes) get the same child context:
+        # without a transform and without the properties that warn per element, it is a
+        # function of (parent context, declarations) alone.
+        plain = t is None and not _PER_ELEMENT.intersection(decl)
+        if plain:
+            hit = self._subs.get((id(ctx), id(decl)))
+            if hit is not None and hit[0] is ctx and hit[1] is decl:
+                self.enter(el, name, hit[2], decl, t)
+                return
         inherited = self.inherit(ctx.style, decl) if decl else ctx.style
         ctm = ctx.ctm
-        t = attrib.get("transform")
         css_t = decl.get("transform")
         if (css_t is not None or t is not None) and name != "svg":
             # The CSS property beats the attribute (CSS Transforms 1 section 7; resvg, cairosvg).
@@ -268,6 +283,12 @@ class _Walker:
                 if prop == "clip-path":
                     clip = v
         sub = _Ctx(ctm, inherited, ctx.viewport, opacity, clip, ctx.uses, ctx.depth + 1)
+        if plain:
+            self._subs[(id(ctx), id(decl))] = (ctx, decl, sub)
+        self.enter(el, name, sub, decl, t)
+
+    def enter(self, el, name: str, sub: _Ctx, decl: dict, t: str | None) -> None:
+        """Render one element in its own context ``sub`` (``t``: its transform attribute)."""
         if name in _SHAPES:
             self.shape(el, name, sub, decl)
         elif name == "g" or name == "a":
