@@ -9,7 +9,7 @@ import types
 
 import svgnet.train
 
-if os.environ.get("RANK") == "1":
+if __name__ == "__main__" and os.environ.get("RANK") == "1":
     _calls = [0]
 
     def _skewed() -> float:
@@ -18,6 +18,7 @@ if os.environ.get("RANK") == "1":
 
     svgnet.train.time = types.SimpleNamespace(monotonic=_skewed)
 
-from cli.svgnet import main  # noqa: E402
+if __name__ == "__main__":  # pytest's --doctest-modules imports this file: it must not run then
+    from cli.svgnet import main
 
-main()
+    main()
