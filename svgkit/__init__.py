@@ -28,7 +28,9 @@ import os
 from pathlib import Path as _FsPath
 
 from .drawing import Drawing, Path, PathStyle, Segment, Subpath, check_normalized
-from .errors import InputError, ParseError, RefusedError, SvgkitError, SvgWarning, UnsupportedError
+from .accel import ACCELERATED
+from .errors import (InputError, NormalizationError, OutputError, ParseError, RefusedError, SvgkitError,
+                     SvgWarning, UnsupportedError)
 from .pathdata import CUBIC, LINE
 from .tensors import CommandTensors, from_tensors, to_tensors
 from .transform import Affine
@@ -42,7 +44,8 @@ __all__ = [
     "load", "loads", "tensorize", "parse_tree", "from_tensors", "to_tensors", "check_normalized",
     "Drawing", "Path", "PathStyle", "Subpath", "Segment", "CommandTensors", "Affine", "Limits",
     "LINE", "CUBIC",
-    "SvgkitError", "InputError", "ParseError", "RefusedError", "UnsupportedError", "SvgWarning",
+    "SvgkitError", "InputError", "ParseError", "RefusedError", "UnsupportedError", "OutputError",
+    "NormalizationError", "SvgWarning", "ACCELERATED",
 ]
 
 
