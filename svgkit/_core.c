@@ -93,9 +93,18 @@ Py_ssize_t svgk_number_len(const char *s, Py_ssize_t i, Py_ssize_t n) {
 #define number_len svgk_number_len
 
 /* The tokens of svgkit.pathdata._TOKEN: commands, numbers, any other single character. */
+/* Scratch buffers reused from call to call (every caller holds the GIL); released when a
+ * call left them large. */
+static Buf tok_scratch, sub_scratch;
+
+static void trim_scratch(Buf *b) {
+    if (b->cap > (1u << 20)) buf_free(b);
+}
+
 static Tok *tokenize(const char *s, Py_ssize_t n, Py_ssize_t *count) {
-    Tok *toks = PyMem_Malloc(sizeof(Tok) * (size_t)(n / 1 + 1));
-    if (!toks) { PyErr_NoMemory(); return NULL; }
+    tok_scratch.len = 0;
+    if (buf_reserve(&tok_scratch, sizeof(Tok) * (size_t)(n + 1))) return NULL;
+    Tok *toks = (Tok *)tok_scratch.data;
     Py_ssize_t i = 0, k = 0;
     while (i < n) {
         unsigned char c = (unsigned char)s[i];
@@ -119,9 +128,61 @@ static Tok *tokenize(const char *s, Py_ssize_t n, Py_ssize_t *count) {
 
 /* float(s[a:b]): 0 on success. A span is a float exactly when it matches the number grammar
  * in full (a packed-flag remainder such as "." or "e5" does not, and float() refuses it). */
+/* 10^0 .. 10^22: every one exactly a double. */
+static const double POW10[23] = {
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+    1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+};
+
+/* Clinger's fast path: a decimal whose significant digits make an integer m < 2^53 and
+ * whose exponent e has |e| <= 22 is m * 10^e or m / 10^-e, one correctly rounded IEEE
+ * operation on two exact doubles: the value strtod (hence float()) gives. 1 = done. */
+static int fast_decimal(const char *s, Py_ssize_t a, Py_ssize_t b, double *out) {
+    Py_ssize_t i = a;
+    int neg = 0;
+    if (s[i] == '-' || s[i] == '+') { neg = s[i] == '-'; i++; }
+    uint64_t m = 0;
+    int digits = 0;   /* significant digits in m */
+    long exp10 = 0;
+    for (; i < b && is_digit(s[i]); i++) {
+        if (m == 0 && s[i] == '0') continue;
+        if (++digits > 15) return 0;
+        m = m * 10 + (uint64_t)(s[i] - '0');
+    }
+    if (i < b && s[i] == '.') {
+        for (i++; i < b && is_digit(s[i]); i++) {
+            exp10--;
+            if (m == 0 && s[i] == '0') continue;
+            if (++digits > 15) return 0;
+            m = m * 10 + (uint64_t)(s[i] - '0');
+        }
+    }
+    if (i < b) { /* exponent */
+        i++;
+        int eneg = 0;
+        if (s[i] == '-' || s[i] == '+') { eneg = s[i] == '-'; i++; }
+        long e = 0;
+        for (; i < b; i++) {
+            e = e * 10 + (s[i] - '0');
+            if (e > 1000) return 0;
+        }
+        exp10 += eneg ? -e : e;
+    }
+    double v;
+    if (m == 0) v = 0.0;
+    else if (exp10 >= 0 && exp10 <= 22) v = (double)m * POW10[exp10];
+    else if (exp10 < 0 && exp10 >= -22) v = (double)m / POW10[-exp10];
+    else return 0;
+    *out = neg ? -v : v;
+    return 1;
+}
+
+/* float(s[a:b]): 0 on success. A span is a float exactly when it matches the number grammar
+ * in full (a packed-flag remainder such as "." or "e5" does not, and float() refuses it). */
 int svgk_span_float(const char *s, Py_ssize_t a, Py_ssize_t b, double *out) {
     Py_ssize_t len = b - a;
     if (len <= 0 || number_len(s, a, b) != len) return -1;
+    if (fast_decimal(s, a, b, out)) return 0;
     char small[64];
     char *tmp = small;
     if (len >= (Py_ssize_t)sizeof(small)) {
@@ -276,7 +337,8 @@ int svgk_path_parse(const char *s, Py_ssize_t len, const double *m, Segs *out, B
     if (!toks) return -1;
     Segs g = *out; /* its buffers are reused */
     g.kinds.len = g.coords.len = 0;
-    Buf subs = {0};
+    Buf subs = sub_scratch;
+    subs.len = 0;
     const char *err = NULL;
     Py_ssize_t err_at = 0;
     double x = 0, y = 0, sx = 0, sy = 0;
@@ -443,8 +505,9 @@ done:;
         *err_out = err;
         *err_off = err ? (err_at < n ? toks[err_at].orig : len) : 0;
     }
-    PyMem_Free(toks);
-    buf_free(&subs);
+    sub_scratch = subs;
+    trim_scratch(&tok_scratch);
+    trim_scratch(&sub_scratch);
     *out = g;
     return rc;
 #undef NSEG

@@ -1028,47 +1028,110 @@ static int document(Doc *d) {
 }
 
 const char svgk_tensorize_doc[] =
-"tensorize(data, P, S, commands, args, arg_mask, path_index, continues, max_depth, max_elements)\n"
-"-> (dropped, viewbox, width, height) or None\n\n"
-"svgkit.loads(data).to_tensors(P, S) in one pass over the bytes, written into the zeroed\n"
-"buffers of pack(); None for any document outside the subset that svgkit.ingest lists\n"
-"(the caller then runs the reference, which gives the same result or raises).";
+"tensorize(data, P, S, commands, args, arg_mask, command_mask, path_index, path_mask, continues,\n"
+"          to_source, viewbox, size, max_depth, max_elements) -> dropped or None\n\n"
+"svgkit.loads(data).to_tensors(P, S) in one pass over the bytes. The buffers (C-contiguous,\n"
+"writable, uninitialized): commands [P*S] uint8, args [P*S*8] float32, arg_mask [P*S*4]\n"
+"bool, command_mask [P*S] bool, path_index [P] int32, path_mask [P] bool, continues [P]\n"
+"bool, to_source [6], viewbox [4] and size [2] float64; every byte of them is written.\n"
+"Returns the dropped path count, or None for any document outside the subset that\n"
+"svgkit.ingest lists (the caller then runs the reference, which gives the same result or\n"
+"raises); the buffers hold nothing meaningful then.";
+
+/* Scratch reused from call to call (every caller holds the GIL); trimmed when left large. */
+static Doc scratch;
+
+static void trim(Buf *b) {
+    if (b->cap > (1u << 20)) svgk_buf_free(b);
+}
+
+static int f64_buffer(PyObject *o, Py_buffer *v, Py_ssize_t count) {
+    if (PyObject_GetBuffer(o, v, PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) < 0) return -1;
+    if (v->len != count * 8) {
+        PyErr_SetString(PyExc_ValueError, "tensorize: to_source, viewbox and size hold 6, 4 and 2 float64");
+        PyBuffer_Release(v);
+        return -1;
+    }
+    return 0;
+}
 
 PyObject *svgk_tensorize(PyObject *self, PyObject *args) {
     const char *data;
     Py_ssize_t n, P, S, max_depth, max_elements;
-    PyObject *o_cmd, *o_args, *o_mask, *o_pidx, *o_cont;
-    if (!PyArg_ParseTuple(args, "y#nnOOOOOnn", &data, &n, &P, &S, &o_cmd, &o_args, &o_mask, &o_pidx, &o_cont,
-                          &max_depth, &max_elements))
+    PyObject *o_cmd, *o_args, *o_mask, *o_cmask, *o_pidx, *o_pmask, *o_cont, *o_src, *o_vb, *o_size;
+    if (!PyArg_ParseTuple(args, "y#nnOOOOOOOOOOnn", &data, &n, &P, &S, &o_cmd, &o_args, &o_mask, &o_cmask,
+                          &o_pidx, &o_pmask, &o_cont, &o_src, &o_vb, &o_size, &max_depth, &max_elements))
         return NULL;
     if (k_handle == K_ARC_HANDLE_UNSET) {
         volatile double eighth = M_PI / 8.0; /* libm's tan at run time, as math.tan: not folded */
         k_handle = 4.0 / 3.0 * tan(eighth);
     }
-    Doc d;
-    memset(&d, 0, sizeof d);
-    d.s = data;
-    d.n = n;
-    d.max_depth = max_depth;
-    d.max_elements = max_elements;
-    Py_buffer views[5];
-    int have = 0;
+    Doc *d = &scratch;
+    d->s = data;
+    d->n = n;
+    d->i = 0;
+    d->attrs.len = d->vals.len = d->ns.len = d->frames.len = 0;
+    d->subs.len = d->stream.len = 0;
+    d->g.kinds.len = d->g.coords.len = 0;
+    d->nframes = d->elements = d->npaths = 0;
+    d->have_root = 0;
+    d->max_depth = max_depth;
+    d->max_elements = max_elements;
+    Py_buffer views[5], extra[5];
+    int have = 0, nextra = 0;
     PyObject *result = NULL;
-    if (svgk_rows_acquire(&d.rows, views, P, S, o_cmd, o_args, o_mask, o_pidx, o_cont, &have) == 0) {
-        int r = document(&d);
-        if (r == OK)
-            result = Py_BuildValue("(n(dddd)dd)", d.rows.dropped, d.vb[0], d.vb[1], d.vb[2], d.vb[3],
-                                   d.width, d.height);
-        else if (r == BAIL) { Py_INCREF(Py_None); result = Py_None; }
+    if (svgk_rows_acquire(&d->rows, views, P, S, o_cmd, o_args, o_mask, o_pidx, o_cont, &have) < 0) goto out;
+    if (d->rows.f64) {
+        PyErr_SetString(PyExc_ValueError, "tensorize: args must be float32");
+        goto out;
     }
+    if (PyObject_GetBuffer(o_cmask, &extra[0], PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) < 0) goto out;
+    nextra = 1;
+    if (PyObject_GetBuffer(o_pmask, &extra[1], PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) < 0) goto out;
+    nextra = 2;
+    if (extra[0].len != P * S || extra[1].len != P) {
+        PyErr_SetString(PyExc_ValueError, "tensorize: command_mask must hold P*S and path_mask P bytes");
+        goto out;
+    }
+    if (f64_buffer(o_src, &extra[2], 6) < 0) goto out;
+    nextra = 3;
+    if (f64_buffer(o_vb, &extra[3], 4) < 0) goto out;
+    nextra = 4;
+    if (f64_buffer(o_size, &extra[4], 2) < 0) goto out;
+    nextra = 5;
+    memset(d->rows.cmds, CMD_END, (size_t)(P * S));
+    memset(d->rows.a32, 0, (size_t)(P * S * 8) * sizeof(float));
+    memset(d->rows.mask, 0, (size_t)(P * S * 4));
+    memset(d->rows.cont, 0, (size_t)P);
+    for (Py_ssize_t r = 0; r < P; r++) d->rows.pidx[r] = -1;
+    int rc = document(d);
+    if (rc == OK) {
+        unsigned char *cm = extra[0].buf, *pm = extra[1].buf;
+        const unsigned char *cmds = d->rows.cmds;
+        Py_ssize_t used = d->rows.row; /* rows past it are all END */
+        for (Py_ssize_t k = 0; k < used * S; k++) cm[k] = cmds[k] != CMD_END;
+        memset(cm + used * S, 0, (size_t)((P - used) * S));
+        for (Py_ssize_t r = 0; r < P; r++) pm[r] = d->rows.pidx[r] >= 0;
+        double *src = extra[2].buf, *vb = extra[3].buf, *size = extra[4].buf;
+        src[0] = 1.0; src[1] = 0.0; src[2] = 0.0; src[3] = 1.0; src[4] = 0.0; src[5] = 0.0;
+        memcpy(vb, d->vb, 4 * sizeof(double));
+        size[0] = d->width;
+        size[1] = d->height;
+        result = PyLong_FromSsize_t(d->rows.dropped);
+    } else if (rc == BAIL) {
+        Py_INCREF(Py_None);
+        result = Py_None;
+    }
+out:
     svgk_rows_release(views, have);
-    svgk_buf_free(&d.attrs);
-    svgk_buf_free(&d.vals);
-    svgk_buf_free(&d.ns);
-    svgk_buf_free(&d.frames);
-    svgk_buf_free(&d.g.kinds);
-    svgk_buf_free(&d.g.coords);
-    svgk_buf_free(&d.subs);
-    svgk_buf_free(&d.stream);
+    for (int k = 0; k < nextra; k++) PyBuffer_Release(&extra[k]);
+    trim(&d->attrs);
+    trim(&d->vals);
+    trim(&d->ns);
+    trim(&d->frames);
+    trim(&d->g.kinds);
+    trim(&d->g.coords);
+    trim(&d->subs);
+    trim(&d->stream);
     return result;
 }

@@ -53,16 +53,13 @@ import numpy as np
 
 from . import accel
 from .errors import InputError, RefusedError
-from .tensors import CMD_END, CommandTensors
+from .tensors import CommandTensors
 from .xmlsafe import DEFAULT_LIMITS, Limits
 
 __all__ = ["tensorize", "stats"]
 
 #: How many calls the fast path answered ("fast") and how many ran the reference ("fallback").
 stats: Counter = Counter()
-
-_IDENTITY = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
-
 
 def _read(source, limits: Limits) -> tuple[bytes, str]:
     """The bytes and the source name, as :func:`svgkit.load` takes its argument."""
@@ -98,29 +95,24 @@ def tensorize(source: bytes | str | os.PathLike, max_paths: int = 64, max_comman
     P, S = max_paths, max_commands
     if (fast is not None and quantize is None and type(P) is int and type(S) is int and P >= 1 and S >= 2
             and len(data) <= limits.max_bytes and P * S <= 1 << 26):
-        commands = np.full((P, S), CMD_END, dtype=np.uint8)
-        args = np.zeros((P, S, 4, 2), dtype=np.float32)
-        arg_mask = np.zeros((P, S, 4), dtype=bool)
-        path_index = np.full(P, -1, dtype=np.int32)
-        continues = np.zeros(P, dtype=bool)
-        r = fast(data, P, S, commands, args, arg_mask, path_index, continues,
-                 limits.max_depth, limits.max_elements)
-        if r is not None:
+        # Uninitialized: the core writes every byte (END padding, zeros, -1 indices, masks).
+        commands = np.empty((P, S), dtype=np.uint8)
+        args = np.empty((P, S, 4, 2), dtype=np.float32)
+        arg_mask = np.empty((P, S, 4), dtype=bool)
+        command_mask = np.empty((P, S), dtype=bool)
+        path_index = np.empty(P, dtype=np.int32)
+        path_mask = np.empty(P, dtype=bool)
+        continues = np.empty(P, dtype=bool)
+        to_source = np.empty(6, dtype=np.float64)
+        viewbox = np.empty(4, dtype=np.float64)
+        size = np.empty(2, dtype=np.float64)
+        dropped = fast(data, P, S, commands, args, arg_mask, command_mask, path_index, path_mask, continues,
+                       to_source, viewbox, size, limits.max_depth, limits.max_elements)
+        if dropped is not None:
             stats["fast"] += 1
-            dropped, viewbox, width, height = r
-            return CommandTensors(
-                commands=commands,
-                args=args,
-                arg_mask=arg_mask,
-                command_mask=commands != CMD_END,
-                path_mask=path_index >= 0,
-                path_index=path_index,
-                continues=continues,
-                to_source=np.array(_IDENTITY, dtype=np.float64),
-                viewbox=np.array(viewbox, dtype=np.float64),
-                size=np.array([width, height], dtype=np.float64),
-                dropped_paths=dropped,
-            )
+            return CommandTensors(commands=commands, args=args, arg_mask=arg_mask, command_mask=command_mask,
+                                  path_mask=path_mask, path_index=path_index, continues=continues,
+                                  to_source=to_source, viewbox=viewbox, size=size, dropped_paths=dropped)
     stats["fallback"] += 1
     from . import loads
 
