@@ -26,7 +26,7 @@ from typing import Callable, Iterable, Iterator
 import numpy as np
 
 from .errors import InputError, OutputError, SvgkitError, printable
-from .tensors import CommandTensors, to_tensors
+from .tensors import CommandTensors
 
 
 @dataclass
@@ -177,7 +177,7 @@ def tensorize_files(paths: list[Path], out: str | os.PathLike, max_paths: int = 
     axis ``N`` (one entry per file that loaded), plus ``files`` ([N] str, the sources) and
     ``max_paths``/``max_commands``/``quantize`` as 0-d arrays (quantize -1 when off).
     """
-    from . import load
+    from .ingest import tensorize
     from .write import check_output_folder, write_atomic
 
     if Path(out).is_dir():
@@ -189,7 +189,7 @@ def tensorize_files(paths: list[Path], out: str | os.PathLike, max_paths: int = 
 
     def one(p: Path) -> CommandTensors:
         try:
-            return to_tensors(load(p), max_paths=max_paths, max_commands=max_commands, quantize=quantize)
+            return tensorize(p, max_paths=max_paths, max_commands=max_commands, quantize=quantize)
         finally:
             if progress is not None:
                 progress(1)
