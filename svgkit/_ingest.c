@@ -1031,7 +1031,8 @@ const char svgk_tensorize_doc[] =
 "tensorize(data, P, S, commands, args, arg_mask, command_mask, path_index, path_mask, continues,\n"
 "          to_source, viewbox, size, max_depth, max_elements) -> dropped or None\n\n"
 "svgkit.loads(data).to_tensors(P, S) in one pass over the bytes. The buffers (C-contiguous,\n"
-"writable, uninitialized): commands [P*S] uint8, args [P*S*8] float32, arg_mask [P*S*4]\n"
+"writable, uninitialized): commands [P*S] uint8, args [P*S*8] float32 (or float64, for\n"
+"tests: the coordinates before rounding), arg_mask [P*S*4]\n"
 "bool, command_mask [P*S] bool, path_index [P] int32, path_mask [P] bool, continues [P]\n"
 "bool, to_source [6], viewbox [4] and size [2] float64; every byte of them is written.\n"
 "Returns the dropped path count, or None for any document outside the subset that\n"
@@ -1081,10 +1082,6 @@ PyObject *svgk_tensorize(PyObject *self, PyObject *args) {
     int have = 0, nextra = 0;
     PyObject *result = NULL;
     if (svgk_rows_acquire(&d->rows, views, P, S, o_cmd, o_args, o_mask, o_pidx, o_cont, &have) < 0) goto out;
-    if (d->rows.f64) {
-        PyErr_SetString(PyExc_ValueError, "tensorize: args must be float32");
-        goto out;
-    }
     if (PyObject_GetBuffer(o_cmask, &extra[0], PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) < 0) goto out;
     nextra = 1;
     if (PyObject_GetBuffer(o_pmask, &extra[1], PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) < 0) goto out;
@@ -1100,7 +1097,7 @@ PyObject *svgk_tensorize(PyObject *self, PyObject *args) {
     if (f64_buffer(o_size, &extra[4], 2) < 0) goto out;
     nextra = 5;
     memset(d->rows.cmds, CMD_END, (size_t)(P * S));
-    memset(d->rows.a32, 0, (size_t)(P * S * 8) * sizeof(float));
+    memset(d->rows.a32, 0, (size_t)(P * S * 8) * (d->rows.f64 ? sizeof(double) : sizeof(float)));
     memset(d->rows.mask, 0, (size_t)(P * S * 4));
     memset(d->rows.cont, 0, (size_t)P);
     for (Py_ssize_t r = 0; r < P; r++) d->rows.pidx[r] = -1;
