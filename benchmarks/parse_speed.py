@@ -8,6 +8,9 @@ the pinned npm icon sets (see ``scripts/fetch_corpora.py``), in one process:
 * ``lxml``: ``etree.fromstring(data)`` alone. Pure XML parsing in C, no geometry:
   the ceiling that any lxml-based SVG library can approach but not pass.
 * ``svgkit``: ``svgkit.load(data).to_tensors(max_paths=64, max_commands=128)``.
+* ``svgkit tensorize``: ``svgkit.tensorize(data, 64, 128)``, the same tensors by the
+  compiled whole-document fast path where it applies (``svgkit/ingest.py``), else by
+  the reference; the notes line says how many files each took.
 * ``svgpathtools``: ``Document(io.BytesIO(data)).paths()`` (every shape converted
   to a transformed ``Path``), walking each path's segments. ``Document`` wants a
   path or a file object; a ``BytesIO`` keeps disk I/O out of the timing.
@@ -64,7 +67,7 @@ REPO_ROOT = _corpus.REPO_ROOT
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(1, str(REPO_ROOT))
 
-LIBRARIES: tuple[str, ...] = ("lxml", "usvg", "svgkit", "svgpathtools", "svgelements")
+LIBRARIES: tuple[str, ...] = ("lxml", "usvg", "svgkit", "svgkit tensorize", "svgpathtools", "svgelements")
 MAX_PATHS = 64
 MAX_COMMANDS = 128
 
@@ -81,6 +84,8 @@ class Library:
     version: str
     work: Callable[[bytes], object]
     note: str = ""
+    #: Called after the first pass (given that pass's file count); its text is added to the note.
+    summary: Callable[[int], str] | None = None
 
 
 # --- the per-file work of each library -------------------------------------------
@@ -113,6 +118,38 @@ def _svgkit() -> Library:
         str(getattr(svgkit, "__version__", "?")),
         work,
         f"load + to_tensors(max_paths={MAX_PATHS}, max_commands={MAX_COMMANDS})",
+    )
+
+
+def _svgkit_tensorize() -> Library:
+    try:
+        import svgkit
+        from svgkit import ingest
+    except Exception as exc:  # noqa: BLE001 - any import error skips the row
+        raise Skip(f"svgkit not importable: {type(exc).__name__}: {exc}") from exc
+    tensorize: Callable[..., Any] | None = getattr(svgkit, "tensorize", None)
+    if not callable(tensorize):
+        raise Skip("svgkit has no tensorize() yet")
+    start = dict(ingest.stats)
+
+    def work(data: bytes) -> object:
+        return tensorize(data, MAX_PATHS, MAX_COMMANDS)
+
+    def summary(files: int) -> str:
+        fast = ingest.stats["fast"] - start.get("fast", 0)
+        fallback = ingest.stats["fallback"] - start.get("fallback", 0)
+        start.update(ingest.stats)
+        return f"; fast path {fast}, fallback {fallback} of {files} files"
+
+    from svgkit import accel
+
+    how = "compiled fast path" if getattr(accel.core, "tensorize", None) else f"no fast path: {accel.DESCRIPTION}"
+    return Library(
+        "svgkit tensorize",
+        str(getattr(svgkit, "__version__", "?")),
+        work,
+        f"tensorize(max_paths={MAX_PATHS}, max_commands={MAX_COMMANDS}), {how}",
+        summary,
     )
 
 
@@ -179,6 +216,7 @@ FACTORIES: dict[str, Callable[[], Library]] = {
     "lxml": _lxml,
     "usvg": _usvg,
     "svgkit": _svgkit,
+    "svgkit tensorize": _svgkit_tensorize,
     "svgpathtools": _svgpathtools,
     "svgelements": _svgelements,
 }
@@ -286,13 +324,16 @@ def measure(names: Sequence[str], icons: Sequence[_corpus.Icon], repeat: int, lo
                 result.failures = failures
                 result.failed = sum(failures.values())
                 result.examples = examples
-            print(f"  pass {run + 1}/{repeat} {name:<13} {seconds:8.3f} s", file=log)
+                if library.summary is not None:
+                    result.note += library.summary(len(icons))
+            print(f"  pass {run + 1}/{repeat} {name:<16} {seconds:8.3f} s", file=log)
     return results
 
 
 def ratios(results: dict[str, Result]) -> dict[str, float]:
     """Speed ratios (files/s over files/s) for the pairs that both ran."""
-    pairs = [("svgkit", "usvg"), ("svgkit", "svgpathtools"), ("svgkit", "svgelements"), ("lxml", "svgkit")]
+    pairs = [("svgkit", "usvg"), ("svgkit", "svgpathtools"), ("svgkit", "svgelements"), ("lxml", "svgkit"),
+             ("svgkit tensorize", "usvg"), ("svgkit tensorize", "svgkit")]
     out: dict[str, float] = {}
     for a, b in pairs:
         ra, rb = results.get(a), results.get(b)
@@ -345,15 +386,15 @@ def load_corpus(corpus: Path, limit: int, seed: int, fetch: bool, log: TextIO) -
 
 
 def print_table(results: dict[str, Result], out: TextIO) -> None:
-    header = f"{'library':<13} {'files':>6} {'failed':>6} {'seconds':>8} {'files/s':>9} {'MB/s':>7}  version"
+    header = f"{'library':<16} {'files':>6} {'failed':>6} {'seconds':>8} {'files/s':>9} {'MB/s':>7}  version"
     print(header, file=out)
     print("-" * len(header), file=out)
     for r in results.values():
         if r.skipped is not None:
-            print(f"{r.name:<13} {'skipped: ' + r.skipped}", file=out)
+            print(f"{r.name:<16} {'skipped: ' + r.skipped}", file=out)
             continue
         print(
-            f"{r.name:<13} {r.files:>6} {r.failed:>6} {r.seconds:>8.3f} "
+            f"{r.name:<16} {r.files:>6} {r.failed:>6} {r.seconds:>8.3f} "
             f"{r.files_per_s:>9.0f} {r.mb_per_s:>7.2f}  {r.version}",
             file=out,
         )
@@ -381,6 +422,11 @@ def print_report(
     if "svgkit/usvg" in r:
         print(f"svgkit / usvg:         {r['svgkit/usvg']:.2f}x (goal >= 1.0: svgkit with tensors faster than usvg's parse)",
               file=out)
+    if "svgkit tensorize/usvg" in r:
+        print(f"svgkit tensorize / usvg: {r['svgkit tensorize/usvg']:.2f}x (the same goal, by the compiled fast path)",
+              file=out)
+    if "svgkit tensorize/svgkit" in r:
+        print(f"svgkit tensorize / svgkit: {r['svgkit tensorize/svgkit']:.2f}x (the same tensors)", file=out)
     if "svgkit/svgpathtools" in r:
         print(
             f"svgkit / svgpathtools: {r['svgkit/svgpathtools']:.2f}x (files/s over files/s; >1 means svgkit is faster)",
