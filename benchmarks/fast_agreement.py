@@ -5,7 +5,9 @@ For every file and every (max_paths, max_commands) in ``--shapes`` (default 64x1
 4x8, which splits nearly every path into continuation rows): ``svgkit.tensorize(data)``
 and ``svgkit.loads(data).to_tensors()``; every CommandTensors field must be
 ``np.array_equal`` (NaNs equal) with the same dtype and shape, and ``dropped_paths`` the
-same; a file the reference refuses must raise the same exception type and message.
+same; a file the reference refuses must raise the same exception type and message; where the
+fast path answers, its float64 coordinates before rounding must be the reference drawing's
+bit for bit.
 Then each is timed alone over the corpus at the first shape.
 
 Corpora (each skipped with a note when absent):
@@ -77,6 +79,25 @@ def difference(a, b) -> str | None:
     return None
 
 
+def double_difference(data: bytes, P: int, S: int) -> str | None:
+    """Where the fast path answers: its coordinates before the float32 rounding against the
+    reference drawing's, bit for bit (float32 equality hides most last-bit differences)."""
+    from svgkit.tensors import _pack_compiled
+
+    out = [np.empty((P, S), np.uint8), np.empty((P, S, 4, 2), np.float64), np.empty((P, S, 4), bool),
+           np.empty((P, S), bool), np.empty(P, np.int32), np.empty(P, bool), np.empty(P, bool),
+           np.empty(6), np.empty(4), np.empty(2)]
+    limits = svgkit.DEFAULT_LIMITS
+    if accel.core.tensorize(data, P, S, *out, limits.max_depth, limits.max_elements) is None:
+        return None
+    ref = _pack_compiled(svgkit.loads(data), P, S, 2)  # float64 args, not normalized
+    for name, got, want in (("commands", out[0], ref[0]), ("args", out[1], ref[1]), ("arg_mask", out[2], ref[2]),
+                            ("path_index", out[4], ref[3]), ("continues", out[6], ref[4])):
+        if got.dtype != want.dtype or not np.array_equal(got.view(np.uint8), want.view(np.uint8)):
+            return f"float64 {name} differs"
+    return None
+
+
 def icons(args) -> list[tuple[str, bytes]] | str:
     import _corpus
 
@@ -114,7 +135,7 @@ def run(name: str, files: list[tuple[str, bytes]], shapes: list[tuple[int, int]]
     bad: list[tuple[str, str]] = []
     for fname, data in files:
         for P, S in shapes:
-            why = difference(_fast(data, P, S), _reference(data, P, S))
+            why = difference(_fast(data, P, S), _reference(data, P, S)) or double_difference(data, P, S)
             if why is not None:
                 bad.append((fname, f"({P}, {S}) {why}"))
                 break

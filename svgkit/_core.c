@@ -44,6 +44,7 @@ enum { TOK_CMD, TOK_NUM, TOK_OTHER };
 typedef struct {
     Py_ssize_t start, end; /* [start, end) in the text; start moves as packed arc flags are taken */
     Py_ssize_t orig;       /* the token's original start, for error offsets */
+    double v;              /* a number's value, read as the token is found */
     int type;
 } Tok;
 
@@ -115,8 +116,9 @@ static Tok *tokenize(const char *s, Py_ssize_t n, Py_ssize_t *count) {
             t.type = TOK_CMD;
             t.end = i + 1;
         } else {
-            Py_ssize_t m = number_len(s, i, n);
-            if (m) { t.type = TOK_NUM; t.end = i + m; }
+            Py_ssize_t m = svgk_number_value(s, i, n, &t.v);
+            if (m > 0) { t.type = TOK_NUM; t.end = i + m; }
+            else if (m < 0) { tok_scratch.len = 0; return NULL; }
             else { t.type = TOK_OTHER; t.end = i + 1; }
         }
         toks[k++] = t;
@@ -126,8 +128,6 @@ static Tok *tokenize(const char *s, Py_ssize_t n, Py_ssize_t *count) {
     return toks;
 }
 
-/* float(s[a:b]): 0 on success. A span is a float exactly when it matches the number grammar
- * in full (a packed-flag remainder such as "." or "e5" does not, and float() refuses it). */
 /* 10^0 .. 10^22: every one exactly a double. */
 static const double POW10[23] = {
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
@@ -136,7 +136,8 @@ static const double POW10[23] = {
 
 /* Clinger's fast path: a decimal whose significant digits make an integer m < 2^53 and
  * whose exponent e has |e| <= 22 is m * 10^e or m / 10^-e, one correctly rounded IEEE
- * operation on two exact doubles: the value strtod (hence float()) gives. 1 = done. */
+ * operation on two exact doubles: the value strtod (hence float()) gives. 1 = done.
+ * s[a:b] is one whole SVG number. */
 static int fast_decimal(const char *s, Py_ssize_t a, Py_ssize_t b, double *out) {
     Py_ssize_t i = a;
     int neg = 0;
@@ -177,12 +178,10 @@ static int fast_decimal(const char *s, Py_ssize_t a, Py_ssize_t b, double *out) 
     return 1;
 }
 
-/* float(s[a:b]): 0 on success. A span is a float exactly when it matches the number grammar
- * in full (a packed-flag remainder such as "." or "e5" does not, and float() refuses it). */
-int svgk_span_float(const char *s, Py_ssize_t a, Py_ssize_t b, double *out) {
-    Py_ssize_t len = b - a;
-    if (len <= 0 || number_len(s, a, b) != len) return -1;
+/* float() of s[a:b], which is one whole SVG number: 0 on success. */
+static int number_float(const char *s, Py_ssize_t a, Py_ssize_t b, double *out) {
     if (fast_decimal(s, a, b, out)) return 0;
+    Py_ssize_t len = b - a;
     char small[64];
     char *tmp = small;
     if (len >= (Py_ssize_t)sizeof(small)) {
@@ -200,7 +199,70 @@ int svgk_span_float(const char *s, Py_ssize_t a, Py_ssize_t b, double *out) {
     return 0;
 }
 
+Py_ssize_t svgk_number_value(const char *s, Py_ssize_t i, Py_ssize_t n, double *v) {
+    Py_ssize_t j = i;
+    int neg = 0;
+    if (j < n && (s[j] == '-' || s[j] == '+')) { neg = s[j] == '-'; j++; }
+    uint64_t m = 0;
+    int digits = 0, fast = 1;
+    long exp10 = 0;
+    if (j < n && is_digit(s[j])) {
+        for (; j < n && is_digit(s[j]); j++) {
+            if (m == 0 && s[j] == '0') continue;
+            if (++digits > 15) fast = 0;
+            else m = m * 10 + (uint64_t)(s[j] - '0');
+        }
+        if (j < n && s[j] == '.') {
+            for (j++; j < n && is_digit(s[j]); j++) {
+                exp10--;
+                if (m == 0 && s[j] == '0') continue;
+                if (++digits > 15) fast = 0;
+                else m = m * 10 + (uint64_t)(s[j] - '0');
+            }
+        }
+    } else if (j + 1 < n && s[j] == '.' && is_digit(s[j + 1])) {
+        for (j++; j < n && is_digit(s[j]); j++) {
+            exp10--;
+            if (m == 0 && s[j] == '0') continue;
+            if (++digits > 15) fast = 0;
+            else m = m * 10 + (uint64_t)(s[j] - '0');
+        }
+    } else {
+        return 0;
+    }
+    if (j < n && (s[j] == 'e' || s[j] == 'E')) {
+        Py_ssize_t k = j + 1;
+        int eneg = 0;
+        if (k < n && (s[k] == '-' || s[k] == '+')) { eneg = s[k] == '-'; k++; }
+        if (k < n && is_digit(s[k])) {
+            long e = 0;
+            for (; k < n && is_digit(s[k]); k++)
+                if (e < 100000) e = e * 10 + (s[k] - '0');
+            exp10 += eneg ? -e : e;
+            j = k;
+        }
+    }
+    if (fast) {
+        double r;
+        if (m == 0) r = 0.0;
+        else if (exp10 >= 0 && exp10 <= 22) r = (double)m * POW10[exp10];
+        else if (exp10 < 0 && exp10 >= -22) r = (double)m / POW10[-exp10];
+        else fast = 0;
+        if (fast) { *v = neg ? -r : r; return j - i; }
+    }
+    if (number_float(s, i, j, v)) { if (!PyErr_Occurred()) PyErr_NoMemory(); return -1; }
+    return j - i;
+}
+
+/* float(s[a:b]): 0 on success. A span is a float exactly when it matches the number grammar
+ * in full (a packed-flag remainder such as "." or "e5" does not, and float() refuses it). */
+int svgk_span_float(const char *s, Py_ssize_t a, Py_ssize_t b, double *out) {
+    if (b - a <= 0 || number_len(s, a, b) != b - a) return -1;
+    return number_float(s, a, b, out);
+}
+
 static inline int tok_float(const char *s, const Tok *t, double *out) {
+    if (t->type == TOK_NUM && t->start == t->orig) { *out = t->v; return 0; } /* a whole match, read already */
     return svgk_span_float(s, t->start, t->end, out);
 }
 

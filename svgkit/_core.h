@@ -32,6 +32,9 @@ static inline int svgk_is_space(unsigned char c) {
 
 /* Length of the SVG number [-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)? at s[i:n], 0 if none. */
 Py_ssize_t svgk_number_len(const char *s, Py_ssize_t i, Py_ssize_t n);
+/* The SVG number at s[i:n] and its float() value in *v: its length, 0 if none, -1 on a
+ * Python error (memory). */
+Py_ssize_t svgk_number_value(const char *s, Py_ssize_t i, Py_ssize_t n, double *v);
 /* float(s[a:b]) when s[a:b] is exactly one SVG number: 0 on success, -1 otherwise. */
 int svgk_span_float(const char *s, Py_ssize_t a, Py_ssize_t b, double *out);
 

@@ -66,6 +66,8 @@ static const char *const KEY_NAMES[NKEYS] = {
     "x1", "y1", "x2", "y2", "points", "viewBox",
 };
 
+static const Py_ssize_t KEY_LENS[NKEYS] = {9, 5, 7, 10, 18, 14, 16, 1, 1, 1, 5, 6, 2, 2, 2, 2, 1, 2, 2, 2, 2, 6, 7};
+
 enum { E_OTHER, E_SVG, E_G, E_PATH, E_RECT, E_CIRCLE, E_ELLIPSE, E_LINE, E_POLYLINE, E_POLYGON, E_BAIL };
 
 typedef struct {
@@ -91,11 +93,23 @@ static inline int name_char(unsigned char c) {
     return name_start(c) || (c >= '0' && c <= '9') || c == '.' || c == '-';
 }
 
+/* Eight bytes at a time (SWAR): these are exact as booleans for every byte value. */
+#define ONES 0x0101010101010101ULL
+#define HIGHS 0x8080808080808080ULL
+static inline uint64_t load8(const char *p) { uint64_t w; memcpy(&w, p, 8); return w; }
+static inline uint64_t has_zero(uint64_t w) { return (w - ONES) & ~w & HIGHS; }
+static inline uint64_t has_byte(uint64_t w, unsigned char c) { return has_zero(w ^ (ONES * c)); }
+static inline uint64_t has_less(uint64_t w, unsigned char n) { return (w - ONES * n) & ~w & HIGHS; } /* n <= 128 */
+
 /* Every byte is UTF-8 of an XML Char (tab, line feed, carriage return, U+0020 up, no
  * surrogates, no U+FFFE/U+FFFF). */
 static int check_chars(const unsigned char *s, Py_ssize_t n) {
     Py_ssize_t i = 0;
     while (i < n) {
+        if (i + 8 <= n) { /* printable ASCII, the common case */
+            uint64_t w = load8((const char *)s + i);
+            if (!((has_less(w, 0x20) | w) & HIGHS)) { i += 8; continue; }
+        }
         unsigned char c = s[i];
         if (c < 0x80) {
             if (c < 0x20 && c != '\t' && c != '\n' && c != '\r') return BAIL;
@@ -294,7 +308,7 @@ static int xml_decl(Doc *d) { /* at "<?xml" + S */
 /* ---------------------------------------------------------------- numbers (svgkit.lexer, units) */
 
 /* numbers(): up to cap values; *count = how many; BAIL on a token that is not a number
- * (then *count is the valid prefix, for numbers_prefix). */
+ * (then *count is the valid prefix, for numbers_prefix); ERR on a Python error. */
 static int numbers(const char *s, Py_ssize_t a, Py_ssize_t b, double *vals, int cap, int *count, int *over) {
     int k = 0;
     *over = 0;
@@ -302,13 +316,12 @@ static int numbers(const char *s, Py_ssize_t a, Py_ssize_t b, double *vals, int 
     while (i < b) {
         unsigned char c = (unsigned char)s[i];
         if (svgk_is_space(c) || c == ',') { i++; continue; }
-        Py_ssize_t m = svgk_number_len(s, i, b);
+        double v;
+        Py_ssize_t m = svgk_number_value(s, i, b, &v);
+        if (m < 0) return ERR;
         if (!m) { *count = k; return BAIL; }
-        if (k < cap) {
-            if (svgk_span_float(s, i, i + m, &vals[k])) { *count = k; return BAIL; }
-        } else {
-            *over = 1;
-        }
+        if (k < cap) vals[k] = v;
+        else *over = 1;
         k++;
         i += m;
     }
@@ -324,6 +337,7 @@ static void strip(const char *s, Py_ssize_t *a, Py_ssize_t *b) {
 #define LEN_VALUE 0
 #define LEN_BAIL 1
 #define LEN_INVALID 2
+#define LEN_ERR (-1)
 
 /* units.to_user for what needs no context: plain numbers and absolute units. Relative
  * units (%, em, ex, rem), '_' and non-ASCII text, and non-finite results: LEN_BAIL. */
@@ -332,10 +346,10 @@ static int to_user(const Attr *at, double *out) {
     const char *s = at->v;
     Py_ssize_t a = 0, b = at->vn;
     strip(s, &a, &b);
-    Py_ssize_t m = svgk_number_len(s, a, b);
-    if (m == 0) return LEN_INVALID; /* float() refuses it, and so does the length grammar */
     double v;
-    if (svgk_span_float(s, a, a + m, &v)) return LEN_BAIL;
+    Py_ssize_t m = svgk_number_value(s, a, b, &v);
+    if (m < 0) return LEN_ERR;
+    if (m == 0) return LEN_INVALID; /* float() refuses it, and so does the length grammar */
     if (a + m == b) { /* float(text) */
         if (!(v - v == 0.0)) return LEN_INVALID;
         *out = v;
@@ -378,6 +392,7 @@ static int length(const Attr *at, double def, int def_has, double *out, int *has
     double v;
     int r = to_user(at, &v);
     if (r == LEN_BAIL) return BAIL;
+    if (r == LEN_ERR) return ERR;
     if (r == LEN_VALUE) { *out = v; *has = 1; }
     return OK;
 }
@@ -397,7 +412,7 @@ static void matmul(const double *p, const double *q, double *out) {
 
 static inline double radians(double x) { return x * (M_PI / 180.0); } /* math.radians */
 
-/* parse_transform: 1 = valid (out set), 0 = invalid (the attribute is ignored). */
+/* parse_transform: 1 = valid (out set), 0 = invalid (the attribute is ignored), -1 = error. */
 static int parse_transform(const char *t, Py_ssize_t n0, double out[6]) {
     Py_ssize_t a = 0, b = n0;
     strip(t, &a, &b);
@@ -420,7 +435,9 @@ static int parse_transform(const char *t, Py_ssize_t n0, double out[6]) {
         Py_ssize_t ae = j++;
         double v[7];
         int k, over;
-        if (numbers(t, as, ae, v, 7, &k, &over) != OK || over) return 0;
+        int got = numbers(t, as, ae, v, 7, &k, &over);
+        if (got == ERR) return -1;
+        if (got != OK || over) return 0;
         Span name = {t + ns, nn};
         double m[6];
         if (span_is(name, "matrix")) {
@@ -680,9 +697,10 @@ static int shape(Doc *d, int kind, const Attr *const *kv, const double *ctm) {
         while (i < n) {
             unsigned char c = (unsigned char)s[i];
             if (svgk_is_space(c) || c == ',') { i++; continue; }
-            Py_ssize_t m = svgk_number_len(s, i, n);
             double val;
-            if (!m || svgk_span_float(s, i, i + m, &val)) break;
+            Py_ssize_t m = svgk_number_value(s, i, n, &val);
+            if (m < 0) return ERR;
+            if (!m) break;
             i += m;
             if (count % 2 == 0) { prev = val; count++; continue; }
             count++;
@@ -708,7 +726,9 @@ static int root_size(Doc *d, const Attr *const *kv) {
         const Attr *at = kv[K_VIEWBOX];
         if (at->nonascii) return BAIL;
         int k, over;
-        if (numbers(at->v, 0, at->vn, vb, 4, &k, &over) == OK && !over && k == 4 && vb[2] > 0 && vb[3] > 0) {
+        int nr = numbers(at->v, 0, at->vn, vb, 4, &k, &over);
+        if (nr == ERR) return ERR;
+        if (nr == OK && !over && k == 4 && vb[2] > 0 && vb[3] > 0) {
             has_vb = 1;
             for (int q = 0; q < 4; q++) if (!isfinite(vb[q])) return BAIL;
         }
@@ -724,6 +744,7 @@ static int root_size(Doc *d, const Attr *const *kv) {
         double v;
         int r = to_user(at, &v);
         if (r == LEN_BAIL) return BAIL;
+        if (r == LEN_ERR) return ERR;
         if (r == LEN_VALUE) {
             if (axis) { hgt = v; hh = 1; } else { w = v; hw = 1; }
         }
@@ -754,7 +775,15 @@ static int lookup_ns(const Doc *d, Span prefix, int *kind) {
 static int attr_value(Doc *d, Attr *at, Py_ssize_t a, Py_ssize_t b) {
     const char *s = d->s;
     int special = 0, nonascii = 0;
-    for (Py_ssize_t j = a; j < b; j++) {
+    Py_ssize_t j = a;
+    for (; j + 8 <= b; j += 8) {
+        uint64_t w = load8(s + j);
+        if (has_byte(w, '<')) return BAIL;
+        /* after check_chars the only bytes below 0x20 are tab, line feed and carriage return */
+        if (has_byte(w, '&') | has_less(w, 0x20)) special = 1;
+        if (w & HIGHS) nonascii = 1;
+    }
+    for (; j < b; j++) {
         unsigned char c = (unsigned char)s[j];
         if (c == '<') return BAIL;
         if (c == '&' || c == '\t' || c == '\n' || c == '\r') special = 1;
@@ -896,7 +925,8 @@ static int start_tag(Doc *d) {
         }
         for (int key = 0; key < NKEYS; key++) {
             const char *kn = KEY_NAMES[key];
-            if ((size_t)at->local.n == strlen(kn) && memcmp(at->local.p, kn, (size_t)at->local.n) == 0) {
+            if (at->local.n == KEY_LENS[key] && at->local.p[0] == kn[0]
+                && memcmp(at->local.p, kn, (size_t)at->local.n) == 0) {
                 kv[key] = at;
                 break;
             }
@@ -943,7 +973,9 @@ static int start_tag(Doc *d) {
                 if (kv[K_TRANSFORM]) {
                     if (kv[K_TRANSFORM]->nonascii) return BAIL;
                     double t[6];
-                    if (parse_transform(kv[K_TRANSFORM]->v, kv[K_TRANSFORM]->vn, t)) matmul(parent->ctm, t, fr.ctm);
+                    int tr = parse_transform(kv[K_TRANSFORM]->v, kv[K_TRANSFORM]->vn, t);
+                    if (tr < 0) return ERR;
+                    if (tr) matmul(parent->ctm, t, fr.ctm);
                 }
                 if (kind == E_G) fr.mode = MODE_WALK;
                 else if (!fr.hidden) TRY(shape(d, kind, kv, fr.ctm));

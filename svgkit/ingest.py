@@ -58,6 +58,8 @@ from .xmlsafe import DEFAULT_LIMITS, Limits
 
 __all__ = ["tensorize", "stats"]
 
+_U8, _F32, _BOOL, _I32, _F64 = (np.dtype(t) for t in (np.uint8, np.float32, np.bool_, np.int32, np.float64))
+
 #: How many calls the fast path answered ("fast") and how many ran the reference ("fallback").
 stats: Counter = Counter()
 
@@ -89,23 +91,27 @@ def tensorize(source: bytes | str | os.PathLike, max_paths: int = 64, max_comman
     >>> t.commands.tolist()
     [[0, 1, 1, 3, 4, 4], [4, 4, 4, 4, 4, 4]]
     """
-    data, name = _read(source, limits)
+    if type(source) is bytes:
+        data, name = source, "<svg>"
+    else:
+        data, name = _read(source, limits)
     core = accel.core
-    fast = getattr(core, "tensorize", None) if core is not None else None
+    fast = getattr(core, "tensorize", None)
     P, S = max_paths, max_commands
     if (fast is not None and quantize is None and type(P) is int and type(S) is int and P >= 1 and S >= 2
             and len(data) <= limits.max_bytes and P * S <= 1 << 26):
         # Uninitialized: the core writes every byte (END padding, zeros, -1 indices, masks).
-        commands = np.empty((P, S), dtype=np.uint8)
-        args = np.empty((P, S, 4, 2), dtype=np.float32)
-        arg_mask = np.empty((P, S, 4), dtype=bool)
-        command_mask = np.empty((P, S), dtype=bool)
-        path_index = np.empty(P, dtype=np.int32)
-        path_mask = np.empty(P, dtype=bool)
-        continues = np.empty(P, dtype=bool)
-        to_source = np.empty(6, dtype=np.float64)
-        viewbox = np.empty(4, dtype=np.float64)
-        size = np.empty(2, dtype=np.float64)
+        empty = np.empty
+        commands = empty((P, S), _U8)
+        args = empty((P, S, 4, 2), _F32)
+        arg_mask = empty((P, S, 4), _BOOL)
+        command_mask = empty((P, S), _BOOL)
+        path_index = empty(P, _I32)
+        path_mask = empty(P, _BOOL)
+        continues = empty(P, _BOOL)
+        to_source = empty(6, _F64)
+        viewbox = empty(4, _F64)
+        size = empty(2, _F64)
         dropped = fast(data, P, S, commands, args, arg_mask, command_mask, path_index, path_mask, continues,
                        to_source, viewbox, size, limits.max_depth, limits.max_elements)
         if dropped is not None:

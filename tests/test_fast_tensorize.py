@@ -35,6 +35,14 @@ needs_fast = pytest.mark.skipif(accel.core is None or not hasattr(accel.core, "t
                                 reason=f"svgkit runs {accel.DESCRIPTION}")
 
 
+def test_the_fast_path_is_built_unless_the_reference_is_asked_for():
+    # A core that fails to build or load would make every call a silent fallback.
+    import os
+
+    if os.environ.get("SVGKIT_PURE_PYTHON", "") in ("", "0"):
+        assert accel.core is not None and hasattr(accel.core, "tensorize"), accel.DESCRIPTION
+
+
 def _result(fn):
     try:
         return fn()
