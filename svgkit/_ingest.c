@@ -26,6 +26,11 @@ static const char XMLNS_NS[] = "http://www.w3.org/2000/xmlns/";
 
 /* libxml2 itself stops at 256 levels; the fast path stays well inside. */
 #define DEPTH_CAP 200
+/* libxml2 (without huge_tree) refuses any text or attribute value over 10,000,000
+ * characters; a document under this size cannot hold one. */
+#define SIZE_CAP 9000000
+/* libxml2's limit on names is 50,000 characters; far above any real one. */
+#define NAME_CAP 1000
 
 typedef struct { const char *p; Py_ssize_t n; } Span;
 
@@ -207,6 +212,7 @@ static Py_ssize_t name_len(const char *s, Py_ssize_t i, Py_ssize_t n) {
     Py_ssize_t j = i + 1;
     while (j < n && name_char((unsigned char)s[j])) j++;
     if (j < n && (unsigned char)s[j] >= 0x80) return -1;
+    if (j - i > NAME_CAP) return -1;
     return j - i;
 }
 
@@ -1030,6 +1036,7 @@ static int misc(Doc *d, int *elem) {
 
 static int document(Doc *d) {
     const char *s = d->s;
+    if (d->n > SIZE_CAP) return BAIL;
     TRY(check_chars((const unsigned char *)s, d->n));
     if (d->n >= 3 && (unsigned char)s[0] == 0xEF && (unsigned char)s[1] == 0xBB && (unsigned char)s[2] == 0xBF)
         d->i = 3;
@@ -1100,20 +1107,11 @@ PyObject *svgk_tensorize(PyObject *self, PyObject *args) {
         k_handle = 4.0 / 3.0 * tan(eighth);
     }
     Doc *d = &scratch;
-    d->s = data;
-    d->n = n;
-    d->i = 0;
-    d->attrs.len = d->vals.len = d->ns.len = d->frames.len = 0;
-    d->subs.len = d->stream.len = 0;
-    d->g.kinds.len = d->g.coords.len = 0;
-    d->nframes = d->elements = d->npaths = 0;
-    d->have_root = 0;
-    d->max_depth = max_depth;
-    d->max_elements = max_elements;
     Py_buffer views[5], extra[5];
     int have = 0, nextra = 0;
     PyObject *result = NULL;
-    if (svgk_rows_acquire(&d->rows, views, P, S, o_cmd, o_args, o_mask, o_pidx, o_cont, &have) < 0) goto out;
+    Rows rows;
+    if (svgk_rows_acquire(&rows, views, P, S, o_cmd, o_args, o_mask, o_pidx, o_cont, &have) < 0) goto out;
     if (PyObject_GetBuffer(o_cmask, &extra[0], PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) < 0) goto out;
     nextra = 1;
     if (PyObject_GetBuffer(o_pmask, &extra[1], PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) < 0) goto out;
@@ -1128,6 +1126,19 @@ PyObject *svgk_tensorize(PyObject *self, PyObject *args) {
     nextra = 4;
     if (f64_buffer(o_size, &extra[4], 2) < 0) goto out;
     nextra = 5;
+    /* The scratch is set up only now: taking the buffers may have run Python code (a
+     * __buffer__ method) that called tensorize itself. */
+    d->s = data;
+    d->n = n;
+    d->i = 0;
+    d->attrs.len = d->vals.len = d->ns.len = d->frames.len = 0;
+    d->subs.len = d->stream.len = 0;
+    d->g.kinds.len = d->g.coords.len = 0;
+    d->nframes = d->elements = d->npaths = 0;
+    d->have_root = 0;
+    d->max_depth = max_depth;
+    d->max_elements = max_elements;
+    d->rows = rows;
     memset(d->rows.cmds, CMD_END, (size_t)(P * S));
     memset(d->rows.a32, 0, (size_t)(P * S * 8) * (d->rows.f64 ? sizeof(double) : sizeof(float)));
     memset(d->rows.mask, 0, (size_t)(P * S * 4));

@@ -113,7 +113,7 @@ def tensorize(source: bytes | str | os.PathLike, max_paths: int = 64, max_comman
         viewbox = empty(4, _F64)
         size = empty(2, _F64)
         dropped = fast(data, P, S, commands, args, arg_mask, command_mask, path_index, path_mask, continues,
-                       to_source, viewbox, size, limits.max_depth, limits.max_elements)
+                       to_source, viewbox, size, min(limits.max_depth, 1 << 30), min(limits.max_elements, 1 << 60))
         if dropped is not None:
             stats["fast"] += 1
             return CommandTensors(commands=commands, args=args, arg_mask=arg_mask, command_mask=command_mask,

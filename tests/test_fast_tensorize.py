@@ -71,7 +71,7 @@ def assert_same_doubles(raw: bytes, P: int, S: int, limits: Limits) -> None:
     out = [np.empty((P, S), np.uint8), np.empty((P, S, 4, 2), np.float64), np.empty((P, S, 4), bool),
            np.empty((P, S), bool), np.empty(P, np.int32), np.empty(P, bool), np.empty(P, bool),
            np.empty(6), np.empty(4), np.empty(2)]
-    dropped = core.tensorize(raw, P, S, *out, limits.max_depth, limits.max_elements)
+    dropped = core.tensorize(raw, P, S, *out, min(limits.max_depth, 1 << 30), min(limits.max_elements, 1 << 60))
     assert dropped is not None
     commands, args, arg_mask, path_index, continues, ref_dropped = _pack_compiled(svgkit.loads(raw, limits=limits),
                                                                                   P, S, 2)  # float64, unrounded
@@ -326,6 +326,13 @@ def test_limits_are_the_references():
     check(many, fast=True, limits=Limits(max_elements=100))
     check(doc("<g>" * 250 + "</g>" * 250), fast=False)  # the reference refuses the depth
     check(many, fast=False, limits=Limits(max_bytes=100))
+    check(many, fast=True, limits=Limits(max_depth=10**30, max_elements=10**30))
+
+
+def test_libxml2_size_limits_are_left_to_the_reference():
+    # libxml2 refuses an attribute value over 10,000,000 characters and very long names.
+    check(doc('<path d="M0 0' + " L1 1" * 2_000_001 + '"/>'), fast=False, shapes=[(4, 8)])
+    check(doc(f"<{'g' * 60_000}/>"), fast=False, shapes=[(4, 8)])
 
 
 # --- the API around the core --------------------------------------------------------------------
