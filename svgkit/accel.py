@@ -46,8 +46,9 @@ ACCELERATED: bool = core is not None
 def reference():
     """Run the pure-Python reference inside this block (for differential tests and benchmarks).
 
-    >>> with reference():
-    ...     core is None
+    >>> from svgkit import accel
+    >>> with accel.reference():
+    ...     accel.core is None
     True
     """
     global core
