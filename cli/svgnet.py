@@ -112,14 +112,19 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
 @click.option("--resume", is_flag=True,
               help="Continue from RUN/last.pt (when there is none yet, say so and start at epoch 1).")
 @_CACHE_DIR
+@click.option("--cache/--no-cache", default=True, show_default=True,
+              help="Read the scenes once into the tensor cache (see `svgnet cache`), or parse the SVG files "
+                   "themselves in the DataLoader's workers every epoch.")
+@click.option("--workers", type=click.IntRange(min=0), default=None,
+              help="DataLoader worker processes [default: 0 with the cache, every core without it].")
 @click.option("--device", default=None, help="cpu, cuda, cuda:1, mps (default: automatic).")
 @click.option("--init-scene-encoder", type=_PATH, default=None, metavar="CKPT", help="Scene encoder weights to start from.")
 @click.option("--freeze-scene-encoder", is_flag=True, help="Keep the initialized scene encoder fixed.")
 @data_options
 def train(data: str, val: str | None, out: str, model_kind: str, preset: str, modes: int, inputs: str, epochs: int,
           batch_size: int, lr: float, seed: int, max_minutes: float | None, resume: bool, device: str | None,
-          init_scene_encoder: str | None, freeze_scene_encoder: bool, cache_dir: str | None,
-          t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
+          init_scene_encoder: str | None, freeze_scene_encoder: bool, cache_dir: str | None, cache: bool,
+          workers: int | None, t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
     """Train SVG-Net (or the LSTM or MLP baseline) on a folder of scene SVGs.
 
     Multi-GPU / multi-node: torchrun --nproc_per_node=N -m cli.svgnet train ...
@@ -134,7 +139,8 @@ def train(data: str, val: str | None, out: str, model_kind: str, preset: str, mo
                      train_config=TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed,
                                               max_minutes=max_minutes),
                      resume=resume, device=device, init_scene_encoder=init_scene_encoder,
-                     freeze_scene_encoder=freeze_scene_encoder, cache_dir=cache_dir,
+                     freeze_scene_encoder=freeze_scene_encoder, cache_dir=cache_dir, cache=cache,
+                     workers=workers if workers is not None else (0 if cache else os.cpu_count() or 1),
                      log=lambda m: click.echo(m, err=True))
     click.echo(json.dumps(result))
 

@@ -48,7 +48,7 @@ from svgkit.errors import InputError, SvgkitError
 from . import checkpoint
 from .cache import SceneDataset
 from .config import PRESETS, DataConfig, ModelConfig, TrainConfig, check_config
-from .data import collate
+from .data import SceneFiles, collate
 from .device import pick_device
 from .losses import loss as loss_fn
 from .metrics import MetricSum
@@ -164,7 +164,7 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
           data_config: DataConfig | None = None, train_config: TrainConfig | None = None,
           resume: bool = False, device: str | None = None, workers: int = 0,
           init_scene_encoder: str | None = None, freeze_scene_encoder: bool = False,
-          cache_dir: str | os.PathLike | None = None, log=print) -> dict:
+          cache_dir: str | os.PathLike | None = None, cache: bool = True, log=print) -> dict:
     """Train a model; returns the best score (``score`` names it). See the module docstring.
 
     Raises
@@ -202,25 +202,30 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
             device = device or f"cuda:{local}"
     try:
         return _train(data, out, val, model_kind, mc, dc, tc, resume, device, workers, init_scene_encoder,
-                      freeze_scene_encoder, cache_dir, log, distributed, rank)
+                      freeze_scene_encoder, cache_dir, cache, log, distributed, rank)
     finally:
         if distributed and dist.is_initialized():
             dist.destroy_process_group()
 
 
 def _train(data, out: Path, val, model_kind: str, mc: ModelConfig, dc: DataConfig, tc: TrainConfig, resume: bool,
-           device, workers: int, init_scene_encoder, freeze_scene_encoder: bool, cache_dir, log,
+           device, workers: int, init_scene_encoder, freeze_scene_encoder: bool, cache_dir, cache: bool, log,
            distributed: bool, rank: int) -> dict:
     is_main = rank == 0
     dev = pick_device(device)
     gen = seed_everything(tc.seed + rank)
 
-    train_set = SceneDataset(data, dc, cache_dir=cache_dir)
+    def dataset(files):
+        # The cache reads every scene once, up front; without it the DataLoader's workers
+        # parse the SVG files themselves, every epoch (SceneFiles).
+        return SceneDataset(files, dc, cache_dir=cache_dir) if cache else SceneFiles(files, dc, warn=log)
+
+    train_set = dataset(data)
     if is_main:
         _first_failures(train_set.failures, "training data", log)
     if len(train_set) == 0:
         raise InputError(f"{data}: no usable scenes")
-    val_set = SceneDataset(val, dc, cache_dir=cache_dir) if val is not None else None
+    val_set = dataset(val) if val is not None else None
     if val_set is not None and is_main:
         _first_failures(val_set.failures, "validation data", log)
     if is_main:

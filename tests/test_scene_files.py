@@ -49,3 +49,22 @@ def test_an_unreadable_scene_is_skipped_with_one_warning(scenes, tmp_path):
     assert sorted(sizes) == [2, 2, 3, 3]  # the broken file is left out of its batch, both epochs
     assert len(said) == 1 and "broken.svg" in said[0] and said[0].startswith("warning: skipped")
     assert ds.failures[0][0].endswith("broken.svg")
+
+
+def test_svgnet_train_reads_the_svg_files_without_a_cache(scenes, tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from cli.svgnet import main
+
+    data = tmp_path / "data"
+    shutil.copytree(scenes, data, ignore=shutil.ignore_patterns("*.json"))
+    run = tmp_path / "run"
+    r = CliRunner().invoke(main, ["train", str(data), "--val", str(data), "--out", str(run), "--preset", "cpu",
+                                  "--epochs", "1", "--batch-size", "2", "--no-cache", "--workers", "1"])
+    assert r.exit_code == 0, r.output
+    assert "Traceback" not in r.output
+    assert (run / "best.pt").is_file() and (run / "last.pt").is_file()
+    assert json.loads(r.stdout.strip().splitlines()[-1])["score"] == "FDE"
+    assert not [p for p in data.rglob("*") if p.is_dir()]  # no cache folder beside the data
