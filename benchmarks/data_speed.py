@@ -3,7 +3,9 @@
 The scenes are the real Argoverse 1 sample sequences converted by ``svgkit.convert.run``,
 copied to ``--files`` scene files (default 1,000). Three figures:
 
-- on the fly: ``svgnet.data.load_sample`` per file (svgkit parses the XML every time);
+- on the fly: ``svgnet.data.load_sample`` per file (svgkit parses the XML every time), in
+  one process, then ``SceneFiles`` (no cache) through a DataLoader with ``--workers``
+  processes (what ``svgnet train --no-cache`` does);
 - cache build: ``svgnet.cache.build_cache`` with ``--workers`` processes, then the
   up-to-date check of a second build (stats only);
 - from the cache: a torch DataLoader over ``SceneDataset`` (batch 64, shuffled,
@@ -30,7 +32,7 @@ sys.path.insert(0, str(ROOT))
 from svgkit import convert  # noqa: E402
 from svgnet.cache import SceneDataset, build_cache  # noqa: E402
 from svgnet.config import DataConfig  # noqa: E402
-from svgnet.data import collate, load_sample  # noqa: E402
+from svgnet.data import SceneFiles, collate, load_sample  # noqa: E402
 
 AV1 = ROOT.parent / "shared" / "data" / "argoverse1"
 
@@ -70,6 +72,15 @@ def main() -> None:
             load_sample(p, cfg)
         fly = n / (time.perf_counter() - t)
         print(f"on the fly (load_sample, 1 process): {fly:8,.0f} scenes/s  ({n} files)")
+        files_dl = torch.utils.data.DataLoader(SceneFiles(files, cfg), batch_size=args.batch_size, shuffle=True,
+                                               collate_fn=collate, num_workers=args.workers,
+                                               persistent_workers=args.workers > 0)
+        for epoch in range(2):  # the first epoch pays the workers' start
+            t = time.perf_counter()
+            seen = sum(b["hist"].shape[0] for b in files_dl)
+            direct = seen / (time.perf_counter() - t)
+        print(f"on the fly (SceneFiles, DataLoader, {args.workers} workers, epoch 2): {direct:8,.0f} scenes/s; "
+              f"goal >= 2,000 on 2 workers: {'met' if direct >= 2000 else 'NOT met'}")
 
         t = time.perf_counter()
         index = build_cache(files, cfg, workers=args.workers)
