@@ -80,7 +80,6 @@ typedef struct {
     Py_ssize_t n, i;
     Buf attrs, vals, ns, frames;
     Py_ssize_t nframes, elements, max_depth, max_elements;
-    int have_root;
     /* geometry and output */
     Segs g;
     Buf subs, stream;
@@ -265,7 +264,10 @@ static int skip_pi(Doc *d) { /* at "<?", not the XML declaration */
 
 static void skip_s(Doc *d) { while (d->i < d->n && xml_space((unsigned char)d->s[d->i])) d->i++; }
 
-/* One pseudo-attribute of the XML declaration: S name Eq quoted; value span out. */
+/* One pseudo-attribute of the XML declaration: S name Eq quoted; value span out. OK; BAIL
+ * when the name is not there (nothing consumed: the pseudo-attribute is absent); MALFORMED
+ * when it is there but not followed by Eq and a quoted value. */
+#define MALFORMED 2
 static int decl_attr(Doc *d, const char *name, Span *value) {
     Py_ssize_t save = d->i;
     skip_s(d);
@@ -274,13 +276,13 @@ static int decl_attr(Doc *d, const char *name, Span *value) {
     if ((size_t)(d->n - d->i) < ln || memcmp(d->s + d->i, name, ln) != 0) { d->i = save; return BAIL; }
     d->i += (Py_ssize_t)ln;
     skip_s(d);
-    if (d->i >= d->n || d->s[d->i] != '=') return ERR - 1; /* malformed: caller bails */
+    if (d->i >= d->n || d->s[d->i] != '=') return MALFORMED;
     d->i++;
     skip_s(d);
-    if (d->i >= d->n || (d->s[d->i] != '"' && d->s[d->i] != '\'')) return ERR - 1;
+    if (d->i >= d->n || (d->s[d->i] != '"' && d->s[d->i] != '\'')) return MALFORMED;
     char q = d->s[d->i];
     const char *end = memchr(d->s + d->i + 1, q, (size_t)(d->n - d->i - 1));
-    if (!end) return ERR - 1;
+    if (!end) return MALFORMED;
     value->p = d->s + d->i + 1;
     value->n = end - value->p;
     d->i = end - d->s + 1;
@@ -952,7 +954,6 @@ static int start_tag(Doc *d) {
         if (kv[K_TRANSFORM] || kv[K_REQEXT] || kv[K_SYSLANG]) return BAIL;
         if (kv[K_STYLE] && !style_ok(kv[K_STYLE])) return BAIL;
         TRY(root_size(d, kv));
-        d->have_root = 1;
         fr.ctm[0] = 1.0; fr.ctm[1] = 0.0; fr.ctm[2] = 0.0; fr.ctm[3] = 1.0; fr.ctm[4] = 0.0; fr.ctm[5] = 0.0;
         fr.hidden = 0;
         if (kv[K_VISIBILITY]) {
@@ -1135,7 +1136,6 @@ PyObject *svgk_tensorize(PyObject *self, PyObject *args) {
     d->subs.len = d->stream.len = 0;
     d->g.kinds.len = d->g.coords.len = 0;
     d->nframes = d->elements = d->npaths = 0;
-    d->have_root = 0;
     d->max_depth = max_depth;
     d->max_elements = max_elements;
     d->rows = rows;

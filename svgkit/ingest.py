@@ -5,24 +5,27 @@
 exceptions). For the documents the compiled core fully understands it goes from the bytes
 straight to the tensors in C (``svgkit._core.tensorize``: its own XML scanner, walk,
 shapes and packing, no lxml, no Python objects per element); every other document, and
-any call with ``quantize`` or on the pure-Python reference, runs the reference
+any call with ``quantize`` (or with sizes to_tensors refuses) or on the pure-Python
+reference, runs the reference
 (:func:`svgkit.loads` then :meth:`Drawing.to_tensors`). :data:`stats` counts which one
 answered.
 
 What the fast path accepts (anything else falls back, so it is never wrong, only slower):
 
-* **XML**: UTF-8 bytes (optional BOM) of XML Chars; an optional ``<?xml version="1.0"
-  [encoding="utf-8"] [standalone=...]?>`` declaration; comments, processing instructions,
-  elements and attributes in ``'`` or ``"`` quotes; the references ``&lt; &gt; &amp;
-  &quot; &apos; &#N; &#xN;``. No DOCTYPE (so no entities), no CDATA, ASCII names only,
-  at most ``min(limits.max_depth, 200)`` levels and ``limits.max_elements`` elements,
-  well formed in every respect libxml2 checks (a doubt is a fallback, which then raises
-  lxml's own error).
+* **XML**: UTF-8 bytes (optional BOM) of XML Chars, at most 9 MB; an optional
+  ``<?xml version="1.0" [encoding="utf-8"] [standalone="yes|no"]?>`` declaration;
+  comments, processing instructions, elements and attributes in ``'`` or ``"`` quotes;
+  the references ``&lt; &gt; &amp; &quot; &apos; &#N; &#xN;``. No DOCTYPE (so no
+  entities), no CDATA, ASCII names of at most 1,000 characters, at most
+  ``min(limits.max_depth, 200)`` levels and ``limits.max_elements`` elements, well formed
+  in every respect libxml2 checks (a doubt is a fallback, which then raises lxml's own
+  error).
 * **Namespaces**: ``xmlns`` and ``xmlns:p`` declarations per element scope; SVG elements
   unprefixed or prefixed, in the SVG namespace or none; elements of other namespaces are
   skipped with their subtree; prefixed attributes are ignored.
 * **Root** ``<svg>``: a viewBox or both width and height (numbers or px, pt, pc, mm, cm,
-  in); no ``transform``, ``requiredExtensions`` or ``systemLanguage``.
+  in; not zero or negative); no ``transform``, ``requiredExtensions`` or
+  ``systemLanguage``; its ``display``, ``visibility`` and ``style`` as below.
 * **Anywhere**: no ``<style>`` element.
 * **Walked elements** (children of the root, ``g`` and ``a``): ``g``, ``a``, ``path``,
   ``rect``, ``circle``, ``ellipse``, ``line``, ``polyline``, ``polygon``; non-rendering,
