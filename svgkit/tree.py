@@ -22,7 +22,7 @@ from .css import StyleSheets, parse_declarations
 from .drawing import Drawing, Path, PathStyle, Subpath
 from .errors import ParseError, RefusedError, SvgWarning
 from .lexer import numbers, numbers_prefix
-from .pathdata import PathData, parse_path
+from .pathdata import parse_path
 from .transform import IDENTITY, Affine, parse_css_transform, parse_transform, parse_viewbox, viewbox_transform
 from . import accel
 from .units import to_user

@@ -48,11 +48,9 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import multiprocessing as mp
 import os
 import secrets
 import shutil
-import sys
 import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -61,7 +59,7 @@ from typing import Callable
 import numpy as np
 
 import svgkit
-from svgkit.batch import Report, describe_error, find_svgs
+from svgkit.batch import Report, describe_error, find_svgs, worker_pool
 
 from .config import DataConfig, SvgConfig
 from .data import SampleMeta, SceneDataset, collate, read_sample, sample_fields  # noqa: F401 (re-exported)
@@ -311,8 +309,9 @@ def _results(todo: list[str], cfg: Config, workers: int):
         _init_worker(cfg)
         yield from map(_parse, todo)
         return
-    method = "fork" if "fork" in mp.get_all_start_methods() and sys.platform != "darwin" else "spawn"
-    with mp.get_context(method).Pool(workers, initializer=_init_worker, initargs=(cfg,)) as pool:
+    # svgkit's pool: workers ignore Ctrl-C and the parent terminates them, so one Ctrl-C stops
+    # the build at once without a traceback from each worker.
+    with worker_pool(workers, _init_worker, (cfg,)) as pool:
         yield from pool.imap(_parse, todo, chunksize=8)
 
 
