@@ -188,8 +188,8 @@ def _place(xy: np.ndarray, idx: np.ndarray, start: int, length: int) -> tuple[np
     return out, mask
 
 
-def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True
-                ) -> tuple[dict[str, np.ndarray], SampleMeta]:
+def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True,
+                drawing: svgkit.Drawing | None = None) -> tuple[dict[str, np.ndarray], SampleMeta]:
     """One scene file -> (sample arrays, metadata); see the module docstring for the arrays.
 
     Parameters
@@ -197,6 +197,8 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True
     path : a scene SVG (see :mod:`svgkit.scene`).
     future : read the ground truth (``future``, ``future_mask``); without it, or in a
         test-split scene, they are zeros and False.
+    drawing : ``svgkit.load(path)`` when the caller has it already (predict reads the
+        scene once for the sample and for writing the prediction back).
 
     Raises
     ------
@@ -204,7 +206,7 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True
         observed focal frames than ``cfg.t_obs``.
     """
     name = str(path)
-    d = svgkit.load(path)
+    d = drawing if drawing is not None else svgkit.load(path)
     scene = svgscene.from_drawing(d, future=future, maps=False)
     focal = next((t for t in scene.tracks if t.role == "focal"), None)
     if focal is None:

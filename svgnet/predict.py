@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+import svgkit
 from svgkit import scene as svgscene
 from svgkit.errors import InputError
 from svgkit.batch import Report, describe_error, find_svgs
@@ -30,7 +31,8 @@ from .device import pick_device
 def predict_file(path: Path, model, state: dict, device: torch.device, out: Path | None = None) -> dict:
     """Predict one scene and write it back; returns the JSON-ready result."""
     dc = state["data_config"]
-    arrays, meta = read_sample(path, dc, future=False)
+    drawing = svgkit.load(path)  # once: for the model's sample and for writing the prediction back
+    arrays, meta = read_sample(path, dc, future=False, drawing=drawing)
     batch = {k: torch.from_numpy(np.asarray(v))[None].to(device) for k, v in arrays.items()}
     pred = model(batch)
     traj = pred.traj[0].float().cpu().numpy()  # [K, H, 2] focal frame
@@ -39,7 +41,7 @@ def predict_file(path: Path, model, state: dict, device: torch.device, out: Path
     if not (np.isfinite(city).all() and np.isfinite(probs).all()):
         # Never written into the scene (it would read "Mnan nan..."): the file stays as it was.
         raise InputError(f"{path}: the model predicted NaN or infinite positions; the file was not written")
-    scene = svgscene.read(path, future=True)
+    scene = svgscene.from_drawing(drawing, future=True)
     scene.predictions = svgscene.Prediction(city, probs, model=f"{state['model_kind']}")
     if pred.attention is not None:
         parts = pred.split_attention()
