@@ -772,6 +772,53 @@ static int root_size(Doc *d, const Attr *const *kv) {
     return OK;
 }
 
+/* RFC 3986 pchar without pct-encoded: unreserved, sub-delims, ':' and '@'. */
+static inline int pchar(unsigned char c) {
+    return (c | 0x20) >= 'a' && (c | 0x20) <= 'z' ? 1
+           : (c >= '0' && c <= '9') || c == '-' || c == '.' || c == '_' || c == '~' || c == '!' || c == '$'
+             || c == '&' || c == '\'' || c == '(' || c == ')' || c == '*' || c == '+' || c == ',' || c == ';'
+             || c == '=' || c == ':' || c == '@';
+}
+
+static inline int hexdig(unsigned char c) {
+    return (c >= '0' && c <= '9') || ((c | 0x20) >= 'a' && (c | 0x20) <= 'f');
+}
+
+/* A namespace name libxml2 certainly takes as a URI (it refuses a declaration whose value
+ * does not parse): http(s)://host[:port][/path][?query][#fragment] or urn:..., with
+ * RFC 3986 characters only. Anything else falls back. */
+static int uri_ok(Span v) {
+    const char *s = v.p;
+    Py_ssize_t n = v.n, i;
+    if (n >= 4 && memcmp(s, "urn:", 4) == 0) i = 4;
+    else {
+        if (n >= 7 && memcmp(s, "http://", 7) == 0) i = 7;
+        else if (n >= 8 && memcmp(s, "https://", 8) == 0) i = 8;
+        else return 0;
+        Py_ssize_t h = i;
+        while (i < n && (is_alpha((unsigned char)s[i]) || (s[i] >= '0' && s[i] <= '9') || s[i] == '-' || s[i] == '.'
+                         || s[i] == '_' || s[i] == '~')) i++;
+        if (i == h) return 0;
+        if (i < n && s[i] == ':') { /* a port: libxml2 wants digits */
+            Py_ssize_t p0 = ++i;
+            while (i < n && s[i] >= '0' && s[i] <= '9') i++;
+            if (i == p0) return 0;
+        }
+        if (i < n && s[i] != '/' && s[i] != '?' && s[i] != '#') return 0;
+    }
+    int part = 0; /* 0 path, 1 query, 2 fragment */
+    for (; i < n; i++) {
+        unsigned char c = (unsigned char)s[i];
+        if (pchar(c) || c == '/') continue;
+        if (c == '%' && i + 2 < n && hexdig((unsigned char)s[i + 1]) && hexdig((unsigned char)s[i + 2])) { i += 2; continue; }
+        if (c == '?' && part >= 1) continue;
+        if (c == '?' && part == 0) { part = 1; continue; }
+        if (c == '#' && part < 2) { part = 2; continue; }
+        return 0;
+    }
+    return 1;
+}
+
 static int lookup_ns(const Doc *d, Span prefix, int *kind) {
     const NsBind *b = (const NsBind *)d->ns.data;
     for (Py_ssize_t k = (Py_ssize_t)(d->ns.len / sizeof(NsBind)) - 1; k >= 0; k--)
@@ -904,6 +951,7 @@ static int start_tag(Doc *d) {
         }
         Span val = {at->v, at->vn};
         if (span_is(val, XML_NS) || span_is(val, XMLNS_NS)) return BAIL;
+        if (at->vn && !uri_ok(val)) return BAIL; /* libxml2 refuses what is not a URI */
         nb.kind = span_is(val, SVG_NS) ? NS_SVG : at->vn == 0 ? NS_EMPTY : NS_OTHER;
         if (svgk_buf_reserve(&d->ns, sizeof(NsBind))) return ERR;
         memcpy(d->ns.data + d->ns.len, &nb, sizeof nb);
@@ -960,6 +1008,7 @@ static int start_tag(Doc *d) {
             if (kv[K_VISIBILITY]->nonascii) return BAIL;
             fr.hidden = stripped_is(kv[K_VISIBILITY], "hidden") || stripped_is(kv[K_VISIBILITY], "collapse");
         }
+        if (kv[K_DISPLAY] && kv[K_DISPLAY]->nonascii) return BAIL; /* str.strip() knows Unicode spaces */
         fr.mode = kv[K_DISPLAY] && stripped_is(kv[K_DISPLAY], "none") ? MODE_SKIP : MODE_WALK;
     } else if (parent->mode == MODE_WALK && svg_name) {
         int kind = classify(elocal);
@@ -967,6 +1016,7 @@ static int start_tag(Doc *d) {
         if (kind != E_OTHER) {
             if (kv[K_REQEXT] || kv[K_SYSLANG] || kv[K_TORIGIN]) return BAIL;
             if (kv[K_STYLE] && !style_ok(kv[K_STYLE])) return BAIL;
+            if (kv[K_DISPLAY] && kv[K_DISPLAY]->nonascii) return BAIL; /* str.strip() knows Unicode spaces */
             int display_none = kv[K_DISPLAY] && stripped_is(kv[K_DISPLAY], "none");
             if (!display_none) {
                 fr.hidden = parent->hidden;
