@@ -497,3 +497,31 @@ def test_generated_documents(elements, shape):
     pts = [sp.points for p in svgkit.loads(text.encode()).paths for sp in p.subpaths]
     inside = all(np.isfinite(p).all() and np.abs(p).max() <= np.finfo(np.float32).max for p in pts)
     check(text, fast=True if inside else None, shapes=[shape])
+
+
+# --- mutated documents: a differential fuzz of the scanner ---------------------------------------
+
+_BASES = [p.read_bytes() for p in sorted(RESVG_FIXTURES.rglob("*.svg"))[:12]] + [
+    doc('<g transform="rotate(7 1 2)"><path d="M0 0L10 10A5 5 0 0 1 20 0Z"/><rect width="5" height="5" rx="1"/></g>'
+        '<circle cx="3" cy="3" r="2"/><polyline points="0 0 5 5 9 1"/>').encode(),
+    ('<?xml version="1.0" encoding="UTF-8"?>\n<!-- x -->\n<svg xmlns="http://www.w3.org/2000/svg" '
+     'xmlns:q="http://q/#n" width="24" height="24" viewBox="0 0 24 24" q:a="1"><q:e><path d="M1 1"/></q:e>'
+     '<path d="M2 2h20v20z" fill="none" stroke="currentColor" stroke-width="2"/></svg>\n').encode(),
+]
+_PIECES = [b"&", b"<", b">", b'"', b"'", b"&amp;", b"&#10;", b"&#x41;", b"&#0;", b"\xc2\xa0", b"\xff", b"\t", b"\r\n",
+           b" ", b"=", b"/", b"<!--x-->", b"<?p?>", b"]]>", b'xmlns:a="u"', b'xmlns:a="http://a/"', b"a:", b":",
+           b"<g>", b"</g>", b"<g/>", b' transform="rotate(7 1 2)"', b' display="none"', b' visibility="hidden"',
+           b' style="fill:red"', b"e", b".", b"-", b"1e999", b"%", b"em", b"mm", b"\x00", b"<![CDATA[x]]>", b"--",
+           b'xmlns=""', b' x="1"', b'<path d="M0 0L1 1"/>', b'<use href="#a"/>', b"<q:g>", b"</q:g>", b"svg:",
+           b'<?xml version="1.0"?>', b"\xef\xbb\xbf", b"<!DOCTYPE x>", b"&#xD800;", b"\xef\xbf\xbf", b' rx="auto"']
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(_BASES), st.lists(st.tuples(st.floats(0, 1), st.sampled_from(_PIECES), st.integers(0, 3)),
+                                          min_size=1, max_size=3))
+def test_mutated_documents(base, edits):
+    data = bytearray(base)
+    for where, piece, cut in edits:
+        at = int(where * len(data))
+        data[at:at + cut] = piece
+    check(bytes(data), shapes=[(64, 128), (3, 5)])
