@@ -418,7 +418,7 @@ static void matmul(const double *p, const double *q, double *out) {
     out[5] = b1 * e2 + d1 * f2 + f1;
 }
 
-static inline double radians(double x) { return x * (M_PI / 180.0); } /* math.radians */
+static inline double radians(double x) { return x * (Py_MATH_PI / 180.0); } /* math.radians */
 
 /* parse_transform: 1 = valid (out set), 0 = invalid (the attribute is ignored), -1 = error. */
 static int parse_transform(const char *t, Py_ssize_t n0, double out[6]) {
@@ -1154,7 +1154,7 @@ PyObject *svgk_tensorize(PyObject *self, PyObject *args) {
                           &o_pidx, &o_pmask, &o_cont, &o_src, &o_vb, &o_size, &max_depth, &max_elements))
         return NULL;
     if (k_handle == K_ARC_HANDLE_UNSET) {
-        volatile double eighth = M_PI / 8.0; /* libm's tan at run time, as math.tan: not folded */
+        volatile double eighth = Py_MATH_PI / 8.0; /* libm's tan at run time, as math.tan: not folded */
         k_handle = 4.0 / 3.0 * tan(eighth);
     }
     Doc *d = &scratch;
