@@ -110,19 +110,18 @@ static Tok *tokenize(const char *s, Py_ssize_t n, Py_ssize_t *count) {
     while (i < n) {
         unsigned char c = (unsigned char)s[i];
         if (is_space(c) || c == ',') { i++; continue; }
-        Tok t;
-        t.start = t.orig = i;
+        Tok *t = &toks[k++]; /* filled in place: a copy from the stack stalls on store forwarding */
+        t->start = t->orig = i;
         if (is_command(c)) {
-            t.type = TOK_CMD;
-            t.end = i + 1;
+            t->type = TOK_CMD;
+            t->end = i + 1;
         } else {
-            Py_ssize_t m = svgk_number_value(s, i, n, &t.v);
-            if (m > 0) { t.type = TOK_NUM; t.end = i + m; }
+            Py_ssize_t m = svgk_number_value(s, i, n, &t->v);
+            if (m > 0) { t->type = TOK_NUM; t->end = i + m; }
             else if (m < 0) { tok_scratch.len = 0; return NULL; }
-            else { t.type = TOK_OTHER; t.end = i + 1; }
+            else { t->type = TOK_OTHER; t->end = i + 1; }
         }
-        toks[k++] = t;
-        i = t.end;
+        i = t->end;
     }
     *count = k;
     return toks;
