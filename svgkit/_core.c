@@ -1,15 +1,21 @@
 /* svgkit._core: the compiled hot path of svgkit's ingestion.
  *
- * Two jobs, each the exact counterpart of a pure-Python reference that stays in the
- * package (svgkit/pathdata.py, svgkit/curves.py, svgkit/tensors.py) and that tests
- * compare against this module:
+ * Three jobs, each the exact counterpart of a pure-Python reference that stays in the
+ * package (svgkit/pathdata.py, svgkit/curves.py, svgkit/tensors.py, and for the third
+ * the whole of svgkit.loads + to_tensors) and that tests compare against this module:
  *
  *   parse_path(d, ctm)   path data -> absolute Line/Cubic segments, transformed by ctm
  *   pack(paths, ...)     a drawing's paths -> command tensors, written in place
+ *   tensorize(data, ...) SVG bytes -> command tensors, for the documents it fully
+ *                        understands (_ingest.c; svgkit.ingest lists them)
+ *
+ * This file holds the first two and what the third shares with them (_core.h): the
+ * path parser, the arc math, the command stream and the row placement.
  *
  * Numbers go through the same SVG number grammar as svgkit.lexer and are converted
- * by CPython's own correctly rounded, locale-independent PyOS_string_to_double, so the
- * values are the ones float() gives. Arithmetic follows the Python expressions term by
+ * exactly as float() converts them: Clinger's fast path (one correctly rounded
+ * operation on exact doubles) for up to 15 significant digits and exponents within 22,
+ * else CPython's own correctly rounded, locale-independent PyOS_string_to_double. Arithmetic follows the Python expressions term by
  * term (compiled with -ffp-contract=off: no fused multiply-add), so results agree with
  * the reference to the last bit in practice and within 1e-9 of the drawing's size by
  * the tests' contract. Anything this module does not handle exactly (path data with
@@ -874,7 +880,7 @@ static PyMethodDef methods[] = {
 
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT, "svgkit._core",
-    "The compiled hot path of svgkit (see svgkit.accel): path data and tensor packing.", -1, methods,
+    "The compiled hot path of svgkit (see svgkit.accel): path data, tensor packing, whole documents.", -1, methods,
 };
 
 PyMODINIT_FUNC PyInit__core(void) { return PyModule_Create(&module); }
