@@ -151,3 +151,40 @@ def test_ctrl_c_stops_simulate_with_workers(tmp_path):
             time.sleep(0.05)
         assert not _group_alive(proc.pid), "workers or SUMO left running"
     assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")], "temporary files left"
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_convert_killed_at_a_random_point_leaves_only_whole_files_and_a_rerun_completes(tmp_path, seed):
+    """Fault injection: SIGKILL (no clean-up possible) at a seeded random moment of a 2-worker
+    conversion. Whatever stands under its final name must be a complete scene, and the rerun
+    converts exactly the rest and clears the killed run's temporary files."""
+    import random
+
+    from svgkit import scene as svgscene
+
+    src, total = _sources(tmp_path)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "cli.svgkit", "convert", "argoverse", str(src), str(out), "--workers", "2"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not any(out.rglob("*.svg")) and proc.poll() is None:
+            assert time.monotonic() < deadline, "no output within 120 s"
+            time.sleep(0.005)
+        time.sleep(random.Random(seed).uniform(0.0, 0.3))
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    done = sorted(out.rglob("*.svg"))
+    for p in done:
+        svgscene.read(p, future=True)  # complete and valid: parses as a scene, with its future
+    again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    m = re.search(r"([\d,]+) converted, ([\d,]+) skipped, 0 failed", again.stderr)
+    assert m, again.stderr
+    converted, skipped = (int(g.replace(",", "")) for g in m.groups())
+    assert skipped == len(done) and converted + skipped == total
+    assert len(list(out.rglob("*.svg"))) == total
+    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")], "temporary files left"
