@@ -8,6 +8,10 @@ the pinned npm icon sets (see ``scripts/fetch_corpora.py``), in one process:
 * ``lxml``: ``etree.fromstring(data)`` alone. Pure XML parsing in C, no geometry:
   the ceiling that any lxml-based SVG library can approach but not pass.
 * ``svgkit``: ``svgkit.load(data).to_tensors(max_paths=64, max_commands=128)``.
+* ``svgkit reference``: the same on the pure-Python reference (``svgkit.accel.reference()``),
+  i.e. svgkit without its compiled core.
+* ``usvg``: resvg's Rust normalizer, ``usvg.Tree.from_str`` (PyPI ``resvg``; ``pip install
+  '.[bench]'``): paths, transforms, CSS and ``use`` resolved, no tensors.
 * ``svgkit tensorize``: ``svgkit.tensorize(data, 64, 128)``, the same tensors by the
   compiled whole-document fast path where it applies (``svgkit/ingest.py``), else by
   the reference; the notes line says how many files each took.
@@ -67,7 +71,8 @@ REPO_ROOT = _corpus.REPO_ROOT
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(1, str(REPO_ROOT))
 
-LIBRARIES: tuple[str, ...] = ("lxml", "usvg", "svgkit", "svgkit tensorize", "svgpathtools", "svgelements")
+LIBRARIES: tuple[str, ...] = ("lxml", "usvg", "svgkit tensorize", "svgkit", "svgkit reference", "svgpathtools",
+                               "svgelements")
 MAX_PATHS = 64
 MAX_COMMANDS = 128
 
@@ -119,6 +124,18 @@ def _svgkit() -> Library:
         work,
         f"load + to_tensors(max_paths={MAX_PATHS}, max_commands={MAX_COMMANDS})",
     )
+
+
+def _svgkit_reference() -> Library:
+    """The same work as the svgkit row on the pure-Python reference (the state before the core)."""
+    base = _svgkit()
+    from svgkit import accel
+
+    def work(data: bytes) -> object:
+        with accel.reference():
+            return base.work(data)
+
+    return Library("svgkit reference", base.version, work, base.note + ", pure-Python reference")
 
 
 def _svgkit_tensorize() -> Library:
@@ -217,6 +234,7 @@ FACTORIES: dict[str, Callable[[], Library]] = {
     "usvg": _usvg,
     "svgkit": _svgkit,
     "svgkit tensorize": _svgkit_tensorize,
+    "svgkit reference": _svgkit_reference,
     "svgpathtools": _svgpathtools,
     "svgelements": _svgelements,
 }
