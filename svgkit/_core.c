@@ -8,6 +8,8 @@
  *   pack(paths, ...)     a drawing's paths -> command tensors, written in place
  *   tensorize(data, ...) SVG bytes -> command tensors, for the documents it fully
  *                        understands (_ingest.c; svgkit.ingest lists them)
+ *   flatten(data, ...)   SVG bytes -> each path's geometry, tag, id, classes and data-*
+ *                        (the same scanner and walk in a second mode: _ingest.c)
  *
  * This file holds the first two and what the third shares with them (_core.h): the
  * path parser, the arc math, the command stream and the row placement.
@@ -875,6 +877,7 @@ static PyMethodDef methods[] = {
     {"parse_path", py_parse_path, METH_VARARGS, parse_path_doc},
     {"pack", py_pack, METH_VARARGS, pack_doc},
     {"tensorize", svgk_tensorize, METH_VARARGS, svgk_tensorize_doc},
+    {"flatten", svgk_flatten, METH_VARARGS, svgk_flatten_doc},
     {NULL, NULL, 0, NULL},
 };
 

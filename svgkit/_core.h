@@ -97,5 +97,7 @@ void svgk_rows_release(Py_buffer views[5], int have);
 /* _ingest.c */
 extern const char svgk_tensorize_doc[];
 PyObject *svgk_tensorize(PyObject *self, PyObject *args);
+extern const char svgk_flatten_doc[];
+PyObject *svgk_flatten(PyObject *self, PyObject *args);
 
 #endif

@@ -86,6 +86,10 @@ typedef struct {
     Rows rows;
     Py_ssize_t npaths;
     double vb[4], width, height;
+    /* flatten mode: the geometry and identifying attributes of every path */
+    int flat, kind;
+    Buf fk, fc, fspan, fsub;       /* kinds, points, per path (seg0, seg1, sub0, sub1), per subpath (first, closed) */
+    PyObject *tags, *ids, *classes, *datas, *styles, *rootdata;
 } Doc;
 
 /* ---------------------------------------------------------------- characters */
@@ -603,10 +607,13 @@ static int style_ok(const Attr *at) {
     return 1;
 }
 
+static int flat_emit(Doc *d);
+
 /* Emit the path in d->g (subpaths d->subs): its command stream, placed into rows. */
 static int emit(Doc *d) {
     Py_ssize_t nsubs = (Py_ssize_t)(d->subs.len / sizeof(Sub));
     if (nsubs == 0) return OK;
+    if (d->flat) return flat_emit(d);
     const Sub *sp = (const Sub *)d->subs.data;
     Py_ssize_t nseg = (Py_ssize_t)d->g.kinds.len;
     const unsigned char *kinds = (const unsigned char *)d->g.kinds.data;
@@ -882,6 +889,167 @@ static int attr_value(Doc *d, Attr *at, Py_ssize_t a, Py_ssize_t b) {
     return OK;
 }
 
+/* ---------------------------------------------------------------- flatten (svgkit.ingest.flatten) */
+
+/* The text of a decoded attribute value, as lxml gives it (UTF-8 checked before). */
+static PyObject *value_str(const Attr *at) {
+    return at->nonascii ? PyUnicode_DecodeUTF8(at->v, at->vn, NULL) : PyUnicode_DecodeASCII(at->v, at->vn, NULL);
+}
+
+/* data-* key strings (ASCII names), kept from call to call: scene paths repeat a handful. */
+#define KEY_CACHE 128
+static struct { char name[48]; Py_ssize_t n; PyObject *str; } key_cache[KEY_CACHE];
+static int key_count;
+
+static PyObject *key_str(const char *p, Py_ssize_t n) {
+    for (int k = 0; k < key_count; k++)
+        if (key_cache[k].n == n && memcmp(key_cache[k].name, p, (size_t)n) == 0) {
+            Py_INCREF(key_cache[k].str);
+            return key_cache[k].str;
+        }
+    PyObject *o = PyUnicode_DecodeASCII(p, n, NULL);
+    if (!o) return NULL;
+    if (key_count < KEY_CACHE && n <= 48) {
+        PyUnicode_InternInPlace(&o);
+        memcpy(key_cache[key_count].name, p, (size_t)n);
+        key_cache[key_count].n = n;
+        key_cache[key_count].str = o;
+        Py_INCREF(o);
+        key_count++;
+    }
+    return o;
+}
+
+/* The element's unprefixed data-* attributes, in document order, into dict out (tree.emit:
+ * {k[5:]: v for k, v in attrib.items() if k.startswith("data-")}). */
+static int data_attrs(Doc *d, const Attr *attrs, Py_ssize_t na, PyObject *out) {
+    for (Py_ssize_t a = 0; a < na; a++) {
+        const Attr *at = &attrs[a];
+        if (at->prefix.n || at->local.n < 5 || memcmp(at->local.p, "data-", 5) != 0) continue;
+        PyObject *k = key_str(at->local.p + 5, at->local.n - 5);
+        if (!k) return ERR;
+        PyObject *v = value_str(at);
+        if (!v) { Py_DECREF(k); return ERR; }
+        int r = PyDict_SetItem(out, k, v);
+        Py_DECREF(k);
+        Py_DECREF(v);
+        if (r < 0) return ERR;
+    }
+    return OK;
+}
+
+static const Attr *find_attr(const Attr *attrs, Py_ssize_t na, const char *name) {
+    for (Py_ssize_t a = 0; a < na; a++)
+        if (!attrs[a].prefix.n && span_is(attrs[a].local, name)) return &attrs[a];
+    return NULL;
+}
+
+/* A <style> element (SVG namespace or none): the text tree._Walker reads from it, appended
+ * to d->styles when its type makes it a CSS sheet. BAIL unless the text is plain ASCII
+ * characters up to the end tag (no reference, no child, no carriage return). */
+static int style_sheet(Doc *d, const Attr *attrs, Py_ssize_t na, int self_closing) {
+    const Attr *type = find_attr(attrs, na, "type");
+    if (type) { /* (el.get("type") or "text/css").strip().lower() in ("text/css", "") */
+        if (type->nonascii) return BAIL;
+        Py_ssize_t a = 0, b = type->vn;
+        strip(type->v, &a, &b);
+        if (b - a != 0) {
+            if (b - a != 8) return OK;
+            for (Py_ssize_t k = 0; k < 8; k++) {
+                char c = type->v[a + k];
+                if (c >= 'A' && c <= 'Z') c = (char)(c | 0x20);
+                if (c != "text/css"[k]) return OK;
+            }
+        }
+    }
+    Py_ssize_t a = d->i, b = a;
+    if (!self_closing) {
+        const char *lt = memchr(d->s + a, '<', (size_t)(d->n - a));
+        if (!lt || lt + 1 >= d->s + d->n || lt[1] != '/') return BAIL;
+        b = lt - d->s;
+    }
+    for (Py_ssize_t j = a; j < b; j++) {
+        unsigned char c = (unsigned char)d->s[j];
+        if (c == '&' || c == '\r' || c >= 0x80) return BAIL;
+    }
+    PyObject *t = PyUnicode_DecodeASCII(d->s + a, b - a, NULL);
+    if (!t) return ERR;
+    int r = PyList_Append(d->styles, t);
+    Py_DECREF(t);
+    return r < 0 ? ERR : OK;
+}
+
+static const char *const TAG_NAMES[] = {
+    [E_PATH] = "path", [E_RECT] = "rect", [E_CIRCLE] = "circle", [E_ELLIPSE] = "ellipse",
+    [E_LINE] = "line", [E_POLYLINE] = "polyline", [E_POLYGON] = "polygon",
+};
+static PyObject *tag_strs[E_BAIL];
+
+static int append_new(PyObject *list, PyObject *o) {
+    if (!o) return ERR;
+    int r = PyList_Append(list, o);
+    Py_DECREF(o);
+    return r < 0 ? ERR : OK;
+}
+
+/* One path of the flat drawing: its segments and subpaths appended, its tag, id, classes
+ * and data-* attributes (those of the element being walked). */
+static int flat_emit(Doc *d) {
+    Py_ssize_t nsubs = (Py_ssize_t)(d->subs.len / sizeof(Sub));
+    Py_ssize_t nseg = (Py_ssize_t)d->g.kinds.len;
+    const double *pts = (const double *)d->g.coords.data;
+    for (Py_ssize_t j = 0; j < 8 * nseg; j++)
+        if (!isfinite(pts[j])) return BAIL;
+    Py_ssize_t seg0 = (Py_ssize_t)d->fk.len, sub0 = (Py_ssize_t)(d->fsub.len / (2 * sizeof(int64_t)));
+    if (svgk_buf_reserve(&d->fk, (size_t)nseg) || svgk_buf_reserve(&d->fc, (size_t)nseg * 64)
+        || svgk_buf_reserve(&d->fsub, (size_t)nsubs * 2 * sizeof(int64_t)) || svgk_buf_reserve(&d->fspan, 4 * sizeof(int64_t)))
+        return ERR;
+    memcpy(d->fk.data + d->fk.len, d->g.kinds.data, (size_t)nseg);
+    d->fk.len += (size_t)nseg;
+    memcpy(d->fc.data + d->fc.len, pts, (size_t)nseg * 64);
+    d->fc.len += (size_t)nseg * 64;
+    const Sub *sp = (const Sub *)d->subs.data;
+    int64_t *so = (int64_t *)(d->fsub.data + d->fsub.len);
+    for (Py_ssize_t j = 0; j < nsubs; j++) {
+        so[2 * j] = (int64_t)(seg0 + sp[j].first);
+        so[2 * j + 1] = sp[j].closed ? 1 : 0;
+    }
+    d->fsub.len += (size_t)nsubs * 2 * sizeof(int64_t);
+    int64_t span[4] = {(int64_t)seg0, (int64_t)(seg0 + nseg), (int64_t)sub0, (int64_t)(sub0 + nsubs)};
+    memcpy(d->fspan.data + d->fspan.len, span, sizeof span);
+    d->fspan.len += sizeof span;
+
+    const Attr *attrs = (const Attr *)d->attrs.data;
+    Py_ssize_t na = (Py_ssize_t)(d->attrs.len / sizeof(Attr));
+    if (!tag_strs[d->kind]) {
+        tag_strs[d->kind] = PyUnicode_InternFromString(TAG_NAMES[d->kind]);
+        if (!tag_strs[d->kind]) return ERR;
+    }
+    Py_INCREF(tag_strs[d->kind]);
+    TRY(append_new(d->tags, tag_strs[d->kind]));
+    const Attr *id = find_attr(attrs, na, "id");
+    if (id) TRY(append_new(d->ids, value_str(id)));
+    else { Py_INCREF(Py_None); TRY(append_new(d->ids, Py_None)); }
+    const Attr *cls = find_attr(attrs, na, "class");
+    PyObject *ct;
+    if (cls && cls->vn) { /* tuple(cls.split()) */
+        PyObject *cs = value_str(cls);
+        if (!cs) return ERR;
+        PyObject *words = PyUnicode_Split(cs, NULL, -1);
+        Py_DECREF(cs);
+        if (!words) return ERR;
+        ct = PyList_AsTuple(words);
+        Py_DECREF(words);
+    } else {
+        ct = PyTuple_New(0);
+    }
+    TRY(append_new(d->classes, ct));
+    PyObject *data = PyDict_New();
+    if (!data) return ERR;
+    if (data_attrs(d, attrs, na, data)) { Py_DECREF(data); return ERR; }
+    return append_new(d->datas, data);
+}
+
 /* A start tag at d->i ('<' then a name): scan it, resolve it, walk it. */
 static int start_tag(Doc *d) {
     const char *s = d->s;
@@ -989,7 +1157,10 @@ static int start_tag(Doc *d) {
         }
     }
     int svg_name = ekind != NS_OTHER; /* tree._local: the SVG namespace or none */
-    if (svg_name && span_is(elocal, "style")) return BAIL; /* a style sheet applies everywhere */
+    if (svg_name && span_is(elocal, "style")) { /* a style sheet applies everywhere */
+        if (!d->flat) return BAIL;
+        TRY(style_sheet(d, attrs, na, self_closing));
+    }
 
     /* The walk. */
     Frame fr;
@@ -1002,6 +1173,7 @@ static int start_tag(Doc *d) {
         if (kv[K_TRANSFORM] || kv[K_REQEXT] || kv[K_SYSLANG]) return BAIL;
         if (kv[K_STYLE] && !style_ok(kv[K_STYLE])) return BAIL;
         TRY(root_size(d, kv));
+        if (d->flat) TRY(data_attrs(d, attrs, na, d->rootdata));
         fr.ctm[0] = 1.0; fr.ctm[1] = 0.0; fr.ctm[2] = 0.0; fr.ctm[3] = 1.0; fr.ctm[4] = 0.0; fr.ctm[5] = 0.0;
         fr.hidden = 0;
         if (kv[K_VISIBILITY]) {
@@ -1035,7 +1207,7 @@ static int start_tag(Doc *d) {
                     if (tr) matmul(parent->ctm, t, fr.ctm);
                 }
                 if (kind == E_G) fr.mode = MODE_WALK;
-                else if (!fr.hidden) TRY(shape(d, kind, kv, fr.ctm));
+                else if (!fr.hidden) { d->kind = kind; TRY(shape(d, kind, kv, fr.ctm)); }
             }
         }
     }
@@ -1188,6 +1360,7 @@ PyObject *svgk_tensorize(PyObject *self, PyObject *args) {
     d->nframes = d->elements = d->npaths = 0;
     d->max_depth = max_depth;
     d->max_elements = max_elements;
+    d->flat = 0;
     d->rows = rows;
     memset(d->rows.cmds, CMD_END, (size_t)(P * S));
     memset(d->rows.a32, 0, (size_t)(P * S * 8) * (d->rows.f64 ? sizeof(double) : sizeof(float)));
@@ -1223,5 +1396,74 @@ out:
     trim(&d->g.coords);
     trim(&d->subs);
     trim(&d->stream);
+    return result;
+}
+
+const char svgk_flatten_doc[] =
+"flatten(data, max_depth, max_elements) -> tuple or None\n\n"
+"The geometry and identifying attributes of svgkit.loads(data)'s paths in one pass over\n"
+"the bytes, for the documents of svgkit.ingest's subset (plus <style> sheets, whose texts\n"
+"are returned for the caller to check): (viewbox, width, height, root data, style texts,\n"
+"tags, ids, classes, datas, kinds, points, spans, subs) with kinds uint8 [n], points\n"
+"float64 [n*8], spans int64 [paths*4] (seg0, seg1, sub0, sub1) and subs int64 [subpaths*2]\n"
+"(first segment, closed) as bytes; None outside the subset.";
+
+PyObject *svgk_flatten(PyObject *self, PyObject *args) {
+    const char *data;
+    Py_ssize_t n, max_depth, max_elements;
+    if (!PyArg_ParseTuple(args, "y#nn", &data, &n, &max_depth, &max_elements)) return NULL;
+    if (k_handle == K_ARC_HANDLE_UNSET) {
+        volatile double eighth = Py_MATH_PI / 8.0;
+        k_handle = 4.0 / 3.0 * tan(eighth);
+    }
+    Doc *d = &scratch;
+    PyObject *result = NULL;
+    d->s = data;
+    d->n = n;
+    d->i = 0;
+    d->attrs.len = d->vals.len = d->ns.len = d->frames.len = 0;
+    d->subs.len = d->stream.len = 0;
+    d->g.kinds.len = d->g.coords.len = 0;
+    d->fk.len = d->fc.len = d->fspan.len = d->fsub.len = 0;
+    d->nframes = d->elements = d->npaths = 0;
+    d->max_depth = max_depth;
+    d->max_elements = max_elements;
+    d->flat = 1;
+    d->tags = PyList_New(0);
+    d->ids = PyList_New(0);
+    d->classes = PyList_New(0);
+    d->datas = PyList_New(0);
+    d->styles = PyList_New(0);
+    d->rootdata = PyDict_New();
+    if (d->tags && d->ids && d->classes && d->datas && d->styles && d->rootdata) {
+        int rc = document(d);
+        if (rc == OK) {
+            result = Py_BuildValue(
+                "((dddd)ddOOOOOOy#y#y#y#)", d->vb[0], d->vb[1], d->vb[2], d->vb[3], d->width, d->height,
+                d->rootdata, d->styles, d->tags, d->ids, d->classes, d->datas,
+                d->fk.data ? d->fk.data : "", (Py_ssize_t)d->fk.len, d->fc.data ? d->fc.data : "", (Py_ssize_t)d->fc.len,
+                d->fspan.data ? d->fspan.data : "", (Py_ssize_t)d->fspan.len,
+                d->fsub.data ? d->fsub.data : "", (Py_ssize_t)d->fsub.len);
+        } else if (rc == BAIL) {
+            Py_INCREF(Py_None);
+            result = Py_None;
+        }
+    }
+    d->flat = 0;
+    Py_CLEAR(d->tags);
+    Py_CLEAR(d->ids);
+    Py_CLEAR(d->classes);
+    Py_CLEAR(d->datas);
+    Py_CLEAR(d->styles);
+    Py_CLEAR(d->rootdata);
+    trim(&d->attrs);
+    trim(&d->vals);
+    trim(&d->ns);
+    trim(&d->frames);
+    trim(&d->g.kinds);
+    trim(&d->g.coords);
+    trim(&d->subs);
+    trim(&d->stream);
+    if (d->fc.cap > (16u << 20)) { svgk_buf_free(&d->fk); svgk_buf_free(&d->fc); svgk_buf_free(&d->fspan); svgk_buf_free(&d->fsub); }
     return result;
 }

@@ -215,3 +215,27 @@ class StyleSheets:
         out = [d for m in found for d in m.decls] if found else ()
         self._memo[key] = out
         return out
+
+
+#: Properties through which a sheet changes which geometry a document has, or where.
+_GEOMETRY_PROPERTIES = frozenset({"display", "visibility", "transform", "transform-origin"})
+
+
+@functools.lru_cache(maxsize=64)
+def sheets_neutral(sheets: tuple[str, ...]) -> bool:
+    """True when these ``<style>`` texts cannot change any path's geometry: no qualified
+    rule declares display, visibility, transform or transform-origin (at-rules are skipped
+    by :func:`_compile`, so they are neutral), and they compile. For
+    :func:`svgkit.ingest.flatten`; cached per text, like :func:`_compile`."""
+    try:
+        _compile(sheets)
+    except Exception:  # the reference would meet the same error: let it
+        return False
+    for css in sheets:
+        for rule in tinycss2.parse_stylesheet(css, skip_comments=True, skip_whitespace=True):
+            if rule.type != "qualified-rule":
+                continue
+            for d in tinycss2.parse_blocks_contents(rule.content, skip_comments=True, skip_whitespace=True):
+                if d.type == "declaration" and d.lower_name in _GEOMETRY_PROPERTIES:
+                    return False
+    return True

@@ -50,16 +50,18 @@ from __future__ import annotations
 
 import os
 from collections import Counter
+from typing import NamedTuple
 from pathlib import Path as _FsPath
 
 import numpy as np
 
-from . import accel
+from . import accel, css
+from .drawing import Subpath
 from .errors import InputError, RefusedError
 from .tensors import CommandTensors
 from .xmlsafe import DEFAULT_LIMITS, Limits
 
-__all__ = ["tensorize", "stats"]
+__all__ = ["tensorize", "flatten", "FlatDrawing", "FlatPath", "stats"]
 
 _U8, _F32, _BOOL, _I32, _F64 = (np.dtype(t) for t in (np.uint8, np.float32, np.bool_, np.int32, np.float64))
 
@@ -126,3 +128,92 @@ def tensorize(source: bytes | str | os.PathLike, max_paths: int = 64, max_comman
     from . import loads
 
     return loads(data, name, limits).to_tensors(max_paths, max_commands, quantize)
+
+
+# -- flatten ------------------------------------------------------------------------------
+
+class FlatPath(NamedTuple):
+    """One path of :func:`flatten`: what the Drawing's :class:`~svgkit.drawing.Path` holds
+    besides its style (``tag``, ``id``, ``classes``, ``data``, ``subpaths``)."""
+
+    tag: str
+    id: str | None
+    classes: tuple[str, ...]
+    data: dict[str, str]
+    subpaths: list[Subpath]
+
+
+class FlatDrawing:
+    """:func:`flatten`'s answer: a Drawing's geometry and identifying attributes, no styles.
+
+    ``paths`` (list of :class:`FlatPath`, made on first use), ``viewbox``, ``width``,
+    ``height``, ``source`` and ``data`` as :class:`~svgkit.drawing.Drawing` has them.
+    Without making the paths: ``tags``, ``ids``, ``classes``, ``datas`` (one entry per
+    path), ``kinds`` [n] uint8 and ``points`` [n, 4, 2] float64 of all paths' segments
+    one after the other, ``spans`` [paths, 4] int64 (first segment, end segment, first
+    subpath, end subpath) and ``subs`` [subpaths, 2] int64 (first segment, closed), and
+    :meth:`subpaths` of path i.
+    """
+
+    __slots__ = ("viewbox", "width", "height", "source", "data", "tags", "ids", "classes", "datas",
+                 "kinds", "points", "spans", "subs", "_paths")
+
+    def __init__(self, raw: tuple, source: str) -> None:
+        (vb, self.width, self.height, self.data, _styles, self.tags, self.ids, self.classes, self.datas,
+         kinds, points, spans, subs) = raw
+        self.viewbox = vb
+        self.source = source
+        self.kinds = np.frombuffer(kinds, np.uint8)
+        self.points = np.frombuffer(points, np.float64).reshape(-1, 4, 2)
+        self.spans = np.frombuffer(spans, np.int64).reshape(-1, 4)
+        self.subs = np.frombuffer(subs, np.int64).reshape(-1, 2)
+        self._paths = None
+
+    def __len__(self) -> int:
+        return len(self.tags)
+
+    def subpaths(self, i: int) -> list[Subpath]:
+        """Path i's subpaths, as the Drawing's path holds them (views of :attr:`points`)."""
+        seg0, seg1, sub0, sub1 = self.spans[i].tolist()
+        firsts = self.subs[sub0:sub1, 0].tolist() + [seg1]
+        closed = self.subs[sub0:sub1, 1].tolist()
+        kinds, points = self.kinds, self.points
+        return [Subpath(kinds[a:b], points[a:b], bool(c)) for a, b, c in zip(firsts, firsts[1:], closed)]
+
+    @property
+    def paths(self) -> list[FlatPath]:
+        if self._paths is None:
+            self._paths = [FlatPath(t, i, c, dt, self.subpaths(k))
+                           for k, (t, i, c, dt) in enumerate(zip(self.tags, self.ids, self.classes, self.datas))]
+        return self._paths
+
+
+def flatten(source: bytes | str | os.PathLike, limits: Limits = DEFAULT_LIMITS) -> FlatDrawing | None:
+    """The geometry and identifying attributes ``load(source, limits)`` would give, or None.
+
+    For every document it answers, path for path: the same ``tag``, ``id``, ``classes``
+    and ``data``, and subpaths with equal kinds, bit-identical points and the same closed
+    flags; the same ``viewbox``, ``width``, ``height`` and root ``data``. No styles and no
+    warnings. None for any document outside the subset of the module docstring, widened
+    by ``<style>`` sheets that cannot change geometry (no qualified rule declares
+    ``display``, ``visibility``, ``transform`` or ``transform-origin``; plain ASCII text
+    without references); then the caller runs :func:`svgkit.load`. :data:`stats` counts
+    "flat" and "flat-fallback".
+    """
+    if type(source) is bytes:
+        data, name = source, "<svg>"
+    else:
+        data, name = _read(source, limits)
+    fast = getattr(accel.core, "flatten", None)
+    raw = None
+    if fast is not None and len(data) <= limits.max_bytes:
+        raw = fast(data, min(limits.max_depth, 1 << 30), min(limits.max_elements, 1 << 60))
+    if raw is not None:
+        sheets = raw[4]
+        if sheets and any(s.strip() for s in sheets) and not css.sheets_neutral(tuple(sheets)):
+            raw = None
+    if raw is None:
+        stats["flat-fallback"] += 1
+        return None
+    stats["flat"] += 1
+    return FlatDrawing(raw, name)

@@ -373,9 +373,20 @@ def is_scene_file(path: str | os.PathLike) -> bool:
     return root >= 0 and b"data-svgnet-scene=" in head[root:head.find(b">", root) + 1 or None]
 
 
+def _path_items(d):
+    """(classes, data, subpaths of the path) per path: ``d`` a Drawing or a
+    :class:`svgkit.ingest.FlatDrawing`, whose subpaths are made only when asked for."""
+    if hasattr(d, "datas"):  # a FlatDrawing: no Path objects
+        return zip(d.classes, d.datas, range(len(d.datas))), d.subpaths
+    return ((p.classes, p.data, p) for p in d.paths), lambda p: p.subpaths
+
+
 def from_drawing(d, future: bool = False, maps: bool = True) -> Scene:
     """Build a Scene from a loaded scene drawing; the ground-truth future only if ``future``,
-    the map elements only if ``maps`` (a model reads the map from the drawing's paths)."""
+    the map elements only if ``maps`` (a model reads the map from the drawing's paths).
+
+    ``d`` is a :class:`~svgkit.drawing.Drawing` or what :func:`svgkit.ingest.flatten` gives
+    for the same file (the same Scene)."""
     meta = d.data
     version = meta.get("svgnet-scene")
     if version is None:
@@ -394,12 +405,12 @@ def from_drawing(d, future: bool = False, maps: bool = True) -> Scene:
         elements: list[MapElement] = []
         pred_xy, pred_p = [], []
         attention: dict[str, float] = {}
-        for p in d.paths:
-            cls, data = p.classes, p.data
+        items, subpaths_of = _path_items(d)
+        for cls, data, p in items:
             if "map" in cls:
                 if not maps:
                     continue
-                sp = p.subpaths[0]
+                sp = subpaths_of(p)[0]
                 xy = to_city.apply(np.concatenate([sp.points[:1, 0], sp.points[:, 3]]))
                 if data.get("points") == "1":
                     xy = xy[:1]

@@ -55,7 +55,9 @@ import numpy as np
 import torch
 
 import svgkit
+from svgkit import ingest
 from svgkit import scene as svgscene
+from svgkit.ingest import FlatDrawing
 from svgkit.render import rasterize
 
 from .config import PATH_KINDS, DataConfig
@@ -64,7 +66,10 @@ from .svgdata import path_arrays, path_fields
 
 _KIND_INDEX = {k: i for i, k in enumerate(PATH_KINDS)}
 _FLIP = svgkit.Affine(1.0, 0.0, 0.0, -1.0, 0.0, 0.0)  # SVG user space <-> focal frame
-_FRAME_TOLERANCE_S = 5e-3  # a track's timestamp matches a frame within this (frames are ~0.1 s apart)
+_FRAME_TOLERANCE_S = 5e-3
+#: read_sample tries svgkit.ingest.flatten before svgkit.load (False: always load; for
+#: differential tests and benchmarks).
+FLAT = True  # a track's timestamp matches a frame within this (frames are ~0.1 s apart)
 
 #: The sample's tensor keys, in order (``raster`` follows when the config asks for it).
 KEYS = PATH_KEYS + ("hist", "hist_mask", "agents", "agents_mask", "agents_valid", "future", "future_mask")
@@ -126,21 +131,29 @@ def _frame_index(ts: np.ndarray, frames: np.ndarray) -> np.ndarray:
     return np.where(np.abs(frames[i] - ts) <= _FRAME_TOLERANCE_S, i, -1)
 
 
-def _map_rows(d: svgkit.Drawing, cfg: DataConfig) -> tuple[tuple[str, ...], dict[str, np.ndarray]]:
-    """The nearest map paths as command tensors in the focal frame with their kinds, and each row's element id."""
-    maps = [p for p in d.paths if "map" in p.classes and p.data.get("kind") in _KIND_INDEX]
+def _map_rows(d, cfg: DataConfig) -> tuple[tuple[str, ...], dict[str, np.ndarray]]:
+    """The nearest map paths as command tensors in the focal frame with their kinds, and each row's element id.
+
+    ``d`` is the scene's Drawing or its :class:`svgkit.ingest.FlatDrawing` (the same
+    geometry): for a flat one, Paths are made only for the selected rows.
+    """
     P, S = cfg.max_paths, cfg.max_commands
-    if maps:
-        # Nearest point of every path to the origin (SVG user space and the focal frame
-        # differ by a flip: the same distances), one reduceat over all points.
-        pts = np.concatenate([sp.points.reshape(-1, 2) for p in maps for sp in p.subpaths])
-        counts = np.array([sum(sp.points.shape[0] * 4 for sp in p.subpaths) for p in maps])
-        d2 = np.einsum("ij,ij->i", pts, pts)
-        near = np.sqrt(np.minimum.reduceat(d2, np.cumsum(counts) - counts))
-        order = np.argsort(near, kind="stable")
-        order = order[near[order] <= cfg.path_radius][:P]
-        maps = [maps[i] for i in order]
-    nearby = replace(d, paths=maps, warnings=[])
+    if isinstance(d, FlatDrawing):
+        maps = _nearest_flat(d, cfg)
+        nearby = svgkit.Drawing(maps, d.viewbox, d.width, d.height, source=d.source, data=d.data)
+    else:
+        maps = [p for p in d.paths if "map" in p.classes and p.data.get("kind") in _KIND_INDEX]
+        if maps:
+            # Nearest point of every path to the origin (SVG user space and the focal frame
+            # differ by a flip: the same distances), one reduceat over all points.
+            pts = np.concatenate([sp.points.reshape(-1, 2) for p in maps for sp in p.subpaths])
+            counts = np.array([sum(sp.points.shape[0] * 4 for sp in p.subpaths) for p in maps])
+            d2 = np.einsum("ij,ij->i", pts, pts)
+            near = np.sqrt(np.minimum.reduceat(d2, np.cumsum(counts) - counts))
+            order = np.argsort(near, kind="stable")
+            order = order[near[order] <= cfg.path_radius][:P]
+            maps = [maps[i] for i in order]
+        nearby = replace(d, paths=maps, warnings=[])
     t = nearby.to_tensors(max_paths=P, max_commands=S)
     t.args[..., 1] *= -1  # SVG user space -> focal frame, (x, y) -> (x, -y): exact, and cheaper on the tensor
     extra = {"raster": _raster(nearby, cfg)} if cfg.raster else {}
@@ -149,6 +162,23 @@ def _map_rows(d: svgkit.Drawing, cfg: DataConfig) -> tuple[tuple[str, ...], dict
     kind[rows] = [_KIND_INDEX[maps[i].data["kind"]] for i in t.path_index[rows].tolist()]
     ids = tuple(maps[i].data.get("id", "") for i in t.path_index[rows].tolist())
     return ids, {**path_arrays(t, kind), **extra}
+
+
+def _nearest_flat(f: FlatDrawing, cfg: DataConfig) -> list[svgkit.Path]:
+    """_map_rows' selection on a FlatDrawing: the same paths in the same order (the same
+    per-point squared distances, minimum per path, square root, stable sort), made into
+    Paths (default style: packing reads only the geometry)."""
+    sel = [i for i, (c, dt) in enumerate(zip(f.classes, f.datas)) if "map" in c and dt.get("kind") in _KIND_INDEX]
+    if not sel:
+        return []
+    pts = f.points.reshape(-1, 2)
+    d2 = np.einsum("ij,ij->i", pts, pts)
+    # Every path's segments follow the previous path's: one reduceat over all of them.
+    near = np.sqrt(np.minimum.reduceat(d2, f.spans[:, 0] * 4)[sel])
+    order = np.argsort(near, kind="stable")
+    order = order[near[order] <= cfg.path_radius][: cfg.max_paths].tolist()
+    return [svgkit.Path(f.subpaths(i), tag=f.tags[i], id=f.ids[i], classes=f.classes[i], data=f.datas[i])
+            for i in (sel[k] for k in order)]
 
 
 #: Raster channel (R, G, B) and stroke width in metres of each map kind: one colour channel per
@@ -206,7 +236,17 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True,
         observed focal frames than ``cfg.t_obs``.
     """
     name = str(path)
-    d = drawing if drawing is not None else svgkit.load(path)
+    d = drawing
+    if d is None:
+        # The fast path: the scene's geometry and attributes straight from the bytes, no
+        # styles, Paths only for the map rows kept (svgkit.ingest.flatten); a document
+        # outside its subset (or one it cannot read) goes through svgkit.load.
+        try:
+            d = ingest.flatten(path) if FLAT else None
+        except svgkit.SvgkitError:
+            d = None
+        if d is None:
+            d = svgkit.load(path)
     scene = svgscene.from_drawing(d, future=future, maps=False)
     focal = next((t for t in scene.tracks if t.role == "focal"), None)
     if focal is None:

@@ -1,0 +1,241 @@
+"""svgkit.ingest.flatten (the C walker's second product) and read_sample's flat path.
+
+The contracts: for every document flatten answers, the same paths as svgkit.load (tag,
+id, classes, data; subpaths with equal kinds, bit-identical points, the same closed
+flags) and the same viewbox, size, source and root data; and read_sample gives the same
+arrays (bytes, dtypes, shapes) and SampleMeta, or the same exception, with the flat path
+on and off. Each case says whether flatten must answer it, so an always-None flatten
+cannot pass.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import svgkit
+from svgkit import accel, convert, ingest
+from svgnet import data as sdata
+from svgnet.config import DataConfig
+
+from conftest import AV1, SHARED_DATA
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE_SCENES = sorted((ROOT / "examples" / "scenes").glob("*.svg"))
+SHARED_AV1 = SHARED_DATA / "argoverse1"
+
+needs_flat = pytest.mark.skipif(accel.core is None or not hasattr(accel.core, "flatten"),
+                                reason=f"svgkit runs {accel.DESCRIPTION}")
+pytestmark = needs_flat
+
+
+def assert_flat_equal(f: ingest.FlatDrawing, d: svgkit.Drawing) -> None:
+    assert f.viewbox == d.viewbox and f.width == d.width and f.height == d.height
+    assert f.source == d.source
+    assert f.data == d.data and list(f.data) == list(d.data)
+    assert len(f.paths) == len(d.paths)
+    for i, (a, b) in enumerate(zip(f.paths, d.paths)):
+        assert (a.tag, a.id, a.classes, a.data) == (b.tag, b.id, b.classes, b.data), i
+        assert list(a.data) == list(b.data), i
+        assert len(a.subpaths) == len(b.subpaths), i
+        for s, t in zip(a.subpaths, b.subpaths):
+            assert s.closed == t.closed
+            assert s.kinds.dtype == t.kinds.dtype and np.array_equal(s.kinds, t.kinds)
+            assert s.points.dtype == t.points.dtype and s.points.shape == t.points.shape
+            assert s.points.tobytes() == t.points.tobytes()  # bit for bit
+
+
+def check_flatten(source, answers: bool) -> None:
+    """flatten(source) against load(source); ``answers``: flatten must give a FlatDrawing."""
+    f = ingest.flatten(source)
+    assert (f is not None) == answers, "flatten answered" if f is not None else "flatten fell back"
+    if f is not None:
+        assert_flat_equal(f, svgkit.load(source))
+
+
+def _sample(path, cfg, **kw):
+    try:
+        return sdata.read_sample(path, cfg, **kw)
+    except svgkit.SvgkitError as e:
+        return e
+
+
+def check_read_sample(path, answers: bool, cfg: DataConfig | None = None, **kw) -> None:
+    """read_sample with the flat path against read_sample through svgkit.load."""
+    cfg = cfg or DataConfig()
+    ingest.stats.clear()
+    a = _sample(path, cfg, **kw)
+    assert (ingest.stats["flat"] == 1) == answers, dict(ingest.stats)
+    saved = sdata.FLAT
+    sdata.FLAT = False
+    try:
+        b = _sample(path, cfg, **kw)
+    finally:
+        sdata.FLAT = saved
+    if isinstance(a, Exception) or isinstance(b, Exception):
+        assert type(a) is type(b) and str(a) == str(b), (a, b)
+        return
+    assert a[1] == b[1]
+    assert list(a[0]) == list(b[0])
+    for k in a[0]:
+        x, y = a[0][k], b[0][k]
+        assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes(), k
+
+
+@pytest.fixture(scope="module")
+def fixture_scenes(tmp_path_factory) -> list[Path]:
+    out = tmp_path_factory.mktemp("flat-scenes")
+    report = convert.run(AV1 / "forecasting_sample" / "data", out, maps=AV1 / "derived_city_centerlines")
+    assert not report.failed and report.done
+    return sorted(out.glob("*.svg"))
+
+
+def test_fixture_and_example_scenes(fixture_scenes):
+    assert EXAMPLE_SCENES
+    for p in fixture_scenes + EXAMPLE_SCENES:
+        check_flatten(p, True)
+        check_read_sample(p, True)
+        check_read_sample(p, True, future=False)
+
+
+@pytest.mark.full_data
+def test_the_full_argoverse1_scenes(tmp_path):
+    src = SHARED_AV1 / "extra_sequences"
+    if not src.is_dir():
+        pytest.skip(f"optional full data set {src} not present (tests/fixtures covers the suite)")
+    report = convert.run(src, tmp_path, maps=SHARED_AV1 / "derived_city_centerlines")
+    assert not report.failed
+    files = sorted(tmp_path.glob("*.svg"))
+    assert len(files) >= 40
+    for p in files:
+        check_flatten(p, True)
+        check_read_sample(p, True)
+
+
+@pytest.fixture(scope="module")
+def scene_text(fixture_scenes) -> str:
+    return fixture_scenes[0].read_text()
+
+
+def _variant(tmp_path, text: str, name: str = "v.svg") -> Path:
+    p = tmp_path / name
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+def _first_map_path(text: str) -> int:
+    return text.index('<path class="map')
+
+
+def test_a_sheet_that_hides_a_class_falls_back(tmp_path, scene_text):
+    text = scene_text.replace("<style>", "<style>.centerline { display: none }", 1)
+    p = _variant(tmp_path, text)
+    check_flatten(p, False)
+    check_read_sample(p, False)
+    # and the fallback is right: no centerline rows
+    arrays, meta = sdata.read_sample(p, DataConfig())
+    assert not arrays["path_mask"].any()
+
+
+@pytest.mark.parametrize("rule", [".map { visibility: hidden }", "g { transform: translate(1px, 2px) }",
+                                  "#map { TRANSFORM-origin: 1px 1px }", ".agent { Display : none }"])
+def test_sheets_that_touch_geometry_fall_back(tmp_path, scene_text, rule):
+    p = _variant(tmp_path, scene_text.replace("</style>", rule + "</style>", 1))
+    check_flatten(p, False)
+    check_read_sample(p, False)
+
+
+@pytest.mark.parametrize("style, answers", [
+    ('<style type="text/foo">.map { display: none }</style>', True),  # not a CSS sheet: not read
+    ('<style type=" TEXT/CSS ">.map { display: none }</style>', False),
+    ('<style type="">.map { display: none }</style>', False),
+    ("<style>@media print { .map { display: none } }</style>", True),  # at-rules are skipped
+    ("<style>/* display: none */ .map { fill: red }</style>", True),
+    ("<style><![CDATA[.map { fill: red }]]></style>", False),
+    ("<style>.map { fill: red } &#x20;</style>", False),
+    ("<style>.map { fill: red }<!-- x --></style>", False),
+    ("<style/>", True),
+    ('<x:style xmlns:x="http://www.w3.org/2000/svg">.map { display: none }</x:style>', False),
+    ('<defs><style>.map { display: none }</style></defs>', False),
+    ('<f:g xmlns:f="http://example.com/f"><style>.map { display: none }</style></f:g>', False),
+])
+def test_style_elements(tmp_path, scene_text, style, answers):
+    p = _variant(tmp_path, scene_text.replace("<title>", style + "<title>", 1))
+    check_flatten(p, answers)
+    check_read_sample(p, answers)
+
+
+def test_a_nan_in_a_track_gives_the_same_error(tmp_path, scene_text):
+    m = re.search(r'data-timestamps="([-0-9.]+) ', scene_text)
+    text = scene_text[:m.start(1)] + "nan" + scene_text[m.end(1):]
+    p = _variant(tmp_path, text)
+    check_flatten(p, True)
+    with pytest.raises(svgkit.InputError, match="holds nan"):
+        sdata.read_sample(p, DataConfig())
+    check_read_sample(p, True)
+
+
+def test_a_transform_on_a_map_path(tmp_path, scene_text):
+    i = _first_map_path(scene_text)
+    text = scene_text[:i] + '<path transform="rotate(30) translate(3 -4)"' + scene_text[i + 5:]
+    p = _variant(tmp_path, text)
+    check_flatten(p, True)
+    check_read_sample(p, True)
+
+
+def test_a_path_hidden_by_visibility(tmp_path, scene_text):
+    for attr in ('visibility="hidden"', 'display="none"', 'style="visibility: hidden"'):
+        text = re.sub(r'<path class="map', f'<path {attr} class="map', scene_text, count=40)
+        p = _variant(tmp_path, text)
+        answers = not attr.startswith("style")  # a style attribute naming visibility falls back
+        check_flatten(p, answers)
+        check_read_sample(p, answers)
+
+
+def test_a_use_element_falls_back(tmp_path, scene_text):
+    p = _variant(tmp_path, scene_text.replace("</svg>", '<use href="#map" x="5"/></svg>'))
+    check_flatten(p, False)
+    check_read_sample(p, False)
+
+
+def test_attribute_values_are_decoded_as_lxml_decodes_them(tmp_path, scene_text):
+    text = scene_text.replace('class="agent observed focal"',
+                              'class="agent&#9;observed &#x20;focal&#10;" id="f&amp;1&#233;"', 1)
+    text = re.sub(r'data-track-id="([^"]*)"', lambda m: f'data-track-id="{m.group(1)}&lt;&#x4E2D;\u00e9\t\r\nx"',
+                  text, count=3)
+    text = text.replace("data-svgnet-scene", 'data-note=" caf\u00e9 &quot;&apos;" data-svgnet-scene', 1)
+    p = _variant(tmp_path, text)
+    check_flatten(p, True)
+    check_read_sample(p, True)
+    f = ingest.flatten(p)
+    assert f.data["note"] == " caf\u00e9 \"'"
+
+
+def test_non_scenes_and_errors(tmp_path, scene_text):
+    check_read_sample(_variant(tmp_path, scene_text.replace("data-svgnet-scene", "data-other")), True)
+    check_read_sample(tmp_path / "absent.svg", False)
+    check_read_sample(_variant(tmp_path, scene_text[:5000]), False)  # truncated: lxml's error
+
+
+def test_shapes_and_plain_documents():
+    ns = 'xmlns="http://www.w3.org/2000/svg"'
+    docs = [
+        f'<svg {ns} viewBox="0 0 10 10"><rect x="1" y="1" width="5" height="3" rx="1" class=" a  b "/>'
+        f'<circle cx="5" cy="5" r="2" id="c" data-x="1"/><g transform="scale(2)"><ellipse rx="1" ry="2"/>'
+        f'<line x2="3" y2="4"/><polyline points="1 1 2 2 3"/><polygon points="0,0 1,0 1,1"/></g></svg>',
+        f'<svg {ns} width="20mm" height="10" data-a="b"><path d="M0 0L1 1M3 3L4 4Z"/><path d=""/></svg>',
+    ]
+    for doc in docs:
+        check_flatten(doc.encode(), True)
+    check_flatten(f'<svg {ns} viewBox="0 0 10 10"><switch><rect width="1" height="1"/></switch></svg>'.encode(),
+                  False)
+
+
+def test_the_reference_switch():
+    doc = b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 1 1"/>'
+    assert ingest.flatten(doc) is not None
+    with accel.reference():
+        assert ingest.flatten(doc) is None
