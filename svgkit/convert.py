@@ -151,7 +151,7 @@ def _convert_one(job: Job) -> tuple[str, str, str]:
 
 
 def _remove_temporaries(jobs: list[Job]) -> None:
-    """After an interrupt: remove what a terminated worker may have left of its outputs.
+    """Remove what an interrupted or killed worker may have left of these jobs' outputs.
 
     Only the temporary files of this run's own outputs (``.<name>.svg.*.tmp``), so a
     concurrent shard writing into the same folders is not disturbed.
@@ -224,6 +224,8 @@ def run(src: str | os.PathLike, out: str | os.PathLike, *, maps: str | os.PathLi
         raise OutputError(f"{report_path}: is a folder; name the report file to write")
     jobs = _jobs(src, out, kind)[i::n]
     key = _settings_key(kind, radius, map_files)
+    # What a killed run (SIGKILL, power loss: no clean-up possible) left of this shard's outputs.
+    _remove_temporaries(jobs)
     report = Report(verb="converted")
     todo = []
     for job in jobs:
