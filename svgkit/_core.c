@@ -10,6 +10,7 @@
  *                        understands (_ingest.c; svgkit.ingest lists them)
  *   flatten(data, ...)   SVG bytes -> each path's geometry, tag, id, classes and data-*
  *                        (the same scanner and walk in a second mode: _ingest.c)
+ *   pack_flat(...)       pack for chosen paths of flatten's arrays, no Path objects
  *
  * This file holds the first two and what the third shares with them (_core.h): the
  * path parser, the arc math, the command stream and the row placement.
@@ -871,6 +872,85 @@ out:
     return result;
 }
 
+static const char pack_flat_doc[] =
+"pack_flat(kinds, points, spans, subs, order, P, S, commands, args, arg_mask, path_index, continues)\n"
+"  -> (dropped, too_big)\n\n"
+"pack of the paths order[0], order[1], ... of a flattened drawing (svgkit.ingest.flatten:\n"
+"kinds uint8 [n], points float64 [n*8], spans int64 [paths*4], subs int64 [subpaths*2])\n"
+"into float32 rows, as pack(paths, ...) places the same Paths; too_big: a value beyond\n"
+"float32 (the caller raises as to_tensors does), the rows are then incomplete.";
+
+static PyObject *py_pack_flat(PyObject *self, PyObject *args) {
+    Py_buffer kb, pb, spb, sb;
+    PyObject *order, *o_cmd, *o_args, *o_mask, *o_pidx, *o_cont;
+    Py_ssize_t P, S;
+    if (!PyArg_ParseTuple(args, "y*y*y*y*OnnOOOOO", &kb, &pb, &spb, &sb, &order, &P, &S, &o_cmd, &o_args, &o_mask,
+                          &o_pidx, &o_cont))
+        return NULL;
+    PyObject *seq = NULL, *result = NULL;
+    Py_buffer views[5];
+    Rows rows;
+    Buf stream = {0};
+    int have = 0, too_big = 0;
+    Py_ssize_t nseg = kb.len, npath = spb.len / (4 * (Py_ssize_t)sizeof(int64_t));
+    Py_ssize_t nsubs = sb.len / (2 * (Py_ssize_t)sizeof(int64_t));
+    const unsigned char *kinds = kb.buf;
+    const double *pts = pb.buf;
+    const int64_t *spans = spb.buf, *subs = sb.buf;
+    if (pb.len != nseg * 64) {
+        PyErr_SetString(PyExc_ValueError, "pack_flat: points must hold 8 float64 per kind");
+        goto out;
+    }
+    seq = PySequence_Fast(order, "pack_flat: order must be a sequence");
+    if (!seq) goto out;
+    if (svgk_rows_acquire(&rows, views, P, S, o_cmd, o_args, o_mask, o_pidx, o_cont, &have) < 0) goto out;
+    if (rows.f64) {
+        PyErr_SetString(PyExc_ValueError, "pack_flat: args must be float32");
+        goto out;
+    }
+    for (Py_ssize_t pi = 0; pi < PySequence_Fast_GET_SIZE(seq); pi++) {
+        Py_ssize_t k = PyLong_AsSsize_t(PySequence_Fast_GET_ITEM(seq, pi));
+        if (k == -1 && PyErr_Occurred()) goto out;
+        if (k < 0 || k >= npath) {
+            PyErr_SetString(PyExc_IndexError, "pack_flat: path index out of range");
+            goto out;
+        }
+        const int64_t *sp = spans + 4 * k;
+        if (sp[0] < 0 || sp[1] < sp[0] || sp[1] > nseg || sp[2] < 0 || sp[3] < sp[2] || sp[3] > nsubs) {
+            PyErr_SetString(PyExc_ValueError, "pack_flat: inconsistent spans");
+            goto out;
+        }
+        stream.len = 0;
+        for (int64_t j = sp[2]; j < sp[3]; j++) {
+            int64_t a = subs[2 * j], b = j + 1 < sp[3] ? subs[2 * j + 2] : sp[1];
+            if (a < sp[0] || b < a || b > sp[1]) {
+                PyErr_SetString(PyExc_ValueError, "pack_flat: inconsistent subpaths");
+                goto out;
+            }
+            int r = svgk_stream_sub(&stream, kinds + a, pts + 8 * a, (Py_ssize_t)(b - a), subs[2 * j + 1] != 0);
+            if (r < 0) goto out;
+            if (r > 0) {
+                PyErr_SetString(PyExc_ValueError, "pack_flat: a segment kind that is neither LINE nor CUBIC");
+                goto out;
+            }
+        }
+        Entry *st = (Entry *)stream.data;
+        Py_ssize_t end = (Py_ssize_t)(stream.len / sizeof(Entry));
+        if (svgk_stream_too_big(st, end)) { too_big = 1; break; }
+        svgk_place(&rows, st, end, pi);
+    }
+    result = Py_BuildValue("(nO)", rows.dropped, too_big ? Py_True : Py_False);
+out:
+    svgk_rows_release(views, have);
+    buf_free(&stream);
+    Py_XDECREF(seq);
+    PyBuffer_Release(&kb);
+    PyBuffer_Release(&pb);
+    PyBuffer_Release(&spb);
+    PyBuffer_Release(&sb);
+    return result;
+}
+
 /* ---------------------------------------------------------------- module */
 
 static PyMethodDef methods[] = {
@@ -878,6 +958,7 @@ static PyMethodDef methods[] = {
     {"pack", py_pack, METH_VARARGS, pack_doc},
     {"tensorize", svgk_tensorize, METH_VARARGS, svgk_tensorize_doc},
     {"flatten", svgk_flatten, METH_VARARGS, svgk_flatten_doc},
+    {"pack_flat", py_pack_flat, METH_VARARGS, pack_flat_doc},
     {NULL, NULL, 0, NULL},
 };
 

@@ -89,7 +89,10 @@ typedef struct {
     /* flatten mode: the geometry and identifying attributes of every path */
     int flat, kind;
     Buf fk, fc, fspan, fsub;       /* kinds, points, per path (seg0, seg1, sub0, sub1), per subpath (first, closed) */
-    PyObject *tags, *ids, *classes, *datas, *styles, *rootdata;
+    PyObject *tags, *ids, *classes, *datas, *styles, *rootdata, *numspans;
+    Buf nums;                      /* float64: the number lists of the numeric data-* keys */
+    int nnum;
+    Span numkeys[8];
 } Doc;
 
 /* ---------------------------------------------------------------- characters */
@@ -992,6 +995,69 @@ static int append_new(PyObject *list, PyObject *o) {
     return r < 0 ? ERR : OK;
 }
 
+/* A data-* value that is a list of SVG numbers separated by ASCII white space, every one
+ * finite: appended to d->nums (their float() values, which np.array(value.split(),
+ * np.float64) gives); 0 when it is not one (the caller then parses the text), -1 error. */
+static int number_list(Doc *d, const Attr *at) {
+    if (at->nonascii) return 0;
+    const char *s = at->v;
+    Py_ssize_t n = at->vn, i = 0;
+    size_t mark = d->nums.len;
+    while (i < n) {
+        if (svgk_is_space((unsigned char)s[i])) { i++; continue; }
+        double v;
+        Py_ssize_t m = svgk_number_value(s, i, n, &v);
+        if (m < 0) return -1;
+        if (m == 0 || (i + m < n && !svgk_is_space((unsigned char)s[i + m])) || !isfinite(v)) {
+            d->nums.len = mark;
+            return 0;
+        }
+        if (svgk_buf_reserve(&d->nums, sizeof(double))) return -1;
+        memcpy(d->nums.data + d->nums.len, &v, sizeof v);
+        d->nums.len += sizeof v;
+        i += m;
+    }
+    return 1;
+}
+
+/* The number lists of the element's numeric data-* keys: (start, end) per key into nums
+ * (float64 index; -1, -1 where absent or not a plain list), appended to d->numspans;
+ * None when the element has none of the keys. */
+static int number_lists(Doc *d, const Attr *attrs, Py_ssize_t na) {
+    Py_ssize_t se[16];
+    int any = 0;
+    for (int k = 0; k < d->nnum; k++) {
+        se[2 * k] = se[2 * k + 1] = -1;
+        for (Py_ssize_t a = 0; a < na; a++) {
+            const Attr *at = &attrs[a];
+            if (at->prefix.n || at->local.n != d->numkeys[k].n + 5 || memcmp(at->local.p, "data-", 5) != 0
+                || memcmp(at->local.p + 5, d->numkeys[k].p, (size_t)d->numkeys[k].n) != 0)
+                continue;
+            Py_ssize_t start = (Py_ssize_t)(d->nums.len / sizeof(double));
+            int r = number_list(d, at);
+            if (r < 0) return ERR;
+            if (r) {
+                se[2 * k] = start;
+                se[2 * k + 1] = (Py_ssize_t)(d->nums.len / sizeof(double));
+                any = 1;
+            }
+            break;
+        }
+    }
+    if (!any) {
+        Py_INCREF(Py_None);
+        return append_new(d->numspans, Py_None);
+    }
+    PyObject *t = PyTuple_New(2 * d->nnum);
+    if (!t) return ERR;
+    for (int k = 0; k < 2 * d->nnum; k++) {
+        PyObject *v = PyLong_FromSsize_t(se[k]);
+        if (!v) { Py_DECREF(t); return ERR; }
+        PyTuple_SET_ITEM(t, k, v);
+    }
+    return append_new(d->numspans, t);
+}
+
 /* One path of the flat drawing: its segments and subpaths appended, its tag, id, classes
  * and data-* attributes (those of the element being walked). */
 static int flat_emit(Doc *d) {
@@ -1047,7 +1113,8 @@ static int flat_emit(Doc *d) {
     PyObject *data = PyDict_New();
     if (!data) return ERR;
     if (data_attrs(d, attrs, na, data)) { Py_DECREF(data); return ERR; }
-    return append_new(d->datas, data);
+    TRY(append_new(d->datas, data));
+    return number_lists(d, attrs, na);
 }
 
 /* A start tag at d->i ('<' then a name): scan it, resolve it, walk it. */
@@ -1400,18 +1467,41 @@ out:
 }
 
 const char svgk_flatten_doc[] =
-"flatten(data, max_depth, max_elements) -> tuple or None\n\n"
+"flatten(data, max_depth, max_elements, numeric=()) -> tuple or None\n\n"
 "The geometry and identifying attributes of svgkit.loads(data)'s paths in one pass over\n"
 "the bytes, for the documents of svgkit.ingest's subset (plus <style> sheets, whose texts\n"
 "are returned for the caller to check): (viewbox, width, height, root data, style texts,\n"
 "tags, ids, classes, datas, kinds, points, spans, subs) with kinds uint8 [n], points\n"
 "float64 [n*8], spans int64 [paths*4] (seg0, seg1, sub0, sub1) and subs int64 [subpaths*2]\n"
-"(first segment, closed) as bytes; None outside the subset.";
+"(first segment, closed) as bytes, then numbers (float64 bytes) and numspans: per path None\n"
+"or, for each data-* key named in numeric (at most 8, ASCII), (start, end) of its value's\n"
+"numbers in numbers when it is a list of finite SVG numbers, else (-1, -1); None outside\n"
+"the subset.";
 
 PyObject *svgk_flatten(PyObject *self, PyObject *args) {
     const char *data;
     Py_ssize_t n, max_depth, max_elements;
-    if (!PyArg_ParseTuple(args, "y#nn", &data, &n, &max_depth, &max_elements)) return NULL;
+    PyObject *numeric = NULL;
+    if (!PyArg_ParseTuple(args, "y#nn|O!", &data, &n, &max_depth, &max_elements, &PyTuple_Type, &numeric))
+        return NULL;
+    Span keys[8] = {{NULL, 0}};
+    int nnum = 0;
+    if (numeric) {
+        if (PyTuple_GET_SIZE(numeric) > 8) {
+            PyErr_SetString(PyExc_ValueError, "flatten: at most 8 numeric keys");
+            return NULL;
+        }
+        for (Py_ssize_t k = 0; k < PyTuple_GET_SIZE(numeric); k++) {
+            PyObject *key = PyTuple_GET_ITEM(numeric, k);
+            if (!PyUnicode_Check(key) || !PyUnicode_IS_ASCII(key)) {
+                PyErr_SetString(PyExc_TypeError, "flatten: numeric keys are ASCII str");
+                return NULL;
+            }
+            keys[nnum].p = (const char *)PyUnicode_DATA(key); /* the tuple holds them for the call */
+            keys[nnum].n = PyUnicode_GET_LENGTH(key);
+            nnum++;
+        }
+    }
     if (k_handle == K_ARC_HANDLE_UNSET) {
         volatile double eighth = Py_MATH_PI / 8.0;
         k_handle = 4.0 / 3.0 * tan(eighth);
@@ -1424,7 +1514,9 @@ PyObject *svgk_flatten(PyObject *self, PyObject *args) {
     d->attrs.len = d->vals.len = d->ns.len = d->frames.len = 0;
     d->subs.len = d->stream.len = 0;
     d->g.kinds.len = d->g.coords.len = 0;
-    d->fk.len = d->fc.len = d->fspan.len = d->fsub.len = 0;
+    d->fk.len = d->fc.len = d->fspan.len = d->fsub.len = d->nums.len = 0;
+    d->nnum = nnum;
+    memcpy(d->numkeys, keys, sizeof keys);
     d->nframes = d->elements = d->npaths = 0;
     d->max_depth = max_depth;
     d->max_elements = max_elements;
@@ -1435,15 +1527,17 @@ PyObject *svgk_flatten(PyObject *self, PyObject *args) {
     d->datas = PyList_New(0);
     d->styles = PyList_New(0);
     d->rootdata = PyDict_New();
-    if (d->tags && d->ids && d->classes && d->datas && d->styles && d->rootdata) {
+    d->numspans = PyList_New(0);
+    if (d->tags && d->ids && d->classes && d->datas && d->styles && d->rootdata && d->numspans) {
         int rc = document(d);
         if (rc == OK) {
             result = Py_BuildValue(
-                "((dddd)ddOOOOOOy#y#y#y#)", d->vb[0], d->vb[1], d->vb[2], d->vb[3], d->width, d->height,
+                "((dddd)ddOOOOOOy#y#y#y#y#O)", d->vb[0], d->vb[1], d->vb[2], d->vb[3], d->width, d->height,
                 d->rootdata, d->styles, d->tags, d->ids, d->classes, d->datas,
                 d->fk.data ? d->fk.data : "", (Py_ssize_t)d->fk.len, d->fc.data ? d->fc.data : "", (Py_ssize_t)d->fc.len,
                 d->fspan.data ? d->fspan.data : "", (Py_ssize_t)d->fspan.len,
-                d->fsub.data ? d->fsub.data : "", (Py_ssize_t)d->fsub.len);
+                d->fsub.data ? d->fsub.data : "", (Py_ssize_t)d->fsub.len,
+                d->nums.data ? d->nums.data : "", (Py_ssize_t)d->nums.len, d->numspans);
         } else if (rc == BAIL) {
             Py_INCREF(Py_None);
             result = Py_None;
@@ -1456,6 +1550,8 @@ PyObject *svgk_flatten(PyObject *self, PyObject *args) {
     Py_CLEAR(d->datas);
     Py_CLEAR(d->styles);
     Py_CLEAR(d->rootdata);
+    Py_CLEAR(d->numspans);
+    trim(&d->nums);
     trim(&d->attrs);
     trim(&d->vals);
     trim(&d->ns);

@@ -132,6 +132,9 @@ def tensorize(source: bytes | str | os.PathLike, max_paths: int = 64, max_comman
 
 # -- flatten ------------------------------------------------------------------------------
 
+_IDENTITY6 = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
+
+
 class FlatPath(NamedTuple):
     """One path of :func:`flatten`: what the Drawing's :class:`~svgkit.drawing.Path` holds
     besides its style (``tag``, ``id``, ``classes``, ``data``, ``subpaths``)."""
@@ -152,15 +155,20 @@ class FlatDrawing:
     path), ``kinds`` [n] uint8 and ``points`` [n, 4, 2] float64 of all paths' segments
     one after the other, ``spans`` [paths, 4] int64 (first segment, end segment, first
     subpath, end subpath) and ``subs`` [subpaths, 2] int64 (first segment, closed), and
-    :meth:`subpaths` of path i.
+    :meth:`subpaths` of path i. With ``numeric`` keys (flatten's argument): ``numspans``,
+    per path None or, per key, (start, end) into ``numbers`` (float64) of the value's
+    numbers when it is a list of finite SVG numbers (``np.array(value.split(), float)``
+    gives them), else (-1, -1).
     """
 
     __slots__ = ("viewbox", "width", "height", "source", "data", "tags", "ids", "classes", "datas",
-                 "kinds", "points", "spans", "subs", "_paths")
+                 "kinds", "points", "spans", "subs", "numeric", "numbers", "numspans", "_paths")
 
-    def __init__(self, raw: tuple, source: str) -> None:
+    def __init__(self, raw: tuple, source: str, numeric: tuple[str, ...] = ()) -> None:
         (vb, self.width, self.height, self.data, _styles, self.tags, self.ids, self.classes, self.datas,
-         kinds, points, spans, subs) = raw
+         kinds, points, spans, subs, numbers, self.numspans) = raw
+        self.numeric = numeric
+        self.numbers = np.frombuffer(numbers, np.float64)
         self.viewbox = vb
         self.source = source
         self.kinds = np.frombuffer(kinds, np.uint8)
@@ -180,6 +188,38 @@ class FlatDrawing:
         kinds, points = self.kinds, self.points
         return [Subpath(kinds[a:b], points[a:b], bool(c)) for a, b, c in zip(firsts, firsts[1:], closed)]
 
+    def drawing(self, paths: list[int] | None = None):
+        """A :class:`~svgkit.drawing.Drawing` of these paths (all by default), as load gives
+        them but with the default style and no warnings."""
+        from .drawing import Drawing, Path
+
+        idx = range(len(self.tags)) if paths is None else paths
+        return Drawing([Path(self.subpaths(i), tag=self.tags[i], id=self.ids[i], classes=self.classes[i],
+                             data=self.datas[i]) for i in idx],
+                       self.viewbox, self.width, self.height, source=self.source, data=self.data)
+
+    def to_tensors(self, max_paths: int = 64, max_commands: int = 64, paths: list[int] | None = None) -> CommandTensors:
+        """``self.drawing(paths).to_tensors(max_paths, max_commands)`` (every field equal, the
+        same exceptions), packed straight from the flat arrays where the core can."""
+        P, S = max_paths, max_commands
+        idx = list(range(len(self.tags))) if paths is None else paths
+        pack = getattr(accel.core, "pack_flat", None)
+        if pack is not None and type(P) is int and type(S) is int and P >= 1 and S >= 2 and P * S <= 1 << 26:
+            commands = np.full((P, S), 4, dtype=_U8)  # CMD_END
+            args = np.zeros((P, S, 4, 2), dtype=_F32)
+            arg_mask = np.zeros((P, S, 4), dtype=_BOOL)
+            path_index = np.full(P, -1, dtype=_I32)
+            continues = np.zeros(P, dtype=_BOOL)
+            dropped, too_big = pack(self.kinds, self.points, self.spans, self.subs, idx, P, S,
+                                    commands, args, arg_mask, path_index, continues)
+            if not too_big:  # else the Drawing raises to_tensors' own error
+                return CommandTensors(commands=commands, args=args, arg_mask=arg_mask, command_mask=commands != 4,
+                                      path_mask=path_index >= 0, path_index=path_index, continues=continues,
+                                      to_source=np.array(_IDENTITY6, dtype=_F64),
+                                      viewbox=np.array(self.viewbox, dtype=_F64),
+                                      size=np.array([self.width, self.height], dtype=_F64), dropped_paths=dropped)
+        return self.drawing(idx).to_tensors(max_paths, max_commands)
+
     @property
     def paths(self) -> list[FlatPath]:
         if self._paths is None:
@@ -188,7 +228,8 @@ class FlatDrawing:
         return self._paths
 
 
-def flatten(source: bytes | str | os.PathLike, limits: Limits = DEFAULT_LIMITS) -> FlatDrawing | None:
+def flatten(source: bytes | str | os.PathLike, limits: Limits = DEFAULT_LIMITS,
+            numeric: tuple[str, ...] = ()) -> FlatDrawing | None:
     """The geometry and identifying attributes ``load(source, limits)`` would give, or None.
 
     For every document it answers, path for path: the same ``tag``, ``id``, ``classes``
@@ -198,7 +239,8 @@ def flatten(source: bytes | str | os.PathLike, limits: Limits = DEFAULT_LIMITS) 
     by ``<style>`` sheets that cannot change geometry (no qualified rule declares
     ``display``, ``visibility``, ``transform`` or ``transform-origin``; plain ASCII text
     without references); then the caller runs :func:`svgkit.load`. :data:`stats` counts
-    "flat" and "flat-fallback".
+    "flat" and "flat-fallback". ``numeric``: data-* keys (without the prefix, at most 8)
+    whose number lists the core parses too (see :class:`FlatDrawing`).
     """
     if type(source) is bytes:
         data, name = source, "<svg>"
@@ -207,7 +249,7 @@ def flatten(source: bytes | str | os.PathLike, limits: Limits = DEFAULT_LIMITS) 
     fast = getattr(accel.core, "flatten", None)
     raw = None
     if fast is not None and len(data) <= limits.max_bytes:
-        raw = fast(data, min(limits.max_depth, 1 << 30), min(limits.max_elements, 1 << 60))
+        raw = fast(data, min(limits.max_depth, 1 << 30), min(limits.max_elements, 1 << 60), tuple(numeric))
     if raw is not None:
         sheets = raw[4]
         if sheets and any(s.strip() for s in sheets) and not css.sheets_neutral(tuple(sheets)):
@@ -216,4 +258,4 @@ def flatten(source: bytes | str | os.PathLike, limits: Limits = DEFAULT_LIMITS) 
         stats["flat-fallback"] += 1
         return None
     stats["flat"] += 1
-    return FlatDrawing(raw, name)
+    return FlatDrawing(raw, name, tuple(numeric))

@@ -373,12 +373,34 @@ def is_scene_file(path: str | os.PathLike) -> bool:
     return root >= 0 and b"data-svgnet-scene=" in head[root:head.find(b">", root) + 1 or None]
 
 
+#: The data-* number lists of track paths that a FlatDrawing may hold parsed (timestamps, city xy).
+TRACK_NUMBERS = ("timestamps", "city-xy")
+
+
+def _no_numbers(p):
+    return None, None
+
+
 def _path_items(d):
-    """(classes, data, subpaths of the path) per path: ``d`` a Drawing or a
-    :class:`svgkit.ingest.FlatDrawing`, whose subpaths are made only when asked for."""
-    if hasattr(d, "datas"):  # a FlatDrawing: no Path objects
-        return zip(d.classes, d.datas, range(len(d.datas))), d.subpaths
-    return ((p.classes, p.data, p) for p in d.paths), lambda p: p.subpaths
+    """(classes, data, p) per path with ``subpaths_of(p)`` and ``track_numbers(p)``: ``d`` a
+    Drawing, or a :class:`svgkit.ingest.FlatDrawing` whose subpaths are made only when asked
+    for and whose track number lists may be parsed already (``(timestamps, xy)``, each
+    finite, or None: parse the text)."""
+    if not hasattr(d, "datas"):
+        return ((p.classes, p.data, p) for p in d.paths), (lambda p: p.subpaths), _no_numbers
+    items = zip(d.classes, d.datas, range(len(d.datas)))
+    if d.numeric != TRACK_NUMBERS:
+        return items, d.subpaths, _no_numbers
+    nums, spans = d.numbers, d.numspans
+
+    def track_numbers(i):
+        s = spans[i]
+        if s is None:
+            return None, None
+        a, b, c, e = s
+        return (nums[a:b] if a >= 0 else None), (nums[c:e].reshape(-1, 2) if c >= 0 and (e - c) % 2 == 0 else None)
+
+    return items, d.subpaths, track_numbers
 
 
 def from_drawing(d, future: bool = False, maps: bool = True) -> Scene:
@@ -405,7 +427,7 @@ def from_drawing(d, future: bool = False, maps: bool = True) -> Scene:
         elements: list[MapElement] = []
         pred_xy, pred_p = [], []
         attention: dict[str, float] = {}
-        items, subpaths_of = _path_items(d)
+        items, subpaths_of, track_numbers = _path_items(d)
         for cls, data, p in items:
             if "map" in cls:
                 if not maps:
@@ -433,11 +455,18 @@ def from_drawing(d, future: bool = False, maps: bool = True) -> Scene:
                 if part == "future" and not future:
                     continue
                 tid = data["track-id"]
-                ts, xy = _floats(data.get("timestamps")), _xy(data.get("city-xy"))
+                ts, xy = track_numbers(p)  # parsed and finite already, or None
+                ts_text, xy_text = ts is None, xy is None
+                if ts_text:
+                    ts = _floats(data.get("timestamps"))
+                if xy_text:
+                    xy = _xy(data.get("city-xy"))
                 if len(ts) != len(xy):
                     raise InputError(f"{src}: track {tid}: {len(ts)} timestamps but {len(xy)} positions")
-                _finite(ts, src, f"track {tid} ({part}): data-timestamps")
-                _finite(xy, src, f"track {tid} ({part}): data-city-xy")
+                if ts_text:
+                    _finite(ts, src, f"track {tid} ({part}): data-timestamps")
+                if xy_text:
+                    _finite(xy, src, f"track {tid} ({part}): data-city-xy")
                 if "attention" in data:
                     attention[tid] = _finite(float(data["attention"]), src, f"track {tid}: data-attention")
                 tr = tracks.get(tid)

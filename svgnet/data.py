@@ -139,8 +139,12 @@ def _map_rows(d, cfg: DataConfig) -> tuple[tuple[str, ...], dict[str, np.ndarray
     """
     P, S = cfg.max_paths, cfg.max_commands
     if isinstance(d, FlatDrawing):
-        maps = _nearest_flat(d, cfg)
-        nearby = svgkit.Drawing(maps, d.viewbox, d.width, d.height, source=d.source, data=d.data)
+        # The same selection; the rows packed straight from the flat arrays (Paths are
+        # made only for the raster, or where to_tensors must raise).
+        chosen = _nearest_flat(d, cfg)
+        datas = [d.datas[i] for i in chosen]
+        nearby = d.drawing(chosen) if cfg.raster else None
+        t = d.to_tensors(P, S, chosen)
     else:
         maps = [p for p in d.paths if "map" in p.classes and p.data.get("kind") in _KIND_INDEX]
         if maps:
@@ -154,20 +158,21 @@ def _map_rows(d, cfg: DataConfig) -> tuple[tuple[str, ...], dict[str, np.ndarray
             order = order[near[order] <= cfg.path_radius][:P]
             maps = [maps[i] for i in order]
         nearby = replace(d, paths=maps, warnings=[])
-    t = nearby.to_tensors(max_paths=P, max_commands=S)
+        t = nearby.to_tensors(max_paths=P, max_commands=S)
+        datas = [p.data for p in maps]
     t.args[..., 1] *= -1  # SVG user space -> focal frame, (x, y) -> (x, -y): exact, and cheaper on the tensor
     extra = {"raster": _raster(nearby, cfg)} if cfg.raster else {}
     kind = np.zeros(P, dtype=np.int64)
     rows = t.path_mask
-    kind[rows] = [_KIND_INDEX[maps[i].data["kind"]] for i in t.path_index[rows].tolist()]
-    ids = tuple(maps[i].data.get("id", "") for i in t.path_index[rows].tolist())
+    kind[rows] = [_KIND_INDEX[datas[i]["kind"]] for i in t.path_index[rows].tolist()]
+    ids = tuple(datas[i].get("id", "") for i in t.path_index[rows].tolist())
     return ids, {**path_arrays(t, kind), **extra}
 
 
-def _nearest_flat(f: FlatDrawing, cfg: DataConfig) -> list[svgkit.Path]:
-    """_map_rows' selection on a FlatDrawing: the same paths in the same order (the same
-    per-point squared distances, minimum per path, square root, stable sort), made into
-    Paths (default style: packing reads only the geometry)."""
+def _nearest_flat(f: FlatDrawing, cfg: DataConfig) -> list[int]:
+    """_map_rows' selection on a FlatDrawing: the indices of the same paths in the same
+    order (the same per-point squared distances, minimum per path, square root, stable
+    sort)."""
     sel = [i for i, (c, dt) in enumerate(zip(f.classes, f.datas)) if "map" in c and dt.get("kind") in _KIND_INDEX]
     if not sel:
         return []
@@ -177,8 +182,7 @@ def _nearest_flat(f: FlatDrawing, cfg: DataConfig) -> list[svgkit.Path]:
     near = np.sqrt(np.minimum.reduceat(d2, f.spans[:, 0] * 4)[sel])
     order = np.argsort(near, kind="stable")
     order = order[near[order] <= cfg.path_radius][: cfg.max_paths].tolist()
-    return [svgkit.Path(f.subpaths(i), tag=f.tags[i], id=f.ids[i], classes=f.classes[i], data=f.datas[i])
-            for i in (sel[k] for k in order)]
+    return [sel[k] for k in order]
 
 
 #: Raster channel (R, G, B) and stroke width in metres of each map kind: one colour channel per
@@ -242,7 +246,7 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True,
         # styles, Paths only for the map rows kept (svgkit.ingest.flatten); a document
         # outside its subset (or one it cannot read) goes through svgkit.load.
         try:
-            d = ingest.flatten(path) if FLAT else None
+            d = ingest.flatten(path, numeric=svgscene.TRACK_NUMBERS) if FLAT else None
         except svgkit.SvgkitError:
             d = None
         if d is None:

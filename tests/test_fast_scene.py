@@ -239,3 +239,31 @@ def test_the_reference_switch():
     assert ingest.flatten(doc) is not None
     with accel.reference():
         assert ingest.flatten(doc) is None
+
+
+def test_track_number_lists_parsed_by_the_core_are_numpys(fixture_scenes, tmp_path, scene_text):
+    odd = re.sub(r'data-city-xy="([-0-9. ]+)"', lambda m: f'data-city-xy="{m.group(1)} 1"', scene_text, count=1)
+    odd = re.sub(r'data-timestamps="([-0-9.]+) ', 'data-timestamps="+1e1 .5\t', odd, count=1)
+    odd = re.sub(r'data-timestamps="([-0-9.]+) ', 'data-timestamps="1x ', odd, count=1)
+    parsed = 0
+    for p in fixture_scenes + EXAMPLE_SCENES + [_variant(tmp_path, odd)]:
+        f = ingest.flatten(p, numeric=("timestamps", "city-xy"))
+        for i, (data, s) in enumerate(zip(f.datas, f.numspans)):
+            for k, key in enumerate(("timestamps", "city-xy")):
+                text = data.get(key)
+                a, b = (-1, -1) if s is None else s[2 * k: 2 * k + 2]
+                if a < 0:
+                    assert text is None or not _plain(text), (key, text)
+                    continue
+                parsed += 1
+                want = np.array(text.split(), dtype=np.float64)
+                assert f.numbers[a:b].tobytes() == want.tobytes()
+        check_read_sample(p, True)
+    assert parsed > 100
+
+
+def _plain(text: str) -> bool:
+    try:
+        return bool(np.isfinite(np.array(text.split(), dtype=np.float64)).all())
+    except ValueError:
+        return False
