@@ -9,8 +9,11 @@ best-of-``--repeat`` pass over every scene, in one process, round-robin:
 * ``lxml parse``: ``etree.fromstring`` of the file's bytes (the ceiling of any lxml reader);
 * ``usvg parse``: resvg's Rust normalizer on the same text (``pip install '.[bench]'``);
 * ``svgkit.load``: the Drawing, with the compiled core and with the reference;
-* ``read_sample``: ``svgnet.data.read_sample`` (load + the scene's tracks + the nearest
-  map rows as command tensors), with the compiled core and with the reference.
+* ``svgkit.ingest.flatten``: the compiled walker's flat product (geometry, ids, classes,
+  data-*, the tracks' number lists; no styles, no Path objects), what read_sample reads;
+* ``read_sample``: ``svgnet.data.read_sample`` (the scene's tracks + the nearest map rows
+  as command tensors): through flatten (the default), through ``svgkit.load`` as before
+  (``svgnet.data.FLAT = False``), and with the pure-Python reference.
 
 Files are read from disk in every pass but stay in the page cache after the first.
 The goal of issue 9 is >= 1,000 scenes/s per core for read_sample.
@@ -37,6 +40,8 @@ import torch  # noqa: E402
 
 import svgkit  # noqa: E402
 from svgkit import accel, convert  # noqa: E402
+from svgkit import ingest, scene  # noqa: E402
+from svgnet import data as sdata  # noqa: E402
 from svgnet.config import DataConfig  # noqa: E402
 from svgnet.data import read_sample  # noqa: E402
 
@@ -67,18 +72,28 @@ def rows(cfg: DataConfig) -> dict:
         print("usvg row skipped: pip install '.[bench]'", file=sys.stderr)
     out["svgkit.load, core"] = lambda p: svgkit.load(p)
     out["svgkit.load, reference"] = ("reference", lambda p: svgkit.load(p))
+    out["svgkit.ingest.flatten"] = lambda p: ingest.flatten(p, numeric=scene.TRACK_NUMBERS)
     out["read_sample, core"] = lambda p: read_sample(p, cfg)
+    out["read_sample, load"] = ("load", lambda p: read_sample(p, cfg))
     out["read_sample, reference"] = ("reference", lambda p: read_sample(p, cfg))
     return out
 
 
-def one_pass(work, files: list[Path], reference: bool) -> float:
+def one_pass(work, files: list[Path], mode: str | None) -> float:
+    """One pass; mode "reference": the pure-Python reference, "load": read_sample without flatten."""
     gc.collect()
     t = time.perf_counter()
-    if reference:
+    if mode == "reference":
         with accel.reference():
             for f in files:
                 work(f)
+    elif mode == "load":
+        sdata.FLAT = False
+        try:
+            for f in files:
+                work(f)
+        finally:
+            sdata.FLAT = True
     else:
         for f in files:
             work(f)
@@ -100,16 +115,20 @@ def main() -> None:
         best: dict[str, float] = {}
         for _ in range(args.repeat):
             for name, work in table.items():
-                reference = isinstance(work, tuple)
-                fn = work[1] if reference else work
-                s = one_pass(fn, files, reference)
+                mode, fn = work if isinstance(work, tuple) else (None, work)
+                s = one_pass(fn, files, mode)
                 best[name] = min(best.get(name, s), s)
         print(f"{what}; best of {args.repeat}; one process, {os.cpu_count()} CPUs on the machine\n")
         print(f"{'':<24} {'scenes/s':>9} {'ms/scene':>9}")
         for name, s in best.items():
             print(f"{name:<24} {len(files) / s:>9,.0f} {1e3 * s / len(files):>9.2f}")
+        ingest.stats.clear()
+        for f in files:
+            read_sample(f, cfg)
         rs = len(files) / best["read_sample, core"]
-        print(f"\nread_sample core / reference: {best['read_sample, reference'] / best['read_sample, core']:.2f}x; "
+        print(f"\nread_sample through flatten on {ingest.stats['flat']} of {len(files)} scenes; "
+              f"core / load: {best['read_sample, load'] / best['read_sample, core']:.2f}x, "
+              f"core / reference: {best['read_sample, reference'] / best['read_sample, core']:.2f}x; "
               f"goal >= 1,000 scenes/s: {'met' if rs >= 1000 else 'NOT met'} ({rs:,.0f})")
         if args.profile:
             prof = cProfile.Profile()
