@@ -894,9 +894,65 @@ static int attr_value(Doc *d, Attr *at, Py_ssize_t a, Py_ssize_t b) {
 
 /* ---------------------------------------------------------------- flatten (svgkit.ingest.flatten) */
 
+/* Short ASCII values, kept from call to call: scene paths repeat a few ("centerline",
+ * "true", "NONE"); a str is immutable, so equal values may share one object. */
+#define VAL_CACHE 1024
+#define VAL_MAX 16
+static struct { char text[VAL_MAX]; Py_ssize_t n; PyObject *str; } val_cache[VAL_CACHE];
+
 /* The text of a decoded attribute value, as lxml gives it (UTF-8 checked before). */
 static PyObject *value_str(const Attr *at) {
-    return at->nonascii ? PyUnicode_DecodeUTF8(at->v, at->vn, NULL) : PyUnicode_DecodeASCII(at->v, at->vn, NULL);
+    if (at->nonascii) return PyUnicode_DecodeUTF8(at->v, at->vn, NULL);
+    if (at->vn > VAL_MAX) return PyUnicode_DecodeASCII(at->v, at->vn, NULL);
+    uint32_t h = 2166136261u; /* FNV-1a */
+    for (Py_ssize_t k = 0; k < at->vn; k++) h = (h ^ (unsigned char)at->v[k]) * 16777619u;
+    h = (h ^ (uint32_t)at->vn) & (VAL_CACHE - 1);
+    if (val_cache[h].str && val_cache[h].n == at->vn && memcmp(val_cache[h].text, at->v, (size_t)at->vn) == 0) {
+        Py_INCREF(val_cache[h].str);
+        return val_cache[h].str;
+    }
+    PyObject *o = PyUnicode_DecodeASCII(at->v, at->vn, NULL);
+    if (!o) return NULL;
+    Py_XDECREF(val_cache[h].str);
+    memcpy(val_cache[h].text, at->v, (size_t)at->vn);
+    val_cache[h].n = at->vn;
+    val_cache[h].str = o;
+    Py_INCREF(o);
+    return o;
+}
+
+/* Class tuples (tuple(cls.split())), the last few kept: an immutable tuple of str may be
+ * shared by the paths whose class attributes are equal. */
+#define CLS_CACHE 8
+#define CLS_MAX 64
+static struct { char text[CLS_MAX]; Py_ssize_t n; PyObject *tuple; } cls_cache[CLS_CACHE];
+static int cls_next;
+
+static PyObject *class_tuple(const Attr *cls) {
+    int cacheable = !cls->nonascii && cls->vn <= CLS_MAX;
+    if (cacheable)
+        for (int k = 0; k < CLS_CACHE; k++)
+            if (cls_cache[k].tuple && cls_cache[k].n == cls->vn && memcmp(cls_cache[k].text, cls->v, (size_t)cls->vn) == 0) {
+                Py_INCREF(cls_cache[k].tuple);
+                return cls_cache[k].tuple;
+            }
+    PyObject *cs = cls->nonascii ? PyUnicode_DecodeUTF8(cls->v, cls->vn, NULL) : PyUnicode_DecodeASCII(cls->v, cls->vn, NULL);
+    if (!cs) return NULL;
+    PyObject *words = PyUnicode_Split(cs, NULL, -1);
+    Py_DECREF(cs);
+    if (!words) return NULL;
+    PyObject *t = PyList_AsTuple(words);
+    Py_DECREF(words);
+    if (t && cacheable) {
+        int k = cls_next;
+        cls_next = (cls_next + 1) % CLS_CACHE;
+        Py_XDECREF(cls_cache[k].tuple);
+        memcpy(cls_cache[k].text, cls->v, (size_t)cls->vn);
+        cls_cache[k].n = cls->vn;
+        cls_cache[k].tuple = t;
+        Py_INCREF(t);
+    }
+    return t;
 }
 
 /* data-* key strings (ASCII names), kept from call to call: scene paths repeat a handful. */
@@ -1099,13 +1155,7 @@ static int flat_emit(Doc *d) {
     const Attr *cls = find_attr(attrs, na, "class");
     PyObject *ct;
     if (cls && cls->vn) { /* tuple(cls.split()) */
-        PyObject *cs = value_str(cls);
-        if (!cs) return ERR;
-        PyObject *words = PyUnicode_Split(cs, NULL, -1);
-        Py_DECREF(cs);
-        if (!words) return ERR;
-        ct = PyList_AsTuple(words);
-        Py_DECREF(words);
+        ct = class_tuple(cls);
     } else {
         ct = PyTuple_New(0);
     }

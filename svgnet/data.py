@@ -125,8 +125,8 @@ def _frame_index(ts: np.ndarray, frames: np.ndarray) -> np.ndarray:
     """Each timestamp's frame index in ``frames`` (sorted seconds); -1 where none is near."""
     if len(frames) == 0:
         return np.full(len(ts), -1, dtype=np.int64)
-    i = np.searchsorted(frames, ts)
-    lo, hi = np.clip(i - 1, 0, len(frames) - 1), np.clip(i, 0, len(frames) - 1)
+    i = np.searchsorted(frames, ts)  # in 0 .. len(frames): the clips are one bound each
+    lo, hi = np.maximum(i - 1, 0), np.minimum(i, len(frames) - 1)
     i = np.where(np.abs(frames[lo] - ts) <= np.abs(frames[hi] - ts), lo, hi)
     return np.where(np.abs(frames[i] - ts) <= _FRAME_TOLERANCE_S, i, -1)
 
@@ -173,7 +173,8 @@ def _nearest_flat(f: FlatDrawing, cfg: DataConfig) -> list[int]:
     """_map_rows' selection on a FlatDrawing: the indices of the same paths in the same
     order (the same per-point squared distances, minimum per path, square root, stable
     sort)."""
-    sel = [i for i, (c, dt) in enumerate(zip(f.classes, f.datas)) if "map" in c and dt.get("kind") in _KIND_INDEX]
+    kinds, classes = _KIND_INDEX, f.classes
+    sel = [i for i, dt in enumerate(f.datas) if dt.get("kind") in kinds and "map" in classes[i]]
     if not sel:
         return []
     pts = f.points.reshape(-1, 2)
