@@ -11,6 +11,7 @@
  *   flatten(data, ...)   SVG bytes -> each path's geometry, tag, id, classes and data-*
  *                        (the same scanner and walk in a second mode: _ingest.c)
  *   pack_flat(...)       pack for chosen paths of flatten's arrays, no Path objects
+ *   nearest_flat(...)    the paths of flatten's arrays nearest to the origin, in order
  *
  * This file holds the first two and what the third shares with them (_core.h): the
  * path parser, the arc math, the command stream and the row placement.
@@ -951,6 +952,77 @@ out:
     return result;
 }
 
+static const char nearest_flat_doc[] =
+"nearest_flat(points, spans, candidates, radius, P) -> list\n\n"
+"Of the paths candidates (indices into spans, int64 [paths*4] over points, float64\n"
+"[n*8], as flatten gives them), those whose nearest point to the origin lies within\n"
+"radius, nearest first (ties in candidates' order), at most P: what\n"
+"sqrt(minimum.reduceat(einsum('ij,ij->i', p, p), starts)), a stable argsort and a cut\n"
+"give, value for value (x*x + y*y, no fused multiply-add, sqrt correctly rounded).";
+
+typedef struct { double near; Py_ssize_t pos; } Near;
+
+static int near_before(const Near *a, const Near *b) { return a->near < b->near || (a->near == b->near && a->pos < b->pos); }
+
+static void near_sort(Near *v, Near *tmp, Py_ssize_t n) { /* merge sort; ties by pos: stable */
+    if (n < 2) return;
+    Py_ssize_t h = n / 2;
+    near_sort(v, tmp, h);
+    near_sort(v + h, tmp, n - h);
+    Py_ssize_t i = 0, j = h, k = 0;
+    while (i < h && j < n) tmp[k++] = near_before(&v[j], &v[i]) ? v[j++] : v[i++];
+    while (i < h) tmp[k++] = v[i++];
+    while (j < n) tmp[k++] = v[j++];
+    memcpy(v, tmp, (size_t)n * sizeof(Near));
+}
+
+static PyObject *py_nearest_flat(PyObject *self, PyObject *args) {
+    Py_buffer pb, spb;
+    PyObject *cand;
+    double radius;
+    Py_ssize_t P;
+    if (!PyArg_ParseTuple(args, "y*y*Odn", &pb, &spb, &cand, &radius, &P)) return NULL;
+    PyObject *seq = NULL, *result = NULL;
+    Near *v = NULL;
+    Py_ssize_t npts = pb.len / (2 * (Py_ssize_t)sizeof(double)), npath = spb.len / (4 * (Py_ssize_t)sizeof(int64_t));
+    const double *pts = pb.buf;
+    const int64_t *spans = spb.buf;
+    seq = PySequence_Fast(cand, "nearest_flat: candidates must be a sequence");
+    if (!seq) goto out;
+    Py_ssize_t n = PySequence_Fast_GET_SIZE(seq), kept = 0;
+    v = PyMem_Malloc((size_t)(2 * n + 1) * sizeof(Near));
+    if (!v) { PyErr_NoMemory(); goto out; }
+    for (Py_ssize_t c = 0; c < n; c++) {
+        Py_ssize_t k = PyLong_AsSsize_t(PySequence_Fast_GET_ITEM(seq, c));
+        if (k == -1 && PyErr_Occurred()) goto out;
+        if (k < 0 || k >= npath) { PyErr_SetString(PyExc_IndexError, "nearest_flat: path index out of range"); goto out; }
+        int64_t a = 4 * spans[4 * k], b = 4 * spans[4 * k + 1]; /* the path's points */
+        if (a < 0 || b <= a || b > npts) { PyErr_SetString(PyExc_ValueError, "nearest_flat: inconsistent spans"); goto out; }
+        double m = pts[2 * a] * pts[2 * a] + pts[2 * a + 1] * pts[2 * a + 1];
+        for (int64_t q = a + 1; q < b; q++) {
+            double d2 = pts[2 * q] * pts[2 * q] + pts[2 * q + 1] * pts[2 * q + 1];
+            if (d2 < m) m = d2; /* finite points: no NaN (an overflow is inf) */
+        }
+        v[c].near = sqrt(m);
+        v[c].pos = c;
+    }
+    near_sort(v, v + n, n);
+    result = PyList_New(0);
+    if (!result) goto out;
+    for (Py_ssize_t c = 0; c < n && kept < P; c++) {
+        if (!(v[c].near <= radius)) continue;
+        PyObject *o = PySequence_Fast_GET_ITEM(seq, v[c].pos);
+        if (PyList_Append(result, o) < 0) { Py_CLEAR(result); goto out; }
+        kept++;
+    }
+out:
+    PyMem_Free(v);
+    Py_XDECREF(seq);
+    PyBuffer_Release(&pb);
+    PyBuffer_Release(&spb);
+    return result;
+}
+
 /* ---------------------------------------------------------------- module */
 
 static PyMethodDef methods[] = {
@@ -959,6 +1031,7 @@ static PyMethodDef methods[] = {
     {"tensorize", svgk_tensorize, METH_VARARGS, svgk_tensorize_doc},
     {"flatten", svgk_flatten, METH_VARARGS, svgk_flatten_doc},
     {"pack_flat", py_pack_flat, METH_VARARGS, pack_flat_doc},
+    {"nearest_flat", py_nearest_flat, METH_VARARGS, nearest_flat_doc},
     {NULL, NULL, 0, NULL},
 };
 

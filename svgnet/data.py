@@ -177,6 +177,9 @@ def _nearest_flat(f: FlatDrawing, cfg: DataConfig) -> list[int]:
     sel = [i for i, dt in enumerate(f.datas) if dt.get("kind") in kinds and "map" in classes[i]]
     if not sel:
         return []
+    nearest = getattr(svgkit.accel.core, "nearest_flat", None)
+    if nearest is not None and type(cfg.max_paths) is int and cfg.max_paths >= 0:  # the same numbers in C (x*x + y*y, min, sqrt, stable order)
+        return nearest(f.points, f.spans, sel, float(cfg.path_radius), cfg.max_paths)
     pts = f.points.reshape(-1, 2)
     d2 = np.einsum("ij,ij->i", pts, pts)
     # Every path's segments follow the previous path's: one reduceat over all of them.

@@ -267,3 +267,20 @@ def _plain(text: str) -> bool:
         return bool(np.isfinite(np.array(text.split(), dtype=np.float64)).all())
     except ValueError:
         return False
+
+
+def test_the_compiled_nearest_selection_is_numpys(fixture_scenes, monkeypatch):
+    """core.nearest_flat against the numpy selection it stands for (ties included)."""
+    import types
+
+    ns = 'xmlns="http://www.w3.org/2000/svg"'
+    ties = (f'<svg {ns} viewBox="-9 -9 18 18">' + "".join(
+        f'<path class="map" data-kind="centerline" data-id="{i}" d="M{(-1) ** i * (i % 3)} {i % 2} l1 1"/>'
+        for i in range(40)) + "</svg>").encode()
+    flats = [ingest.flatten(p) for p in fixture_scenes + EXAMPLE_SCENES] + [ingest.flatten(ties)]
+    cfgs = [DataConfig(), DataConfig(max_paths=3, path_radius=1.0), DataConfig(max_paths=200, path_radius=1e9)]
+    got = [[sdata._nearest_flat(f, c) for c in cfgs] for f in flats]
+    monkeypatch.setattr(sdata.svgkit.accel, "core", types.SimpleNamespace())  # no nearest_flat
+    want = [[sdata._nearest_flat(f, c) for c in cfgs] for f in flats]
+    assert got == want
+    assert any(len(g) > 3 for gs in got for g in gs)
