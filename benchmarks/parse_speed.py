@@ -36,6 +36,7 @@ Run it from the repository root with the project's virtual environment::
     .venv/bin/python benchmarks/parse_speed.py --limit 0       # every icon (~19k)
     .venv/bin/python benchmarks/parse_speed.py --only lxml svgkit --repeat 5
     .venv/bin/python benchmarks/parse_speed.py --profile       # cProfile the svgkit pass
+    .venv/bin/python benchmarks/parse_speed.py --stages        # us per file per stage, core and reference
     .venv/bin/python benchmarks/parse_speed.py --json > speed.json
 
 The corpora are installed on first use (needs npm) unless ``--no-fetch``; or run
@@ -48,6 +49,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import contextlib
 import gc
 import io
 import json
@@ -376,6 +378,49 @@ def profile_svgkit(icons: Sequence[_corpus.Icon], out: TextIO, top: int = 25) ->
         pstats.Stats(profiler, stream=out).strip_dirs().sort_stats(key).print_stats(top)
 
 
+def stages(icons: Sequence[_corpus.Icon], out: TextIO, repeat: int) -> None:
+    """Where the microseconds of ``load + to_tensors`` go, stage by stage, with the compiled
+    core and with the reference (best of ``repeat`` passes each)."""
+    import numpy as np
+
+    import svgkit
+    from svgkit import accel, tree, xmlsafe
+
+    def best(fn, items) -> tuple[float, list]:
+        low, got = float("inf"), []
+        for _ in range(repeat):
+            gc.collect()
+            start = time.perf_counter()
+            got = [fn(x) for x in items]
+            low = min(low, time.perf_counter() - start)
+        return 1e6 * low / len(icons), got
+
+    data = [icon.data for icon in icons]
+    print(f"\nstages, us per file ({len(icons)} files, best of {repeat}):", file=out)
+    print(f"  {'stage':<44} {'core':>8} {'reference':>10}", file=out)
+    rows: dict[str, list[float]] = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for compiled in (True, False):
+            with (contextlib.nullcontext() if compiled else accel.reference()):
+                t_xml, roots = best(xmlsafe.parse_xml, data)
+                t_walk, drawings = best(tree.parse_tree, roots)
+                t_tensors, _ = best(lambda d: d.to_tensors(MAX_PATHS, MAX_COMMANDS), drawings)
+                t_all, _ = best(lambda b: svgkit.loads(b).to_tensors(MAX_PATHS, MAX_COMMANDS), data)
+                rows.setdefault("XML parse (lxml, safe settings)", []).append(t_xml)
+                rows.setdefault("tree walk -> Drawing (CSS, styles, paths)", []).append(t_walk)
+                rows.setdefault("to_tensors(64, 128)", []).append(t_tensors)
+                rows.setdefault("load + to_tensors, whole", []).append(t_all)
+    P, S = MAX_PATHS, MAX_COMMANDS
+    t_alloc, _ = best(lambda _: (np.full((P, S), 4, np.uint8), np.zeros((P, S, 4, 2), np.float32),
+                                 np.zeros((P, S, 4), bool)), data)
+    t_fast, _ = best(lambda b: svgkit.tensorize(b, P, S), data)
+    for name, (a, b) in rows.items():
+        print(f"  {name:<44} {a:>8.1f} {b:>10.1f}", file=out)
+    print(f"  {'  of to_tensors: allocating the 3 big arrays':<44} {t_alloc:>8.1f}", file=out)
+    print(f"  {'svgkit.tensorize (whole-document fast path)':<44} {t_fast:>8.1f}", file=out)
+
+
 # --- corpus -----------------------------------------------------------------------
 
 
@@ -499,6 +544,11 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         help="cProfile one svgkit pass; print the top 25 by cumulative and own time",
     )
     parser.add_argument(
+        "--stages",
+        action="store_true",
+        help="where the time goes: us per file for XML, walk, tensors, with the core and the reference",
+    )
+    parser.add_argument(
         "--json",
         action="store_true",
         help="print the figures as one JSON object on stdout (the rest goes to stderr)",
@@ -525,6 +575,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print_report(results, icons, args, out)
     if args.profile:
         profile_svgkit(icons, out)
+    if args.stages:
+        stages(icons, out, args.repeat)
     if args.json:
         per_set = Counter(icon.set for icon in icons)
         report = {
