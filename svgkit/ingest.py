@@ -44,6 +44,20 @@ What the fast path accepts (anything else falls back, so it is never wrong, only
 Only the tensors are produced: no :class:`~svgkit.drawing.Drawing`, no styles and no
 warnings. ``benchmarks/fast_agreement.py`` measures the fast path's share of a corpus
 and checks it against the reference file by file.
+
+:func:`flatten` is the same scanner and walk with a second product: each path's tag,
+``id``, ``classes``, ``data`` and subpaths (bit-identical points), the viewBox, size and
+root ``data`` that :func:`svgkit.load` would give, with no styles and no warnings (and
+none of the output rule above: coordinates only have to be finite). Its subset is the
+one above plus ``<style>`` elements whose sheets cannot change geometry: the sheets the
+reference reads (``style`` elements in the SVG namespace or none, anywhere in the
+document, whose ``type`` is absent, empty or ``text/css``) must be plain ASCII text up
+to the end tag (no reference, CDATA, comment, child element or carriage return), and no
+qualified rule of them may declare ``display``, ``visibility``, ``transform`` or
+``transform-origin`` (:func:`svgkit.css.sheets_neutral`, cached per text; at-rules are
+skipped by the reference, so they are neutral). Attribute values (``id``, ``class``,
+``data-*``) are decoded as lxml decodes them, non-ASCII included. ``svgnet.data.read_sample``
+reads scene files through it (``tests/test_fast_scene.py``).
 """
 
 from __future__ import annotations

@@ -232,6 +232,11 @@ def test_shapes_and_plain_documents():
         check_flatten(doc.encode(), True)
     check_flatten(f'<svg {ns} viewBox="0 0 10 10"><switch><rect width="1" height="1"/></switch></svg>'.encode(),
                   False)
+    # a rounded rect too small for any piece: the reference keeps an empty subpath
+    check_flatten(f'<svg {ns} viewBox="0 0 10 10"><rect x="1" y="1" width="2e-116" height="2e-274" rx="1"/></svg>'
+                  .encode(), False)
+    check_flatten(f'<svg {ns} viewBox="0 0 10 10"><polygon points="1 1"/><polyline points=""/><rect width="0" '
+                  f'height="1" rx="1"/><circle r="0"/></svg>'.encode(), True)
 
 
 def test_the_reference_switch():
@@ -284,3 +289,62 @@ def test_the_compiled_nearest_selection_is_numpys(fixture_scenes, monkeypatch):
     want = [[sdata._nearest_flat(f, c) for c in cfgs] for f in flats]
     assert got == want
     assert any(len(g) > 3 for gs in got for g in gs)
+
+
+# --- differential fuzz: wherever flatten answers, it agrees with load ---------------------------
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from test_fast_tensorize import _BASES, _PIECES, _element, doc  # noqa: E402
+
+_FLAT_PIECES = _PIECES + [
+    b"<style>.a{fill:red}</style>", b"<style>", b"</style>", b"<style type='text/css'>", b"display:none",
+    b"visibility:hidden", b"transform:scale(2)", b"@media x{", b"}", b"{", b";", b' class="a b"', b' id="i"',
+    b' data-x="1 2"', b' data-y="&lt;&#233;"', b"data-", b" class=", b"\xc3\xa9", b"\xe2\x80\x83",
+]
+
+
+def flat_agrees(data: bytes) -> bool:
+    f = ingest.flatten(data)
+    if f is None:
+        return False
+    assert_flat_equal(f, svgkit.load(data))  # load must not raise where flatten answered
+    return True
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(_element(), min_size=1, max_size=5),
+       st.sampled_from(["", "<style>.a { fill: red }</style>", "<style>path { display: none }</style>"]),
+       st.lists(st.sampled_from([' class="a  b"', ' id="x&amp;y"', ' data-k="v&#9;w"', ' data-n="1 2 3"']),
+                max_size=3))
+def test_generated_documents_agree(elements, sheet, attrs):
+    body = "".join(elements)
+    extra = "".join(attrs)
+    body = body.replace("<path ", f"<path{extra} ", 1).replace("<rect ", f"<rect{extra} ", 1)
+    flat_agrees(doc(sheet + body).encode())
+
+
+_FLAT_BASES = _BASES + [
+    doc('<style>.m { stroke: red } @media print { .m { display: none } }</style><title>t</title>'
+        '<g id="map" transform="matrix(1 0 0 -1 5 5)"><path class="map m" data-id="1" data-kind="centerline" '
+        'd="M0 0L1 1L2 0"/><rect class="m" width="2" height="3" data-a="x"/></g><g id="agents">'
+        '<path class="agent observed focal" data-track-id="t" data-timestamps="0.1 0.2" data-city-xy="1 2 3 4" '
+        'd="M1 2 3 4"/></g>').encode(),
+]
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(_FLAT_BASES), st.lists(st.tuples(st.floats(0, 1), st.sampled_from(_FLAT_PIECES),
+                                                        st.integers(0, 3)), min_size=1, max_size=3))
+def test_mutated_documents_agree(base, edits):
+    data = bytearray(base)
+    for where, piece, cut in edits:
+        at = int(where * len(data))
+        data[at:at + cut] = piece
+    flat_agrees(bytes(data))
+
+
+def test_the_fuzz_bases_are_answered():
+    assert flat_agrees(_FLAT_BASES[-1])
+    assert sum(flat_agrees(b) for b in _FLAT_BASES) >= len(_FLAT_BASES) // 2
