@@ -1423,6 +1423,10 @@ const char svgk_tensorize_doc[] =
 
 /* Scratch reused from call to call (every caller holds the GIL); trimmed when left large. */
 static Doc scratch;
+/* flatten makes Python objects during the walk, and an allocation may run a collection
+ * whose finalizers could call tensorize or flatten again: the inner call answers None
+ * (the caller's reference then runs) rather than reuse the scratch. */
+static int scratch_busy;
 
 static void trim(Buf *b) {
     if (b->cap > (1u << 20)) svgk_buf_free(b);
@@ -1471,6 +1475,11 @@ PyObject *svgk_tensorize(PyObject *self, PyObject *args) {
     nextra = 5;
     /* The scratch is set up only now: taking the buffers may have run Python code (a
      * __buffer__ method) that called tensorize itself. */
+    if (scratch_busy) {
+        Py_INCREF(Py_None);
+        result = Py_None;
+        goto out;
+    }
     d->s = data;
     d->n = n;
     d->i = 0;
@@ -1508,6 +1517,7 @@ PyObject *svgk_tensorize(PyObject *self, PyObject *args) {
 out:
     svgk_rows_release(views, have);
     for (int k = 0; k < nextra; k++) PyBuffer_Release(&extra[k]);
+    if (scratch_busy) return result; /* the scratch is another call's */
     trim(&d->attrs);
     trim(&d->vals);
     trim(&d->ns);
@@ -1559,8 +1569,10 @@ PyObject *svgk_flatten(PyObject *self, PyObject *args) {
         volatile double eighth = Py_MATH_PI / 8.0;
         k_handle = 4.0 / 3.0 * tan(eighth);
     }
+    if (scratch_busy) Py_RETURN_NONE;
     Doc *d = &scratch;
     PyObject *result = NULL;
+    scratch_busy = 1;
     d->s = data;
     d->n = n;
     d->i = 0;
@@ -1614,5 +1626,6 @@ PyObject *svgk_flatten(PyObject *self, PyObject *args) {
     trim(&d->subs);
     trim(&d->stream);
     if (d->fc.cap > (16u << 20)) { svgk_buf_free(&d->fk); svgk_buf_free(&d->fc); svgk_buf_free(&d->fspan); svgk_buf_free(&d->fsub); }
+    scratch_busy = 0;
     return result;
 }
