@@ -209,36 +209,38 @@ static int number_float(const char *s, Py_ssize_t a, Py_ssize_t b, double *out) 
 }
 
 Py_ssize_t svgk_number_value(const char *s, Py_ssize_t i, Py_ssize_t n, double *v) {
+    /* The significant digits (leading zeros skipped) accumulate in m; m wraps past 19 of
+     * them, but then there are more than 15 and m is not used (float() is). */
     Py_ssize_t j = i;
     int neg = 0;
     if (j < n && (s[j] == '-' || s[j] == '+')) { neg = s[j] == '-'; j++; }
     uint64_t m = 0;
-    int digits = 0, fast = 1;
+    Py_ssize_t digits = 0;
     long exp10 = 0;
     if (j < n && is_digit(s[j])) {
-        for (; j < n && is_digit(s[j]); j++) {
-            if (m == 0 && s[j] == '0') continue;
-            if (++digits > 15) fast = 0;
-            else m = m * 10 + (uint64_t)(s[j] - '0');
-        }
+        while (j < n && s[j] == '0') j++;
+        Py_ssize_t d0 = j;
+        for (; j < n && is_digit(s[j]); j++) m = m * 10 + (uint64_t)(s[j] - '0');
+        digits = j - d0;
         if (j < n && s[j] == '.') {
-            for (j++; j < n && is_digit(s[j]); j++) {
-                exp10--;
-                if (m == 0 && s[j] == '0') continue;
-                if (++digits > 15) fast = 0;
-                else m = m * 10 + (uint64_t)(s[j] - '0');
-            }
+            Py_ssize_t f0 = ++j;
+            if (digits == 0) while (j < n && s[j] == '0') j++; /* zeros before the first significant digit */
+            Py_ssize_t f1 = j;
+            for (; j < n && is_digit(s[j]); j++) m = m * 10 + (uint64_t)(s[j] - '0');
+            digits += j - f1;
+            exp10 = -(long)(j - f0);
         }
     } else if (j + 1 < n && s[j] == '.' && is_digit(s[j + 1])) {
-        for (j++; j < n && is_digit(s[j]); j++) {
-            exp10--;
-            if (m == 0 && s[j] == '0') continue;
-            if (++digits > 15) fast = 0;
-            else m = m * 10 + (uint64_t)(s[j] - '0');
-        }
+        Py_ssize_t f0 = ++j;
+        while (j < n && s[j] == '0') j++;
+        Py_ssize_t f1 = j;
+        for (; j < n && is_digit(s[j]); j++) m = m * 10 + (uint64_t)(s[j] - '0');
+        digits = j - f1;
+        exp10 = -(long)(j - f0);
     } else {
         return 0;
     }
+    int fast = digits <= 15;
     if (j < n && (s[j] == 'e' || s[j] == 'E')) {
         Py_ssize_t k = j + 1;
         int eneg = 0;
