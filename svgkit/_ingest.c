@@ -1123,8 +1123,13 @@ static int flat_emit(Doc *d) {
     Py_ssize_t nsubs = (Py_ssize_t)(d->subs.len / sizeof(Sub));
     Py_ssize_t nseg = (Py_ssize_t)d->g.kinds.len;
     const double *pts = (const double *)d->g.coords.data;
-    for (Py_ssize_t j = 0; j < 8 * nseg; j++)
-        if (!isfinite(pts[j])) return BAIL;
+    uint64_t nonfinite = 0; /* an exponent of all ones: inf or NaN (an OR over all: vectorizes) */
+    for (Py_ssize_t j = 0; j < 8 * nseg; j++) {
+        uint64_t b;
+        memcpy(&b, &pts[j], sizeof b);
+        nonfinite |= (uint64_t)((b & 0x7FF0000000000000ULL) == 0x7FF0000000000000ULL);
+    }
+    if (nonfinite) return BAIL;
     Py_ssize_t seg0 = (Py_ssize_t)d->fk.len, sub0 = (Py_ssize_t)(d->fsub.len / (2 * sizeof(int64_t)));
     if (svgk_buf_reserve(&d->fk, (size_t)nseg) || svgk_buf_reserve(&d->fc, (size_t)nseg * 64)
         || svgk_buf_reserve(&d->fsub, (size_t)nsubs * 2 * sizeof(int64_t)) || svgk_buf_reserve(&d->fspan, 4 * sizeof(int64_t)))
