@@ -730,8 +730,8 @@ static int shape(Doc *d, int kind, const Attr *const *kv, const double *ctm) {
     }
     if (r < 0) return ERR;
     /* A rounded rect too small for any piece: the reference keeps a Path whose one
-     * subpath has no segments (the tensors are the same without it; the flat drawing not). */
-    if (g->kinds.len == 0 && d->flat && kind == E_RECT && closed) return BAIL;
+     * subpath has no segments (its tensors hold an M Z row for it). */
+    if (g->kinds.len == 0 && kind == E_RECT && closed) return BAIL;
     if (g->kinds.len == 0) return OK;
     if (svgk_not_identity(ctm)) svgk_transform(g, ctm);
     TRY(one_sub(d, closed));

@@ -348,3 +348,15 @@ def test_mutated_documents_agree(base, edits):
 def test_the_fuzz_bases_are_answered():
     assert flat_agrees(_FLAT_BASES[-1])
     assert sum(flat_agrees(b) for b in _FLAT_BASES) >= len(_FLAT_BASES) // 2
+
+
+def test_tensorize_falls_back_for_a_rounded_rect_too_small_for_any_piece():
+    """The reference keeps the rect's empty subpath (an M Z row); the fast path used to drop it."""
+    from test_fast_tensorize import assert_same
+
+    ns = 'xmlns="http://www.w3.org/2000/svg"'
+    data = (f'<svg {ns} viewBox="0 0 100 100"><rect x="1" y="1" width="2.25e-116" height="2.51e-274" rx="1"/>'
+            f'<circle r="2"/></svg>').encode()
+    ingest.stats.clear()
+    assert_same(ingest.tensorize(data, 4, 8), svgkit.loads(data).to_tensors(4, 8), "tiny rounded rect")
+    assert ingest.stats["fallback"] == 1
