@@ -39,7 +39,8 @@ What the fast path accepts (anything else falls back, so it is never wrong, only
   ``visibility`` and ``transform`` (and has no CSS escape); no ``requiredExtensions``,
   ``systemLanguage`` or ``transform-origin``; ASCII values wherever they are read.
 * **Output**: every coordinate finite and within the float32 range (the reference raises
-  beyond it).
+  beyond it); no rounded ``rect`` so small that none of its pieces is drawn (the
+  reference keeps its empty subpath).
 
 Only the tensors are produced: no :class:`~svgkit.drawing.Drawing`, no styles and no
 warnings. ``benchmarks/fast_agreement.py`` measures the fast path's share of a corpus
