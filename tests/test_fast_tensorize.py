@@ -493,9 +493,10 @@ def _element(draw, depth=0):
 @given(st.lists(_element(), min_size=1, max_size=5), st.sampled_from([(64, 128), (4, 8), (1, 2), (3, 5)]))
 def test_generated_documents(elements, shape):
     text = doc("".join(elements))
-    # Inside the subset unless the geometry overflows float32 (the reference raises) or holds a NaN.
+    # Inside the subset unless the geometry overflows float32 (the reference raises), holds a NaN,
+    # or has an empty subpath (a rounded rect too small for any piece: the fast path falls back).
     pts = [sp.points for p in svgkit.loads(text.encode()).paths for sp in p.subpaths]
-    inside = all(np.isfinite(p).all() and np.abs(p).max() <= np.finfo(np.float32).max for p in pts)
+    inside = all(p.size and np.isfinite(p).all() and np.abs(p).max() <= np.finfo(np.float32).max for p in pts)
     check(text, fast=True if inside else None, shapes=[shape])
 
 
