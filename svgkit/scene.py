@@ -470,11 +470,11 @@ def from_drawing(d, future: bool = False, maps: bool = True) -> Scene:
                 if "attention" in data:
                     attention[tid] = _finite(float(data["attention"]), src, f"track {tid}: data-attention")
                 tr = tracks.get(tid)
-                if tr is None:
-                    tr = tracks[tid] = Track(tid, data.get("object-type", ""), data.get("role", "other"),
-                                             np.zeros(0), np.zeros((0, 2)), int(data.get("observed", 0)),
-                                             {k[5:]: v for k, v in data.items() if k.startswith("attr-")})
-                if part == "observed":
+                if tr is None:  # the track's first part: its arrays as read, no copy (nothing writes into them)
+                    tracks[tid] = Track(tid, data.get("object-type", ""), data.get("role", "other"), ts, xy,
+                                        int(data.get("observed", 0)),
+                                        {k[5:]: v for k, v in data.items() if k.startswith("attr-")})
+                elif part == "observed":
                     tr.timestamps, tr.xy = np.concatenate([ts, tr.timestamps]), np.concatenate([xy, tr.xy])
                 else:
                     tr.timestamps, tr.xy = np.concatenate([tr.timestamps, ts]), np.concatenate([tr.xy, xy])
