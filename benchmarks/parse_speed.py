@@ -386,12 +386,19 @@ def stages(icons: Sequence[_corpus.Icon], out: TextIO, repeat: int) -> None:
     import svgkit
     from svgkit import accel, tree, xmlsafe
 
-    def best(fn, items) -> tuple[float, list]:
+    def best(fn, items, keep: bool = False) -> tuple[float, list]:
+        # Results are dropped as they come unless a later stage needs them: thousands of live
+        # 330 KB tensors would time page faults, not svgkit.
         low, got = float("inf"), []
         for _ in range(repeat):
+            got = []
             gc.collect()
             start = time.perf_counter()
-            got = [fn(x) for x in items]
+            if keep:
+                got = [fn(x) for x in items]
+            else:
+                for x in items:
+                    fn(x)
             low = min(low, time.perf_counter() - start)
         return 1e6 * low / len(icons), got
 
@@ -403,8 +410,8 @@ def stages(icons: Sequence[_corpus.Icon], out: TextIO, repeat: int) -> None:
         warnings.simplefilter("ignore")
         for compiled in (True, False):
             with (contextlib.nullcontext() if compiled else accel.reference()):
-                t_xml, roots = best(xmlsafe.parse_xml, data)
-                t_walk, drawings = best(tree.parse_tree, roots)
+                t_xml, roots = best(xmlsafe.parse_xml, data, keep=True)
+                t_walk, drawings = best(tree.parse_tree, roots, keep=True)
                 t_tensors, _ = best(lambda d: d.to_tensors(MAX_PATHS, MAX_COMMANDS), drawings)
                 t_all, _ = best(lambda b: svgkit.loads(b).to_tensors(MAX_PATHS, MAX_COMMANDS), data)
                 rows.setdefault("XML parse (lxml, safe settings)", []).append(t_xml)
