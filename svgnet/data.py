@@ -1,7 +1,9 @@
 """Scene SVGs -> fixed-shape samples in the focal frame; the dataset and its collate.
 
-Every SVG comes in through svgkit: ``svgkit.load`` parses it, ``svgkit.scene.from_drawing``
-reads the tracks, the map paths are tensorized by ``Drawing.to_tensors``. No second parser.
+Every SVG comes in through svgkit: ``svgkit.ingest.flatten`` (the compiled walker: geometry,
+ids, classes and data, exactly as ``svgkit.load`` gives them, for scenes whose sheets cannot
+change geometry) or else ``svgkit.load`` parses it, ``svgkit.scene.from_drawing`` reads the
+tracks, the map rows are packed by svgkit's tensor packing. No parser of svgnet's own.
 
 Frames (see :mod:`svgkit.frames`). The **focal frame**: origin at the focal agent's last
 observed position, +x along its heading, +y to its left, metres. A scene's SVG user space
