@@ -25,7 +25,6 @@ Entry points, from the top: ``load(path | bytes | str)`` -> ``loads(data: bytes)
 from __future__ import annotations
 
 import os
-from pathlib import Path as _FsPath
 
 from .drawing import Drawing, Path, PathStyle, Segment, Subpath, check_normalized
 from .accel import ACCELERATED
@@ -35,7 +34,7 @@ from .pathdata import CUBIC, LINE
 from .tensors import CommandTensors, from_tensors, to_tensors
 from .transform import Affine
 from .tree import parse_tree
-from .xmlsafe import DEFAULT_LIMITS, Limits, parse_xml
+from .xmlsafe import DEFAULT_LIMITS, Limits, parse_xml, read_source
 from .ingest import tensorize
 
 __version__ = "0.1.0"
@@ -79,16 +78,5 @@ def load(source: str | bytes | os.PathLike, limits: Limits = DEFAULT_LIMITS,
     InputError : the file cannot be read (its name and the reason are in the message),
         or any error of :func:`loads`.
     """
-    if isinstance(source, bytes):
-        return loads(source, "<svg>", limits, languages)
-    if isinstance(source, str) and source.lstrip().lstrip("\ufeff").lstrip()[:1] == "<":
-        return loads(source.encode("utf-8"), "<svg>", limits, languages)
-    p = _FsPath(source)
-    try:
-        size = p.stat().st_size
-        if size > limits.max_bytes:
-            raise RefusedError(f"{p}: {size} bytes is over the limit of {limits.max_bytes}")
-        data = p.read_bytes()
-    except OSError as e:
-        raise InputError(f"{p}: cannot read: {e.strerror or e}") from None
-    return loads(data, str(p), limits, languages)
+    data, name = read_source(source, limits)
+    return loads(data, name, limits, languages)

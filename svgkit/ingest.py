@@ -66,15 +66,13 @@ from __future__ import annotations
 import os
 from collections import Counter
 from typing import NamedTuple
-from pathlib import Path as _FsPath
 
 import numpy as np
 
 from . import accel, css
 from .drawing import Subpath
-from .errors import InputError, RefusedError
 from .tensors import CommandTensors
-from .xmlsafe import DEFAULT_LIMITS, Limits
+from .xmlsafe import DEFAULT_LIMITS, Limits, read_source
 
 __all__ = ["tensorize", "flatten", "FlatDrawing", "FlatPath", "stats"]
 
@@ -82,23 +80,6 @@ _U8, _F32, _BOOL, _I32, _F64 = (np.dtype(t) for t in (np.uint8, np.float32, np.b
 
 #: How many calls the fast path answered ("fast") and how many ran the reference ("fallback").
 stats: Counter = Counter()
-
-def _read(source, limits: Limits) -> tuple[bytes, str]:
-    """The bytes and the source name, as :func:`svgkit.load` takes its argument."""
-    if isinstance(source, bytes):
-        return source, "<svg>"
-    if isinstance(source, str) and source.lstrip().lstrip("\ufeff").lstrip()[:1] == "<":
-        return source.encode("utf-8"), "<svg>"
-    p = _FsPath(source)
-    try:
-        size = p.stat().st_size
-        if size > limits.max_bytes:
-            raise RefusedError(f"{p}: {size} bytes is over the limit of {limits.max_bytes}")
-        data = p.read_bytes()
-    except OSError as e:
-        raise InputError(f"{p}: cannot read: {e.strerror or e}") from None
-    return data, str(p)
-
 
 def tensorize(source: bytes | str | os.PathLike, max_paths: int = 64, max_commands: int = 64,
               quantize: int | None = None, limits: Limits = DEFAULT_LIMITS) -> CommandTensors:
@@ -114,7 +95,7 @@ def tensorize(source: bytes | str | os.PathLike, max_paths: int = 64, max_comman
     if type(source) is bytes:
         data, name = source, "<svg>"
     else:
-        data, name = _read(source, limits)
+        data, name = read_source(source, limits)
     core = accel.core
     fast = getattr(core, "tensorize", None)
     P, S = max_paths, max_commands
@@ -260,7 +241,7 @@ def flatten(source: bytes | str | os.PathLike, limits: Limits = DEFAULT_LIMITS,
     if type(source) is bytes:
         data, name = source, "<svg>"
     else:
-        data, name = _read(source, limits)
+        data, name = read_source(source, limits)
     fast = getattr(accel.core, "flatten", None)
     raw = None
     if fast is not None and len(data) <= limits.max_bytes:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from pathlib import Path
 
 from lxml import etree
 
@@ -74,6 +75,33 @@ def _check_entities(data: bytes, name: str, limits: Limits) -> None:
         longest = max(longest, len(value))
     if decls and data.count(b"&") * longest > limits.max_entity_expansion:
         raise RefusedError(f"{name}: entity expansion would exceed {limits.max_entity_expansion} characters")
+
+
+def read_source(source, limits: Limits = DEFAULT_LIMITS) -> tuple[bytes, str]:
+    """What :func:`svgkit.load` and :func:`svgkit.tensorize` take -> ``(bytes, name)``.
+
+    ``bytes`` are SVG data; a ``str`` whose first non-blank character is ``<`` is SVG text
+    (a byte order mark before it is allowed: text read from a UTF-8 file with one); any
+    other ``str`` or path-like is a file, read under ``limits.max_bytes``.
+
+    Raises
+    ------
+    RefusedError : a file over the size limit.
+    InputError : the file cannot be read (its name and the reason are in the message).
+    """
+    if isinstance(source, bytes):
+        return source, "<svg>"
+    if isinstance(source, str) and source.lstrip().lstrip("\ufeff").lstrip()[:1] == "<":
+        return source.encode("utf-8"), "<svg>"
+    p = Path(source)
+    try:
+        size = p.stat().st_size
+        if size > limits.max_bytes:
+            raise RefusedError(f"{p}: {size} bytes is over the limit of {limits.max_bytes}")
+        data = p.read_bytes()
+    except OSError as e:
+        raise InputError(f"{p}: cannot read: {e.strerror or e}") from None
+    return data, str(p)
 
 
 def parse_xml(data: bytes, name: str = "<svg>", limits: Limits = DEFAULT_LIMITS) -> etree._Element:
