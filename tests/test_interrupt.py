@@ -130,7 +130,14 @@ def test_ctrl_c_stops_simulate_with_workers(tmp_path):
                 assert proc.poll() is None, log.read_text()
                 assert time.monotonic() < deadline
                 time.sleep(0.05)
-            time.sleep(2.0)  # the workers are simulating now
+            # Interrupt once the workers are simulating: a SUMO process runs in the group (the
+            # fixed 2 s wait this replaces could fall into the pool's start-up).
+            while Path("/proc/self/stat").exists() and not any(
+                    "sumo" in p.split("(", 1)[1].split(")", 1)[0] for p in _group_alive(proc.pid)):
+                assert proc.poll() is None, log.read_text()
+                assert time.monotonic() < deadline, "no SUMO process within 120 s"
+                time.sleep(0.05)
+            time.sleep(0.5)
             os.killpg(proc.pid, signal.SIGINT)
             t0 = time.monotonic()
             try:
