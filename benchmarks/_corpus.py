@@ -91,3 +91,22 @@ def balanced_sample(sets: dict[str, list[Path]], limit: int, seed: int = 0) -> l
 def read_icons(chosen: list[tuple[str, Path]]) -> list[Icon]:
     """Read the chosen files into memory (so timing excludes disk I/O)."""
     return [Icon(name, path, path.read_bytes()) for name, path in chosen]
+
+
+def all_icons(fetch: bool = True) -> list[tuple[str, bytes]] | str:
+    """Every file of the pinned icon sets as (name, bytes), installing them unless ``fetch``
+    is False; or a note saying why there are none (the agreement scripts' corpus)."""
+    if not is_installed(DEFAULT_DEST):
+        if not fetch:
+            return "not installed (run scripts/fetch_corpora.py)"
+        install(DEFAULT_DEST, quiet=True)
+    files = sorted(p for paths in icon_sets(DEFAULT_DEST).values() for p in paths)
+    return [(str(p), p.read_bytes()) for p in files]
+
+
+def resvg_cases() -> list[tuple[str, bytes]] | str:
+    """resvg's test SVGs in ``../shared/data/resvg-tests`` as (name, bytes), or a note."""
+    base = REPO_ROOT.parent / "shared" / "data" / "resvg-tests"
+    if not base.is_dir():
+        return f"{base} not present"
+    return [(str(p), p.read_bytes()) for p in sorted(base.rglob("*.svg"))]

@@ -101,19 +101,13 @@ def double_difference(data: bytes, P: int, S: int) -> str | None:
 def icons(args) -> list[tuple[str, bytes]] | str:
     import _corpus
 
-    if not _corpus.is_installed(_corpus.DEFAULT_DEST):
-        if args.no_fetch:
-            return "not installed (run scripts/fetch_corpora.py)"
-        _corpus.install(_corpus.DEFAULT_DEST, quiet=True)
-    files = sorted(p for paths in _corpus.icon_sets(_corpus.DEFAULT_DEST).values() for p in paths)
-    return [(str(p), p.read_bytes()) for p in files]
+    return _corpus.all_icons(fetch=not args.no_fetch)
 
 
 def resvg(args) -> list[tuple[str, bytes]] | str:
-    base = ROOT.parent / "shared" / "data" / "resvg-tests"
-    if not base.is_dir():
-        return f"{base} not present"
-    return [(str(p), p.read_bytes()) for p in sorted(base.rglob("*.svg"))]
+    import _corpus
+
+    return _corpus.resvg_cases()
 
 
 CORPORA = {"icons": icons, "resvg": resvg}
