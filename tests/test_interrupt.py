@@ -24,7 +24,7 @@ from lxml import etree
 from conftest import AV1
 
 ROOT = Path(__file__).resolve().parents[1]
-COPIES = 30
+COPIES = 80  # long enough (~2 s) that an interrupt lands mid-job on a fast, quiet machine
 
 pytestmark = [
     pytest.mark.skipif(not (AV1 / "forecasting_sample").is_dir(), reason="Argoverse 1 sample data not present"),
