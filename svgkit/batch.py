@@ -77,6 +77,10 @@ def describe_error(name: str, exc: BaseException, verbose: bool = False) -> str:
 
 # -- worker processes that one Ctrl-C stops ------------------------------------------------------
 
+#: Seconds a terminated worker has to clean up and exit before it is killed.
+_TERMINATE_GRACE_S = 2.0
+
+
 def _on_sigterm(signum, frame) -> None:
     # Raised where the worker is: write_atomic removes its temporary file, subprocess.run
     # kills its child, temporary folders are deleted.
@@ -124,7 +128,17 @@ def worker_pool(workers: int, initializer: Callable | None = None, initargs: tup
         if old is not None:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
-            pool.terminate()  # also joins the workers
+            # Pool.terminate() SIGTERMs the workers and joins them; a worker that does not
+            # leave within the grace period (seen rarely: stuck in its SystemExit clean-up) is
+            # SIGKILLed, so one Ctrl-C always ends the job (callers remove what it left).
+            stopper = threading.Thread(target=pool.terminate, daemon=True)
+            stopper.start()
+            stopper.join(_TERMINATE_GRACE_S)
+            if stopper.is_alive():
+                for proc in list(getattr(pool, "_pool", ())):
+                    if proc.is_alive():
+                        proc.kill()
+                stopper.join(_TERMINATE_GRACE_S)
         finally:
             if old is not None:
                 signal.signal(signal.SIGINT, old)
