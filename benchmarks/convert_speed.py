@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import shutil
 import subprocess
 import sys
@@ -45,7 +44,7 @@ def timed_run(src: Path, maps: Path, workers: int) -> tuple[float, int, int, int
     out = Path(tempfile.mkdtemp(prefix="svgkit-bench-out-"))
     code = (
         "import resource, sys, time\n"
-        "from svgkit.convert import run\n"
+        "from svgkit.datasets.convert import run\n"
         "t = time.perf_counter()\n"
         f"r = run({str(src)!r}, {str(out)!r}, maps={str(maps)!r}, workers={workers})\n"
         "dt = time.perf_counter() - t\n"

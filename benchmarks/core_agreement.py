@@ -15,8 +15,8 @@ Corpora (each skipped with a note when absent):
   unless ``--no-fetch``), every file;
 * ``resvg``: resvg's ``shapes/`` and ``structure/`` cases (``../shared/data/resvg-tests``);
 * ``glyphs``: 0-9a-zA-Z of every font under ``--fonts`` (default: the system's
-  ``/usr/share/fonts`` and ``.cache/fonts``) through ``svgkit.fonts.extract_fonts``;
-* ``scenes``: the real Argoverse 1 fixture sequences converted by ``svgkit.convert.run``;
+  ``/usr/share/fonts`` and ``.cache/fonts``) through ``svgkit.datasets.fonts.extract_fonts``;
+* ``scenes``: the real Argoverse 1 fixture sequences converted by ``svgkit.datasets.convert.run``;
 * ``--corpus DIR``: any folder of ``*.svg`` files, as one more corpus.
 
 Files that the reference itself refuses must be refused by the core with the same
@@ -108,7 +108,7 @@ def resvg(args) -> list[tuple[str, bytes]] | str:
 
 
 def glyphs(args) -> list[tuple[str, bytes]] | str:
-    from svgkit.fonts import extract_fonts
+    from svgkit.datasets.fonts import extract_fonts
 
     roots = [Path(f) for f in args.fonts if Path(f).exists()]
     if not roots:
@@ -119,7 +119,7 @@ def glyphs(args) -> list[tuple[str, bytes]] | str:
 
 
 def scenes(args) -> list[tuple[str, bytes]] | str:
-    from svgkit import convert
+    from svgkit.datasets import convert
 
     av1 = ROOT / "tests" / "fixtures" / "argoverse1"
     if not av1.is_dir():

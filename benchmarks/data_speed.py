@@ -1,6 +1,6 @@
 """Scenes per second: parsing scene SVGs on the fly vs reading the memory-mapped cache.
 
-The scenes are the real Argoverse 1 sample sequences converted by ``svgkit.convert.run``,
+The scenes are the real Argoverse 1 sample sequences converted by ``svgkit.datasets.convert.run``,
 copied to ``--files`` scene files (default 1,000). Three figures:
 
 - on the fly: ``svgnet.data.load_sample`` per file (svgkit parses the XML every time), in
@@ -29,7 +29,7 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from svgkit import convert  # noqa: E402
+from svgkit.datasets import convert  # noqa: E402
 from svgnet.cache import SceneDataset, build_cache  # noqa: E402
 from svgnet.config import DataConfig  # noqa: E402
 from svgnet.data import SceneFiles, collate, load_sample  # noqa: E402

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Scene SVG files -> the model's sample tensors: scenes per second on one core.
 
-The scenes are real Argoverse 1 sequences converted with ``svgkit.convert.run``: the 48 of
+The scenes are real Argoverse 1 sequences converted with ``svgkit.datasets.convert.run``: the 48 of
 ``../shared/data/argoverse1`` with the full city maps when present (about 110 KB and 230
 map paths each), else the 9 fixture sequences with their cropped maps. Rows, each a
 best-of-``--repeat`` pass over every scene, in one process, round-robin:
@@ -39,8 +39,10 @@ sys.path.insert(0, str(ROOT))
 import torch  # noqa: E402
 
 import svgkit  # noqa: E402
-from svgkit import accel, convert  # noqa: E402
-from svgkit import ingest, scene  # noqa: E402
+from svgkit import accel  # noqa: E402
+from svgkit.datasets import convert  # noqa: E402
+from svgkit import ingest  # noqa: E402
+from svgkit.scenes import scene  # noqa: E402
 from svgnet import data as sdata  # noqa: E402
 from svgnet.config import DataConfig  # noqa: E402
 from svgnet.data import read_sample  # noqa: E402

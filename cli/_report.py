@@ -14,7 +14,7 @@ from typing import Iterator
 
 import click
 
-from svgkit.batch import Report
+from svgkit.files import Report
 from svgkit.errors import SvgkitError
 
 
@@ -27,7 +27,7 @@ def finish(ctx: click.Context, report: Report, report_path: str | None = None) -
     for _, reason in report.failed:
         error(reason)
     if report_path:
-        from svgkit.write import write_atomic
+        from svgkit.files import write_atomic
 
         write_atomic(report_path, json.dumps(report.as_dict(), indent=2))
     click.echo(report.summary(), err=True)

@@ -12,9 +12,10 @@ from typing import Iterator
 import click
 
 import svgkit
-from svgkit import batch
+from svgkit.files import Report, each, find_svgs, tensorize_files
 from svgkit.errors import printable
-from svgkit.write import drawing_to_dict, write_atomic
+from svgkit.files import write_atomic
+from svgkit.write import drawing_to_dict
 
 from ._report import LazyBar, error, finish, library_errors
 
@@ -44,7 +45,7 @@ def _check_report(report_path: str | None) -> None:
     if report_path is None:
         return
     from svgkit.errors import OutputError
-    from svgkit.write import check_output_folder
+    from svgkit.files import check_output_folder
 
     if Path(report_path).is_dir():
         raise OutputError(f"{report_path}: is a folder; name the JSON report file to write")
@@ -52,11 +53,11 @@ def _check_report(report_path: str | None) -> None:
 
 
 def _find_svgs(inputs: tuple[str, ...]) -> list[Path]:
-    """:func:`svgkit.batch.find_svgs`, and an error when there is nothing at all to do (a
+    """:func:`svgkit.find_svgs`, and an error when there is nothing at all to do (a
     folder without SVG files would otherwise be an empty success)."""
     from svgkit.errors import InputError
 
-    paths = batch.find_svgs(inputs)
+    paths = find_svgs(inputs)
     if not paths:
         raise InputError(f"{', '.join(printable(i) for i in inputs)}: no SVG files (*.svg)")
     return paths
@@ -83,8 +84,8 @@ def parse(ctx: click.Context, files: tuple[str, ...], as_json: bool, verbose: bo
     """
     with library_errors():
         paths = _find_svgs(files)
-    report = batch.Report(verb="parsed")
-    for p, d in batch.each(paths, svgkit.load, report, verbose):
+    report = Report(verb="parsed")
+    for p, d in each(paths, svgkit.load, report, verbose):
         if as_json:
             click.echo(json.dumps(drawing_to_dict(d), separators=(",", ":")))
             continue
@@ -111,11 +112,11 @@ def normalize(ctx: click.Context, files: tuple[str, ...], output: str, precision
     to OUT/sub/x.svg. Two inputs that would be written to the same file are an error for the
     second (nothing is overwritten).
     """
-    from svgkit.write import check_output_folder
+    from svgkit.files import check_output_folder
 
     with library_errors():
         targets = _normalize_targets(files, Path(output))
-    report = batch.Report(verb="normalized")
+    report = Report(verb="normalized")
     taken: dict[Path, Path] = {}
     todo: list[Path] = []
     for p, target in targets.items():
@@ -133,7 +134,7 @@ def normalize(ctx: click.Context, files: tuple[str, ...], output: str, precision
         write_atomic(targets[p], svgkit.load(p).to_svg(precision))
 
     with interruptible():
-        for _ in batch.each(todo, one, report, verbose):
+        for _ in each(todo, one, report, verbose):
             pass
     report.failed.sort()
     finish(ctx, report)
@@ -148,7 +149,7 @@ def _normalize_targets(files: tuple[str, ...], out: Path) -> dict[Path, Path]:
         return {paths[0]: out}
     targets: dict[Path, Path] = {}
     for item in items:
-        for p in batch.find_svgs([item]):
+        for p in find_svgs([item]):
             if p not in targets:
                 targets[p] = out / (p.relative_to(item) if item.is_dir() else p.name)
     return {p: targets[p] for p in paths}
@@ -167,7 +168,7 @@ def render(file: str, output: str, size: int | None, background: str | None, raw
     predictions with probabilities, attention as opacity, legend and scale bar.
     """
     from svgkit.render import render_file
-    from svgkit.scene import is_scene_file
+    from svgkit.scenes.scene import is_scene_file
 
     with library_errors():
         if Path(output).is_dir():
@@ -175,7 +176,7 @@ def render(file: str, output: str, size: int | None, background: str | None, raw
 
             raise OutputError(f"{output}: is a folder; name the PNG file to write")
         if is_scene_file(file) and not raw:
-            from svgkit.figure import render_scene
+            from svgkit.scenes.figure import render_scene
 
             render_scene(file, output, size=size or 800)
         else:
@@ -200,7 +201,7 @@ def tensorize(ctx: click.Context, inputs: tuple[str, ...], output: str, max_path
         _check_report(report_path)
         paths = _find_svgs(inputs)
         with click.progressbar(length=len(paths), label="tensorizing", file=sys.stderr) as bar:
-            report = batch.tensorize_files(paths, output, max_paths, max_commands, quantize,
+            report = tensorize_files(paths, output, max_paths, max_commands, quantize,
                                            progress=bar.update, verbose=verbose)
     with library_errors():
         finish(ctx, report, report_path)
@@ -239,7 +240,7 @@ def convert() -> None:
 def convert_argoverse(ctx: click.Context, src: str, out: str, maps: str | None, radius: float, workers: int,
                       shard: str, force: bool, report_path: str | None) -> None:
     """Argoverse 1 CSVs or Argoverse 2 scenarios (auto-detected) -> scene SVGs in OUT."""
-    from svgkit.convert import run
+    from svgkit.datasets.convert import run
 
     bar = LazyBar("converting")
     with interruptible():
@@ -260,11 +261,11 @@ def convert_argoverse(ctx: click.Context, src: str, out: str, maps: str | None, 
 @click.pass_context
 def inspect(ctx: click.Context, files: tuple[str, ...], as_json: bool, observed_only: bool, verbose: bool) -> None:
     """Describe scene SVGs: tracks (every frame, city frame) and lanes."""
-    from svgkit import scene
+    from svgkit.scenes import scene
 
     with library_errors():
         paths = _find_svgs(files)
-    report = batch.Report(verb="inspected")
+    report = Report(verb="inspected")
 
     def read_one(q):
         sc = scene.read(q, future=not observed_only)
@@ -279,7 +280,7 @@ def inspect(ctx: click.Context, files: tuple[str, ...], as_json: bool, observed_
                 raise InputError(f"{q}: holds NaN or infinite numbers, which JSON cannot represent") from None
         return sc, info, text
 
-    for p, (sc, info, text) in batch.each(paths, read_one, report, verbose):
+    for p, (sc, info, text) in each(paths, read_one, report, verbose):
         if as_json:
             click.echo(text)
             continue
@@ -324,7 +325,7 @@ def simulate_sumo(ctx: click.Context, out: str, scenes: int, network: str, seed:
 
 def _chars(ctx: click.Context, param: click.Parameter, value: str) -> str:
     from svgkit.errors import InputError
-    from svgkit.fonts import DEFAULT_CHARS, check_chars
+    from svgkit.datasets.fonts import DEFAULT_CHARS, check_chars
 
     try:
         return check_chars(DEFAULT_CHARS if value is None else value)
@@ -349,9 +350,9 @@ def fonts(ctx: click.Context, inputs: tuple[str, ...], output: str, chars: str, 
 
     FONT may be a folder: every .ttf .otf .ttc .otc .woff .woff2 under it. A face that lacks a
     character, draws one empty, or is a symbol font is reported and skipped; an unreadable file
-    is an error (exit 1). Glyph files newer than their font are kept (layout: svgkit.fonts).
+    is an error (exit 1). Glyph files newer than their font are kept (layout: svgkit.datasets.fonts).
     """
-    from svgkit.fonts import extract_fonts
+    from svgkit.datasets.fonts import extract_fonts
 
     bar = LazyBar("extracting")
     with interruptible():

@@ -22,7 +22,7 @@ from dataclasses import replace
 import numpy as np
 
 from .drawing import Path, Subpath
-from .pathdata import CUBIC, LINE
+from .pathdata import LINE
 
 _EPS = 1e-12
 

@@ -61,7 +61,7 @@ def render_file(src: str | os.PathLike, out: str | os.PathLike, size: int | None
     """Render an SVG file to a PNG file (written atomically)."""
     from pathlib import Path
 
-    from .write import write_atomic
+    from .files import write_atomic
 
     p = Path(src)
     if Path(out).is_dir():

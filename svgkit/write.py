@@ -1,4 +1,4 @@
-"""Drawing -> SVG text, and atomic file writes.
+"""Drawing -> SVG text.
 
 The output holds only ``<path>`` elements with absolute ``M``/``L``/``C``/``Z`` data and
 the resolved style as presentation attributes, inside a root ``<svg>`` with the
@@ -9,12 +9,7 @@ same float64 coordinates bit for bit.
 
 from __future__ import annotations
 
-import os
-import tempfile
-from pathlib import Path as FsPath
-
 from .drawing import Drawing, Path, PathStyle
-from .errors import OutputError
 from .pathdata import CUBIC
 from .xmlsafe import quote_attr as quoteattr  # quoteattr that refuses what XML cannot hold
 
@@ -103,75 +98,6 @@ def drawing_to_svg(drawing: Drawing, precision: int | None = None) -> str:
         lines.append("<path " + " ".join(attrs) + "/>")
     lines.append("</svg>\n")
     return "\n".join(lines)
-
-
-def _blocking_file(folder: FsPath) -> FsPath | None:
-    """The first ancestor of ``folder`` (itself included) that exists but is not a folder."""
-    for p in (folder, *folder.parents):
-        if p.exists() or p.is_symlink():
-            return None if p.is_dir() else p
-    return None
-
-
-def check_output_folder(folder: str | os.PathLike) -> None:
-    """Make sure files can be written in ``folder`` (created if missing), before a batch starts.
-
-    Raises :class:`~svgkit.errors.OutputError` naming the folder: a file stands where it or a
-    parent should be, or creating a file in it fails (read-only, no permission).
-    """
-    folder = FsPath(folder)
-    blocker = _blocking_file(folder)
-    if blocker is not None:
-        raise OutputError(f"{folder}: cannot write there: {blocker} is a file, not a folder")
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=".svgkit-write-check.", suffix=".tmp", dir=folder)
-        os.close(fd)
-        os.unlink(tmp)
-    except OSError as e:
-        raise OutputError(f"{folder}: cannot write there: {e.strerror or e}") from None
-
-
-def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
-    """Write a file through a temporary file in the same folder and ``os.replace``.
-
-    Readers see the old file or the new one, never half of one; a crash or an interrupt
-    leaves no partial file (the temporary one is removed on any exception).
-
-    Raises :class:`~svgkit.errors.OutputError` (an OSError too) naming ``path`` when it cannot
-    be written: it is a folder, a file stands where a parent folder should be, the folder is
-    read-only, the disk is full.
-    """
-    target = FsPath(path)
-    raw = data.encode("utf-8") if isinstance(data, str) else data
-    if target.is_dir():
-        raise OutputError(f"{target}: is a folder; name a file to write")
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        blocker = _blocking_file(target.parent)
-        why = f"{blocker} is a file, not a folder" if blocker is not None else (e.strerror or str(e))
-        raise OutputError(f"{target}: cannot write: {why}") from None
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    except OSError as e:
-        raise OutputError(f"{target}: cannot write: {e.strerror or e}") from None
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(raw)
-        # mkstemp makes the file 0600; give it the mode an ordinary open() would.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, target)
-    except BaseException as e:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        if isinstance(e, OSError) and not isinstance(e, OutputError):
-            raise OutputError(f"{target}: cannot write: {e.strerror or e}") from None
-        raise
 
 
 def drawing_to_dict(drawing: Drawing) -> dict:

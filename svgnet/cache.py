@@ -59,7 +59,7 @@ from typing import Callable
 import numpy as np
 
 import svgkit
-from svgkit.batch import Report, describe_error, find_svgs, worker_pool
+from svgkit.files import Report, describe_error, find_svgs, worker_pool
 
 from .config import DataConfig, SvgConfig
 from .data import SampleMeta, SceneDataset, collate, read_sample, sample_fields  # noqa: F401 (re-exported)
@@ -518,7 +518,7 @@ def _build(paths: list[Path], folder: Path, cfg: Config, progress, workers: int,
 
 @dataclass
 class CacheReport(Report):
-    """A :class:`svgkit.batch.Report` of a cache build: done = parsed now, skipped = up to date."""
+    """A :class:`svgkit.files.Report` of a cache build: done = parsed now, skipped = up to date."""
 
     cache_dir: str = ""
     samples: int = 0

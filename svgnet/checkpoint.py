@@ -20,7 +20,7 @@ from typing import Callable
 import torch
 
 from svgkit.errors import InputError
-from svgkit.write import write_atomic
+from svgkit.files import write_atomic
 
 from .config import DataConfig, ModelConfig, SvgConfig, TrainConfig, check_config
 

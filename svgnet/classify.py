@@ -8,7 +8,7 @@ The paper's section V experiment (SVG-Net 72.2 %, ResNet-18 73.0 %)::
     svgnet classify eval glyphs/ --checkpoint runs/cls-svgnet/best.pt [--json]
 
 **Inputs.** One SVG per glyph whose root carries ``data-char`` (the label) and
-``data-font-family`` / ``data-font-style`` (the split key), as :mod:`svgkit.fonts` writes
+``data-font-family`` / ``data-font-style`` (the split key), as :mod:`svgkit.datasets.fonts` writes
 them. Files go through :class:`svgnet.data.SceneDataset` with an
 :class:`~svgnet.config.SvgConfig` (``fit="viewbox"``: the glyph's advance box fills the
 100-unit square, so size and baseline are kept and ``o`` is smaller than ``O``). Files that

@@ -2,10 +2,10 @@
 
 Every SVG comes in through svgkit: ``svgkit.ingest.flatten`` (the compiled walker: geometry,
 ids, classes and data, exactly as ``svgkit.load`` gives them, for scenes whose sheets cannot
-change geometry) or else ``svgkit.load`` parses it, ``svgkit.scene.from_drawing`` reads the
+change geometry) or else ``svgkit.load`` parses it, ``svgkit.scenes.scene.from_drawing`` reads the
 tracks, the map rows are packed by svgkit's tensor packing. No parser of svgnet's own.
 
-Frames (see :mod:`svgkit.frames`). The **focal frame**: origin at the focal agent's last
+Frames (see :mod:`svgkit.scenes.frames`). The **focal frame**: origin at the focal agent's last
 observed position, +x along its heading, +y to its left, metres. A scene's SVG user space
 is the focal frame with y flipped, so map geometry is mapped by ``(x, y) -> (x, -y)``;
 tracks are mapped from their exact city coordinates (metadata, 6 decimals) through
@@ -58,7 +58,7 @@ import torch
 
 import svgkit
 from svgkit import ingest
-from svgkit import scene as svgscene
+from svgkit.scenes import scene as svgscene
 from svgkit.ingest import FlatDrawing
 from svgkit.render import rasterize
 
@@ -234,7 +234,7 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True,
 
     Parameters
     ----------
-    path : a scene SVG (see :mod:`svgkit.scene`).
+    path : a scene SVG (see :mod:`svgkit.scenes.scene`).
     future : read the ground truth (``future``, ``future_mask``); without it, or in a
         test-split scene, they are zeros and False.
     drawing : ``svgkit.load(path)`` when the caller has it already (predict reads the

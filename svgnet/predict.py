@@ -18,9 +18,9 @@ import numpy as np
 import torch
 
 import svgkit
-from svgkit import scene as svgscene
+from svgkit.scenes import scene as svgscene
 from svgkit.errors import InputError
-from svgkit.batch import Report, describe_error, find_svgs
+from svgkit.files import Report, describe_error, find_svgs
 
 from .checkpoint import load_model
 from .data import read_sample
@@ -75,7 +75,7 @@ def predict(files, checkpoint_path: str | os.PathLike, *, out: str | os.PathLike
         try:
             result = predict_file(p, model, state, dev, out_dir)
             if png:
-                from svgkit.figure import render_scene
+                from svgkit.scenes.figure import render_scene
 
                 png_path = Path(result["file"]).with_suffix(".png")
                 render_scene(result["file"], png_path)

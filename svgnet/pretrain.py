@@ -80,7 +80,7 @@ import svgkit
 from svgkit.errors import InputError
 from svgkit.render import render_png
 from svgkit.tensors import CMD_C, CMD_END, CMD_L, CMD_M, CMD_Z
-from svgkit.write import write_atomic
+from svgkit.files import write_atomic
 
 from . import checkpoint
 from .cache import scene_files

@@ -20,7 +20,7 @@ key                shape, dtype         meaning
 =================  ===================  ==================================================
 
 The file's root ``data-*`` attributes come back as the sample's *info* (strings): a glyph
-file's ``char``, ``font-family`` and ``font-style`` (see :mod:`svgkit.fonts`) are its label
+file's ``char``, ``font-family`` and ``font-style`` (see :mod:`svgkit.datasets.fonts`) are its label
 and its split key.
 """
 

@@ -11,7 +11,7 @@ import pytest
 from lxml import etree
 
 import svgkit
-from svgkit import scene as sc
+from svgkit.scenes import scene as sc
 from svgkit.datasets import argoverse1 as av1
 from conftest import AV1, SHARED_DATA, full_data_params
 

@@ -14,7 +14,7 @@ import pyarrow as pa  # a dependency of svgkit's converters, not an extra
 import pyarrow.parquet as pq
 
 import svgkit
-from svgkit import scene as S
+from svgkit.scenes import scene as S
 from svgkit.datasets import argoverse2 as av2
 from svgkit.errors import InputError
 from conftest import AV2 as DATA, SHARED_DATA, full_data_params

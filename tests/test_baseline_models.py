@@ -172,7 +172,7 @@ def test_raster_encoder_output_follows_the_raster():
 
 @pytest.fixture(scope="module")
 def scenes(tmp_path_factory):
-    from svgkit.convert import run
+    from svgkit.datasets.convert import run
 
     out = tmp_path_factory.mktemp("scenes")
     report = run(AV1 / "forecasting_sample" / "data", out, maps=AV1 / "derived_city_centerlines")
@@ -184,7 +184,7 @@ TC = TrainConfig(epochs=1, batch_size=4, lr=1e-3)
 
 
 def _train_eval_predict(scenes, tmp_path, **kw):
-    from svgkit import scene as svgscene
+    from svgkit.scenes import scene as svgscene
     from svgnet import checkpoint
     from svgnet.evaluate import evaluate
     from svgnet.predict import predict

@@ -94,7 +94,7 @@ def test_missing_input_is_a_clean_error(tmp_path):
 def test_written_files_get_ordinary_permissions(tmp_path):
     import os
 
-    from svgkit.write import write_atomic
+    from svgkit.files import write_atomic
 
     write_atomic(tmp_path / "x.svg", "<svg/>")
     umask = os.umask(0)

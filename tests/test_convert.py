@@ -9,7 +9,8 @@ import pytest
 from click.testing import CliRunner
 
 from cli.svgkit import main
-from svgkit import convert, scene as sc
+from svgkit.datasets import convert
+from svgkit.scenes import scene as sc
 from conftest import AV1
 
 

@@ -15,8 +15,8 @@ import pytest
 import torch
 
 import svgkit
-from svgkit import convert
-from svgkit import scene as sc
+from svgkit.datasets import convert
+from svgkit.scenes import scene as sc
 from svgkit.tensors import CMD_END, SLOTS
 from svgnet import cache as svgcache
 from svgnet.config import PATH_KINDS, DataConfig

@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 import svgkit
-from svgkit import accel, convert, ingest
+from svgkit import accel, ingest
+from svgkit.datasets import convert
 from svgnet import data as sdata
 from svgnet.config import DataConfig
 

@@ -1,4 +1,4 @@
-"""Scene figures (svgkit.figure): structure of the SVG, pixels of its rendering, the PNG path."""
+"""Scene figures (svgkit.scenes.figure): structure of the SVG, pixels of its rendering, the PNG path."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ from lxml import etree
 
 import svgkit
 from conftest import pixels
-from svgkit import scene as sc
-from svgkit.figure import figure_svg, figure_window, render_scene, scale_bar_length
+from svgkit.scenes import scene as sc
+from svgkit.scenes.figure import figure_svg, figure_window, render_scene, scale_bar_length
 
 HEADING = math.radians(30.0)
 BASE = np.array([1000.0, 2000.0])

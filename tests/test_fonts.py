@@ -1,4 +1,4 @@
-"""svgkit.fonts and `svgkit fonts`: glyph SVGs from fonts built here with fontTools' FontBuilder.
+"""svgkit.datasets.fonts and `svgkit fonts`: glyph SVGs from fonts built here with fontTools' FontBuilder.
 
 Every font is made in the test (TrueType, CFF, WOFF2, a collection, a symbol font, fonts lacking
 or emptying glyphs); one real font rides along: DejaVu Sans subset to the 62 characters
@@ -23,7 +23,7 @@ from fontTools.ttLib.tables._c_m_a_p import CmapSubtable
 import svgkit
 from cli.svgkit import main
 from conftest import FIXTURES
-from svgkit.fonts import (DEFAULT_CHARS, FontError, char_file_name, extract_fonts, extract_glyphs, face_slug,
+from svgkit.datasets.fonts import (DEFAULT_CHARS, FontError, char_file_name, extract_fonts, extract_glyphs, face_slug,
                           find_fonts, read_faces)
 
 DEJAVU = FIXTURES / "fonts" / "DejaVuSans-subset.ttf"

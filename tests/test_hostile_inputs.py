@@ -524,7 +524,7 @@ def test_read_only_output_names_the_output(tmp_path, monkeypatch):
     """What a read-only folder gives (simulated, as root could write there): the output named."""
     import tempfile
 
-    import svgkit.write as w
+    import svgkit.files as w
 
     real = tempfile.mkstemp
     ro = tmp_path / "ro"

@@ -71,7 +71,7 @@ def scenes(tmp_path_factory) -> Path:
     """Good scene SVGs converted from real AV1 sequences (no cache, no report)."""
     if SOURCE is None:
         pytest.skip("Argoverse 1 sample data not present")
-    from svgkit.convert import run
+    from svgkit.datasets.convert import run
 
     csvs, maps = SOURCE
     src = tmp_path_factory.mktemp("csv")
@@ -161,7 +161,7 @@ SCENE_POISONS = [
 @pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")  # inf * 0 while mapping 1e999
 @pytest.mark.parametrize("attr,after,value,named", SCENE_POISONS, ids=[f"{a}-{v}" for a, _, v, _ in SCENE_POISONS])
 def test_scene_reader_refuses_non_finite(scenes, tmp_path, attr, after, value, named):
-    from svgkit import scene
+    from svgkit.scenes import scene
     from svgkit.errors import InputError
 
     good = first_scene(scenes)

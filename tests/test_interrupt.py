@@ -167,7 +167,7 @@ def test_convert_killed_at_a_random_point_leaves_only_whole_files_and_a_rerun_co
     converts exactly the rest and clears the killed run's temporary files."""
     import random
 
-    from svgkit import scene as svgscene
+    from svgkit.scenes import scene as svgscene
 
     src, total = _sources(tmp_path)
     out = tmp_path / "out"

@@ -11,7 +11,7 @@ from click.testing import CliRunner
 
 def test_svgkit_imports_and_works_without_torch():
     code = ("import sys; sys.modules['torch'] = None; sys.modules['click'] = None\n"
-            "import svgkit, svgkit.batch, svgkit.render, svgkit.write\n"
+            "import svgkit, svgkit.files, svgkit.render, svgkit.write\n"
             "d = svgkit.load('<svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 1 1\"><rect width=\"1\" height=\"1\"/></svg>')\n"
             "d.to_tensors(); print(len(d.paths))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)

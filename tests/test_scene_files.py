@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from svgkit import convert
+from svgkit.datasets import convert
 from svgnet.config import DataConfig
 from svgnet.data import SceneDataset, SceneFiles, collate
 from conftest import AV1

@@ -20,7 +20,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def scenes(tmp_path_factory):
-    from svgkit.convert import run
+    from svgkit.datasets.convert import run
 
     out = tmp_path_factory.mktemp("scenes")
     run(AV1 / "forecasting_sample" / "data", out, maps=AV1 / "derived_city_centerlines")
@@ -51,7 +51,7 @@ def test_cache_train_eval_predict(scenes, tmp_path):
     assert r.exit_code == 0, r.output
     out = [json.loads(line) for line in r.output.splitlines() if line.startswith("{")]
     assert len(out) == 5 and len(out[0]["modes"][0]["xy"]) == 30
-    from svgkit import scene
+    from svgkit.scenes import scene
 
     s = scene.read(pred / "2645.svg", future=True)
     assert s.predictions is not None and s.predictions.xy.shape == (1, 30, 2)
@@ -110,7 +110,7 @@ def test_ablate_writes_a_table(scenes, tmp_path):
 
 def test_bundled_model_predicts_the_bundled_scenes(tmp_path):
     """The README's first command: the default checkpoint on examples/scenes."""
-    from svgkit import scene
+    from svgkit.scenes import scene
 
     r = invoke("predict", REPO / "examples" / "scenes", "--out", tmp_path, "--png")
     assert r.exit_code == 0, r.output

@@ -31,9 +31,9 @@ from typing import Iterator
 import numpy as np
 
 from ..errors import InputError, printable
-from ..frames import heading_from_track
-from ..scene import MapElement, Scene, Track
-from ..spatial import PolylineIndex
+from ..scenes.frames import heading_from_track
+from ..scenes.scene import MapElement, Scene, Track
+from ..scenes.spatial import PolylineIndex
 
 OBSERVED = 20
 FUTURE = 30

@@ -1,12 +1,12 @@
-"""Argoverse 2 motion-forecasting scenarios -> svgkit scenes (scene format v1, :mod:`svgkit.scene`).
+"""Argoverse 2 motion-forecasting scenarios -> svgkit scenes (scene format v1, :mod:`svgkit.scenes.scene`).
 
 An Argoverse 2 scenario is a folder with ``scenario_<id>.parquet`` (every track, one row
 per track and timestep, 10 Hz, timesteps 0-49 observed and 50-109 future) and
 ``log_map_archive_<id>.json`` (the local vector map). Both are in the city frame, metres.
 
 - :func:`read_scenario` reads and checks the parquet (with pyarrow) into a :class:`Scenario`;
-- :func:`read_map` reads a log map JSON into :class:`~svgkit.scene.MapElement` s;
-- :func:`convert` builds the :class:`~svgkit.scene.Scene` of one scenario;
+- :func:`read_map` reads a log map JSON into :class:`~svgkit.scenes.scene.MapElement` s;
+- :func:`convert` builds the :class:`~svgkit.scenes.scene.Scene` of one scenario;
 - :func:`find_scenarios` lists the scenarios of a folder tree with their maps.
 
 Time: ``start_timestamp`` is nanoseconds (stored as float64 in the parquet); frame
@@ -31,8 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..scene import MapElement, Scene, Track
-from ..spatial import PolylineIndex
+from ..scenes.scene import MapElement, Scene, Track
+from ..scenes.spatial import PolylineIndex
 
 __all__ = ["Scenario", "read_scenario", "read_map", "convert", "find_scenarios",
            "OBSERVED_FRAMES", "FUTURE_FRAMES", "DATASET"]

@@ -48,9 +48,9 @@ from typing import Callable
 
 import numpy as np
 
-from ..batch import Report, worker_pool
+from ..files import Report, worker_pool
 from ..errors import InputError, SvgkitError, UnsupportedError, printable
-from ..write import write_atomic
+from ..files import write_atomic
 
 FORMAT_VERSION = 1          # bump when the same arguments would give different files
 HZ = 10                     # frames per second (SUMO --step-length 0.1)
@@ -761,7 +761,7 @@ def simulate(out: str | os.PathLike, scenes: int, network: str = "grid", seed: i
     ``run_scenes / 4`` recorded seconds, 30 at least, after a 60 s warm-up); smaller runs cost
     more warm-up per scene but give more independent traffic; it is part of what defines the data.
 
-    Returns a :class:`~svgkit.batch.Report` of the scene files (``done``: written, ``skipped``:
+    Returns a :class:`~svgkit.files.Report` of the scene files (``done``: written, ``skipped``:
     existing files, ``failed``: runs that failed, with SUMO's message); ``report.stats`` holds
     the dataset statistics also written to ``simulation.json``. Raises
     :class:`SumoNotInstalledError` without SUMO, :class:`~svgkit.errors.InputError` when ``out``
@@ -783,7 +783,7 @@ def simulate(out: str | os.PathLike, scenes: int, network: str = "grid", seed: i
         raise ValueError(f"city must be letters and digits only (it is part of the map file name), not {city!r}")
     sumo = find_sumo()
     out = Path(out)
-    from ..write import check_output_folder
+    from ..files import check_output_folder
 
     check_output_folder(out)  # a file in the way or a read-only folder: say so before simulating
     params = {"network": network, "seed": seed, "city": city, "run_scenes": run_scenes,
@@ -858,7 +858,7 @@ def simulate(out: str | os.PathLike, scenes: int, network: str = "grid", seed: i
                 failed(job, _failure_message(e))
     else:
         # Workers ignore Ctrl-C (and so do their SUMO processes); the parent terminates them,
-        # which kills SUMO and removes the temporary files (svgkit.batch.worker_pool).
+        # which kills SUMO and removes the temporary files (svgkit.files.worker_pool).
         with worker_pool(min(workers, len(jobs)), method="spawn") as pool:
             for job, res, msg in pool.imap_unordered(_run_in_worker, jobs):
                 if res is None:

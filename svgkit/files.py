@@ -1,4 +1,5 @@
-"""Batch jobs over many files that never stop on one bad file, and their :class:`Report`.
+"""Jobs over many files: finding them, writing each atomically, a worker pool that stops on
+Ctrl-C, and the :class:`Report` of a job that never stops on one bad file.
 
 Each input either succeeds, is skipped (with a reason, e.g. up to date) or fails with a
 message that names the file and the problem; the job finishes the rest.
@@ -6,7 +7,7 @@ Exit codes: 0 all good, 1 some inputs failed (2 is left to the CLI for usage err
 
 Interrupts: one Ctrl-C (SIGINT) stops a job at once. Worker processes (:func:`worker_pool`)
 ignore SIGINT, the parent gets the KeyboardInterrupt and terminates them; a worker that is
-terminated mid-write removes its temporary file (see :func:`~svgkit.write.write_atomic`),
+terminated mid-write removes its temporary file (see :func:`write_atomic`),
 so no partial output is left and a rerun resumes with what is missing.
 """
 
@@ -17,6 +18,7 @@ import multiprocessing as mp
 import os
 import signal
 import sys
+import tempfile
 import threading
 import traceback
 from dataclasses import dataclass, field
@@ -27,6 +29,76 @@ import numpy as np
 
 from .errors import InputError, OutputError, SvgkitError, printable
 from .tensors import CommandTensors
+
+
+def _blocking_file(folder: Path) -> Path | None:
+    """The first ancestor of ``folder`` (itself included) that exists but is not a folder."""
+    for p in (folder, *folder.parents):
+        if p.exists() or p.is_symlink():
+            return None if p.is_dir() else p
+    return None
+
+
+def check_output_folder(folder: str | os.PathLike) -> None:
+    """Make sure files can be written in ``folder`` (created if missing), before a batch starts.
+
+    Raises :class:`~svgkit.errors.OutputError` naming the folder: a file stands where it or a
+    parent should be, or creating a file in it fails (read-only, no permission).
+    """
+    folder = Path(folder)
+    blocker = _blocking_file(folder)
+    if blocker is not None:
+        raise OutputError(f"{folder}: cannot write there: {blocker} is a file, not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".svgkit-write-check.", suffix=".tmp", dir=folder)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as e:
+        raise OutputError(f"{folder}: cannot write there: {e.strerror or e}") from None
+
+
+def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
+    """Write a file through a temporary file in the same folder and ``os.replace``.
+
+    Readers see the old file or the new one, never half of one; a crash or an interrupt
+    leaves no partial file (the temporary one is removed on any exception).
+
+    Raises :class:`~svgkit.errors.OutputError` (an OSError too) naming ``path`` when it cannot
+    be written: it is a folder, a file stands where a parent folder should be, the folder is
+    read-only, the disk is full.
+    """
+    target = Path(path)
+    raw = data.encode("utf-8") if isinstance(data, str) else data
+    if target.is_dir():
+        raise OutputError(f"{target}: is a folder; name a file to write")
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        blocker = _blocking_file(target.parent)
+        why = f"{blocker} is a file, not a folder" if blocker is not None else (e.strerror or str(e))
+        raise OutputError(f"{target}: cannot write: {why}") from None
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    except OSError as e:
+        raise OutputError(f"{target}: cannot write: {e.strerror or e}") from None
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(raw)
+        # mkstemp makes the file 0600; give it the mode an ordinary open() would.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, target)
+    except BaseException as e:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        if isinstance(e, OSError) and not isinstance(e, OutputError):
+            raise OutputError(f"{target}: cannot write: {e.strerror or e}") from None
+        raise
+
 
 
 @dataclass
@@ -192,7 +264,6 @@ def tensorize_files(paths: list[Path], out: str | os.PathLike, max_paths: int = 
     ``max_paths``/``max_commands``/``quantize`` as 0-d arrays (quantize -1 when off).
     """
     from .ingest import tensorize
-    from .write import check_output_folder, write_atomic
 
     if Path(out).is_dir():
         raise OutputError(f"{out}: is a folder; name the .npz file to write")

@@ -1,6 +1,6 @@
 """Publication-quality figures of driving scenes: one standalone SVG (or PNG) per scene.
 
-:func:`figure_svg` draws a :class:`svgkit.scene.Scene` for a paper: the map (drivable
+:func:`figure_svg` draws a :class:`svgkit.scenes.scene.Scene` for a paper: the map (drivable
 area, crosswalks, lane boundaries, dashed centerlines), the other agents' observed tracks
 (grey, a dot at the current position), the AV's (green), the focal history (bold blue,
 a filled circle and a heading arrow at the current position), the focal ground-truth
@@ -10,7 +10,7 @@ with opacity by weight (the qualitative figures of the SVG-Net paper). A legend,
 bar and a caption (dataset, city, scene id) complete it.
 
 Frame: the figure's user space is the scene's SVG frame (focal frame in metres, y flipped,
-see :mod:`svgkit.frames`), so the figure lines up with the scene file; its viewBox is a
+see :mod:`svgkit.scenes.frames`), so the figure lines up with the scene file; its viewBox is a
 square window around the focal agent. Strokes and text are sized in *pixels* of the
 ``size``-pixel output (one pixel is ``window / size`` metres), so the figure looks the
 same whatever the window. The overlay (legend, scale bar, caption, title) lives in a
@@ -506,9 +506,9 @@ def render_scene(path: str | os.PathLike, out_png: str | os.PathLike, size: int 
     The PNG is written atomically; rendering goes through :func:`svgkit.render.render_png`
     (cairosvg, external resources refused), over a white background.
     """
-    from .render import render_png
+    from ..render import render_png
     from .scene import read
-    from .write import write_atomic
+    from ..files import write_atomic
 
     scene = read(path, future=True)
     svg = figure_svg(scene, size=size, show_future=show_future, title=title)

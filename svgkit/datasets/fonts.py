@@ -67,9 +67,9 @@ from pathlib import Path
 from typing import Callable, Iterable
 from xml.sax.saxutils import quoteattr
 
-from .batch import Report, describe_error
-from .errors import InputError, printable
-from .xmlsafe import check_xml_chars
+from ..files import Report, describe_error
+from ..errors import InputError, printable
+from ..xmlsafe import check_xml_chars
 
 __all__ = [
     "DEFAULT_CHARS", "FONT_SUFFIXES", "FontError", "Glyph", "Face", "FontResult", "FontReport",
@@ -149,7 +149,7 @@ class FontResult:
 
 @dataclass
 class FontReport(Report):
-    """A :class:`~svgkit.batch.Report` over font faces, plus glyph file counts.
+    """A :class:`~svgkit.files.Report` over font faces, plus glyph file counts.
 
     ``done`` holds the faces extracted (or already up to date), ``skipped`` the unusable faces
     with reasons, ``failed`` the unreadable files; ``fonts`` one :class:`FontResult` per face.
@@ -464,7 +464,7 @@ def write_face(face: Face, out_dir: str | os.PathLike, force: bool = False) -> F
 
     A file counts as up to date when it exists and its mtime is at least the font file's.
     """
-    from .write import write_atomic
+    from ..files import write_atomic
 
     if face.problem is not None:
         return FontResult(face.source, face.family, face.style, skipped=face.problem)
@@ -518,7 +518,7 @@ def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLik
         if Path(item).is_dir() and not find_fonts([item]):
             report.failed.append((str(item), f"{printable(item)}: no font files ({', '.join(FONT_SUFFIXES)}) "
                                              "in this folder"))
-    from .write import check_output_folder
+    from ..files import check_output_folder
 
     check_output_folder(out_dir)
     owners: dict[str, str] = {}  # slug -> the source that took it

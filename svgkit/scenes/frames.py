@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from .transform import Affine
+from ..transform import Affine
 
 
 def city_to_svg(origin: tuple[float, float], heading: float) -> Affine:

@@ -4,7 +4,7 @@ One scene is one standalone SVG that a browser shows and that :func:`svgkit.load
 like any other drawing. The file is the dataset: map, every track, the frame and the
 ground truth are in it.
 
-Frame (see :mod:`svgkit.frames`): SVG user space is the focal agent's frame in metres
+Frame (see :mod:`svgkit.scenes.frames`): SVG user space is the focal agent's frame in metres
 with y flipped: the origin is the focal agent's last observed position, +x its heading,
 up on screen its left. ``data-city-to-svg`` on the root holds the affine map from the
 dataset's city frame. The layers are written in city coordinates inside groups whose
@@ -45,17 +45,15 @@ draw exactly those numbers, map paths have 4 decimals (0.1 mm).
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass, field
-from pathlib import Path as FsPath
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 from .frames import city_to_svg
-from .transform import Affine
-from .xmlsafe import check_xml_chars, escape_attr
+from ..transform import Affine
+from ..xmlsafe import check_xml_chars, escape_attr
 
 FORMAT_VERSION = "1"
 ROLES = ("focal", "av", "other")
@@ -321,7 +319,7 @@ def to_svg(scene: Scene) -> str:
 
 def write(scene: Scene, path: str | os.PathLike) -> None:
     """Write a scene file atomically."""
-    from .write import write_atomic
+    from ..files import write_atomic
 
     write_atomic(path, to_svg(scene))
 
@@ -507,7 +505,7 @@ def read(path: str | os.PathLike, future: bool = False) -> Scene:
 
     Raises InputError naming the file when it is not a (readable) scene.
     """
-    from . import load
+    from .. import load
 
     return from_drawing(load(path), future=future)
 

@@ -1,6 +1,6 @@
 """``svgkit convert argoverse``: a folder of Argoverse 1 or 2 data -> one scene SVG per sequence.
 
-A batch job in the sense of :mod:`svgkit.batch`:
+A batch job in the sense of :mod:`svgkit.files`:
 
 - **auto-detects** the dataset: ``*.parquet`` scenarios are Argoverse 2, ``*.csv``
   sequences Argoverse 1 (layouts ``train/data``, ``val/data``, ``test_obs/data`` or flat);
@@ -11,14 +11,14 @@ A batch job in the sense of :mod:`svgkit.batch`:
   the map file); Argoverse 2 maps sit beside each scenario;
 - **parallel** over ``workers`` processes;
 - **interruptible**: one Ctrl-C stops the job and every worker at once (see
-  :mod:`svgkit.batch`); finished outputs stay, nothing half-written is left, and running
+  :mod:`svgkit.files`); finished outputs stay, nothing half-written is left, and running
   the same command again resumes;
 - **resumable**: an output whose ``data-converter-key`` matches this run's settings and
   that is newer than its input is skipped as up to date;
 - **shardable**: ``shard=(i, n)`` takes every n-th input from the i-th (0-based) of the
   sorted list, so a cluster job array can split the work;
 - **atomic**: each file is written to a temporary name and renamed;
-- ends with a :class:`~svgkit.batch.Report`, also written as JSON.
+- ends with a :class:`~svgkit.files.Report`, also written as JSON.
 
 Output names: ``OUT/<folder of the input, relative to SRC>/<scene id>.svg``.
 """
@@ -34,10 +34,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from .batch import Report, describe_error, worker_pool
-from .errors import InputError, OutputError
-from .scene import FORMAT_VERSION, to_svg
-from .write import check_output_folder, write_atomic
+from ..files import Report, describe_error, worker_pool
+from ..errors import InputError, OutputError
+from ..scenes.scene import FORMAT_VERSION, to_svg
+from ..files import check_output_folder, write_atomic
 
 CONVERTER_VERSION = "1"
 _KEY = re.compile(rb'data-converter-key="([0-9a-f]+)"')
@@ -85,7 +85,7 @@ def _jobs(src: Path, out: Path, kind: str) -> list[Job]:
     if kind == "argoverse1":
         files = [src] if src.is_file() else _av1_csvs(src)
         return [Job(p, out / p.parent.relative_to(base) / f"{p.stem}.svg") for p in files]
-    from .datasets.argoverse2 import find_scenarios
+    from .argoverse2 import find_scenarios
 
     pairs = [(src, None)] if src.is_file() else find_scenarios(src)
     jobs = []
@@ -126,7 +126,7 @@ def _init(kind: str, radius: float, key: str, map_files: dict[str, Path]) -> Non
         return
     _STATE.update(kind=kind, radius=radius, key=key, maps={})
     if kind == "argoverse1":
-        from .datasets.argoverse1 import LazyMaps
+        from .argoverse1 import LazyMaps
 
         _STATE["maps"] = LazyMaps(map_files)  # each city read on first use
 
@@ -134,11 +134,11 @@ def _init(kind: str, radius: float, key: str, map_files: dict[str, Path]) -> Non
 def _convert_one(job: Job) -> tuple[str, str, str]:
     try:
         if _STATE["kind"] == "argoverse1":
-            from .datasets.argoverse1 import convert as convert_av1
+            from .argoverse1 import convert as convert_av1
 
             scene = convert_av1(job.src, _STATE["maps"], _STATE["radius"])
         else:
-            from .datasets.argoverse2 import convert as convert_av2
+            from .argoverse2 import convert as convert_av2
 
             scene = convert_av2(job.src, job.map_path, _STATE["radius"])
         text = to_svg(scene)
@@ -211,7 +211,7 @@ def run(src: str | os.PathLike, out: str | os.PathLike, *, maps: str | os.PathLi
     kind = detect(src)
     map_files: dict[str, Path] = {}
     if kind == "argoverse1":
-        from .datasets.argoverse1 import find_maps
+        from .argoverse1 import find_maps
 
         folders = [Path(maps)] if maps else []
         folders += [src / "map_files", src.parent / "map_files", src.parent.parent / "map_files"]

@@ -1,0 +1,12 @@
+"""Driving scenes as SVG files: the scene format, its frames, spatial queries and figures.
+
+The layer above the SVG core: a :class:`Scene` is written as an ordinary SVG document
+(map paths plus agent histories as ``data-*`` metadata, :mod:`.scene`) and read back
+through :func:`svgkit.load` like any other SVG.
+"""
+
+from .scene import (FORMAT_VERSION, MAP_KINDS, ROLES, MapElement, Prediction, Scene, Track, from_drawing,
+                    inspect_dict, is_scene, is_scene_file, read, to_svg, write)
+
+__all__ = ["FORMAT_VERSION", "MAP_KINDS", "ROLES", "MapElement", "Prediction", "Scene", "Track", "from_drawing",
+           "inspect_dict", "is_scene", "is_scene_file", "read", "to_svg", "write"]
