@@ -20,6 +20,12 @@ The normalization contract: every :class:`Drawing` returned by :func:`load` guar
 Entry points, from the top: ``load(path | bytes | str)`` -> ``loads(data: bytes)`` ->
 ``parse_tree(lxml root)``; ``Drawing.to_tensors`` / :func:`from_tensors`;
 ``Drawing.to_svg``.
+
+Everything in ``__all__`` (and :mod:`svgkit.scenes`' ``__all__``) is the public API, the
+one that svgnet is allowed to use: files (:func:`find_svgs`, :func:`write_atomic`,
+:func:`worker_pool`, :class:`Report`), rendering (:func:`render_png`, :func:`rasterize`),
+the command codes of the tensors (``CMD_*``) and the fast readers (:func:`tensorize`,
+:func:`flatten`). Other module-level names are internal and may change.
 """
 
 from __future__ import annotations
@@ -31,18 +37,24 @@ from .accel import ACCELERATED
 from .errors import (InputError, NormalizationError, OutputError, ParseError, RefusedError, SvgkitError,
                      SvgWarning, UnsupportedError)
 from .pathdata import CUBIC, LINE
-from .tensors import CommandTensors, from_tensors, to_tensors
+from .tensors import CMD_C, CMD_END, CMD_L, CMD_M, CMD_Z, CommandTensors, from_tensors, to_tensors
 from .transform import Affine
 from .tree import parse_tree
 from .xmlsafe import DEFAULT_LIMITS, Limits, parse_xml, read_source
-from .ingest import tensorize
+from .ingest import FlatDrawing, flatten, tensorize
+from .canonical import canonicalize
+from .files import Report, check_output_folder, describe_error, find_svgs, worker_pool, write_atomic
+from .render import rasterize, render_png
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "load", "loads", "tensorize", "parse_tree", "from_tensors", "to_tensors", "check_normalized",
-    "Drawing", "Path", "PathStyle", "Subpath", "Segment", "CommandTensors", "Affine", "Limits",
-    "LINE", "CUBIC",
+    "load", "loads", "tensorize", "flatten", "parse_tree", "from_tensors", "to_tensors", "check_normalized",
+    "canonicalize", "read_source", "parse_xml",
+    "Drawing", "FlatDrawing", "Path", "PathStyle", "Subpath", "Segment", "CommandTensors", "Affine", "Limits",
+    "DEFAULT_LIMITS", "LINE", "CUBIC", "CMD_M", "CMD_L", "CMD_C", "CMD_Z", "CMD_END",
+    "find_svgs", "write_atomic", "check_output_folder", "worker_pool", "Report", "describe_error",
+    "render_png", "rasterize",
     "SvgkitError", "InputError", "ParseError", "RefusedError", "UnsupportedError", "OutputError",
     "NormalizationError", "SvgWarning", "ACCELERATED",
 ]
