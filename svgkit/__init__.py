@@ -45,6 +45,13 @@ from .ingest import FlatDrawing, flatten, tensorize
 from .canonical import canonicalize
 from .files import Report, check_output_folder, describe_error, find_svgs, worker_pool, write_atomic
 from .render import rasterize, render_png
+from .write import drawing_to_svg
+
+# Drawing's two conversion methods are the functions of tensors.py and write.py, which import
+# drawing.py (the data model) and so cannot be imported by it; they are bound here, the one
+# module above all three, which Python runs before any import of a svgkit module.
+Drawing.to_tensors = to_tensors
+Drawing.to_svg = drawing_to_svg
 
 __version__ = "0.1.0"
 

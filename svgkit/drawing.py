@@ -8,11 +8,11 @@ viewBox's units) with every transform applied; styles are resolved values.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Iterator, NamedTuple
+from typing import Any, Callable, ClassVar, Iterator, NamedTuple
 
 import numpy as np
 
-from .errors import SvgWarning
+from .errors import NormalizationError, SvgWarning
 from .pathdata import CUBIC, LINE
 from .transform import IDENTITY, Affine
 
@@ -130,7 +130,17 @@ class Drawing:
     source : the file name, or ``"<svg>"`` for data.
     data : the root element's ``data-*`` attributes (keys without the prefix), e.g. a
         scene file's metadata.
+
+    Two conversions are methods too: ``to_tensors(max_paths=64, max_commands=64,
+    quantize=None)`` is :func:`svgkit.tensors.to_tensors` and ``to_svg(precision=None)`` is
+    :func:`svgkit.write.drawing_to_svg`. Those modules build on this one, so this module
+    imports neither: ``svgkit/__init__.py``, which every import of svgkit runs first, sets
+    the two attributes to those functions (one implementation, no import loop).
     """
+
+    # Set by svgkit/__init__.py (see the docstring); declared here so readers and type checkers see them.
+    to_tensors: ClassVar[Callable[..., Any]]
+    to_svg: ClassVar[Callable[..., str]]
 
     paths: list[Path]
     viewbox: tuple[float, float, float, float]
@@ -198,21 +208,6 @@ class Drawing:
         vb = (float(lo[0]), float(lo[1]), float(hi[0] - lo[0]), float(hi[1] - lo[1]))
         return replace(self.transformed(self.to_source, vb), to_source=IDENTITY)
 
-    def to_svg(self, precision: int | None = None) -> str:
-        """SVG text with only ``<path>`` elements: absolute M/L/C/Z data and the resolved style.
-
-        ``precision`` digits after the point; None writes each number exactly (round trip).
-        """
-        from .write import drawing_to_svg
-
-        return drawing_to_svg(self, precision)
-
-    def to_tensors(self, max_paths: int = 64, max_commands: int = 64, quantize: int | None = None):
-        """Command tensors of this drawing; see :mod:`svgkit.tensors` for the layout."""
-        from .tensors import to_tensors
-
-        return to_tensors(self, max_paths=max_paths, max_commands=max_commands, quantize=quantize)
-
 
 def check_normalized(drawing: Drawing) -> None:
     """Raise :class:`~svgkit.errors.NormalizationError` (an AssertionError) if the drawing
@@ -223,8 +218,6 @@ def check_normalized(drawing: Drawing) -> None:
     non-negative stroke widths, opacities in [0, 1]. The checks are explicit, not
     ``assert`` statements, so they also run under ``python -O``.
     """
-    from .errors import NormalizationError
-
     def need(ok, message) -> None:
         if not ok:
             raise NormalizationError(message)

@@ -1,9 +1,13 @@
-"""svgkit stands alone: no torch, no click; every CLI command answers --help."""
+"""svgkit stands alone: no torch, no click; every CLI command answers --help; its modules
+import each other without loops, in layers: the SVG core (svgkit/*.py) -> svgkit.scenes ->
+svgkit.datasets."""
 
 from __future__ import annotations
 
+import ast
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
@@ -38,3 +42,155 @@ def test_every_command_has_help(tool):
     for path in _commands(main):
         result = runner.invoke(main, [*path, "--help"])
         assert result.exit_code == 0, (path, result.output)
+
+
+# -- the module graph ---------------------------------------------------------------------------
+
+SVGKIT = Path(__file__).resolve().parent.parent / "svgkit"
+#: Compiled modules (setup.py's ext_modules): leaves of the graph, with no .py file.
+EXTENSIONS = {"svgkit._core"}
+#: Loops that exist today, to be removed, not added to: each entry is one import (importer,
+#: imported) that closes a loop, in a file that another change owns. The test below fails
+#: once an entry no longer exists, so the list only shrinks. All three import ``load`` or
+#: ``loads`` from the package (svgkit/__init__.py), which imports the importer: the cure is
+#: the two functions in a module below ingest, render and scenes (svgkit/__init__.py re-exporting
+#: them) and the three imports taking them from there.
+KNOWN_LOOPS = {
+    ("svgkit.ingest", "svgkit"),         # ingest.tensorize's fallback: from . import loads
+    ("svgkit.render", "svgkit"),         # render_png with a size: from . import loads
+    ("svgkit.scenes.scene", "svgkit"),   # scene.read: from .. import load
+}
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(SVGKIT.parent).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _imports(path: Path, name: str, modules: set[str]) -> set[str]:
+    """The svgkit modules that ``path`` imports anywhere: at the top, in functions, in
+    try blocks; imports under ``if TYPE_CHECKING:`` never run and are left out."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found: set[str] = set()
+
+    def add(target: str) -> None:
+        while target not in modules and "." in target:  # svgkit.files.Report -> svgkit.files
+            target = target.rpartition(".")[0]
+        if target in modules and target != name:
+            found.add(target)
+
+    def visit(node: ast.AST) -> None:
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            for child in node.orelse:
+                visit(child)
+            return
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                add(alias.name)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[:len(package.split(".")) - (node.level - 1)]
+                source = ".".join(base + ([node.module] if node.module else []))
+            else:
+                source = node.module or ""
+            for alias in node.names:  # "from . import accel" imports the module svgkit.accel
+                sub = f"{source}.{alias.name}"
+                add(sub if sub in modules else source)
+        for child in ast.iter_child_nodes(node):
+            visit(child)
+
+    visit(ast.parse(path.read_text(encoding="utf-8"), str(path)))
+    return found
+
+
+def _graph() -> dict[str, set[str]]:
+    files = {_module_name(p): p for p in sorted(SVGKIT.rglob("*.py"))}
+    modules = set(files) | EXTENSIONS
+    return {name: _imports(path, name, modules) for name, path in files.items()}
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """One loop through each strongly connected part of the graph (Tarjan), as module names."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    parts: list[set[str]] = []
+
+    def connect(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                connect(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            part = set()
+            while True:
+                w = stack.pop()
+                part.add(w)
+                if w == v:
+                    break
+            if len(part) > 1:
+                parts.append(part)
+
+    for v in sorted(graph):
+        if v not in index:
+            connect(v)
+    loops = []
+    for part in parts:  # a shortest path back to the start, inside the part
+        start = min(part)
+        paths = {start: [start]}
+        frontier = [start]
+        while frontier and start not in {w for v in frontier for w in graph[v]}:
+            nxt = []
+            for v in frontier:
+                for w in sorted(graph[v] & part):
+                    if w not in paths:
+                        paths[w] = paths[v] + [w]
+                        nxt.append(w)
+            frontier = nxt
+        end = next(v for v in frontier if start in graph[v])
+        loops.append(paths[end] + [start])
+    return loops
+
+
+def test_import_graph_reads_function_level_imports():
+    graph = _graph()
+    assert "svgkit._core" in graph["svgkit.accel"]                 # from . import _core, in a function
+    assert {"svgkit.drawing", "svgkit.tensors"} <= graph["svgkit"]
+    assert "svgkit.scenes.scene" in graph["svgkit.datasets.convert"]  # from ..scenes.scene import ...
+    assert "svgkit._core" in (Path(__file__).resolve().parent.parent / "setup.py").read_text()
+
+
+def test_svgkit_has_no_import_loops():
+    graph = _graph()
+    for importer, imported in KNOWN_LOOPS:
+        assert imported in graph[importer], (f"{importer} no longer imports {imported}: "
+                                             "remove it from KNOWN_LOOPS")
+        graph[importer] = graph[importer] - {imported}
+    loops = [" -> ".join(loop) for loop in _cycles(graph)]
+    assert not loops, "import loops inside svgkit:\n" + "\n".join(loops)
+
+
+def test_drawing_imports_neither_tensors_nor_write():
+    # The data model is below its conversions; svgkit/__init__.py binds Drawing.to_tensors/to_svg.
+    assert not _graph()["svgkit.drawing"] & {"svgkit.tensors", "svgkit.write", "svgkit"}
+
+
+@pytest.mark.parametrize("layer, forbidden", [
+    ("core", ("svgkit.scenes", "svgkit.datasets")),   # svgkit/*.py: the SVG library
+    ("svgkit.scenes", ("svgkit.datasets",)),
+])
+def test_layers_import_downwards(layer, forbidden):
+    wrong = []
+    for name, deps in _graph().items():
+        inside = (name.count(".") <= 1 and not name.startswith(("svgkit.scenes", "svgkit.datasets"))
+                  if layer == "core" else name == layer or name.startswith(layer + "."))
+        if inside:
+            wrong += [f"{name} imports {d}" for d in sorted(deps)
+                      if any(d == f or d.startswith(f + ".") for f in forbidden)]
+    assert not wrong, "\n".join(wrong)
