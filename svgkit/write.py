@@ -4,31 +4,23 @@ The output holds only ``<path>`` elements with absolute ``M``/``L``/``C``/``Z`` 
 the resolved style as presentation attributes, inside a root ``<svg>`` with the
 drawing's viewBox, size and preserveAspectRatio. With ``precision=None`` numbers are
 written with Python's shortest round-trip repr, so parsing the output gives back the
-same float64 coordinates bit for bit.
+same float64 coordinates bit for bit (a zero is written ``0`` whatever its sign).
+Numbers and escaping are :mod:`svgkit.xmlwrite`'s, like every other svgkit writer's.
 """
 
 from __future__ import annotations
 
 from .drawing import Drawing, Path, PathStyle
 from .pathdata import CUBIC
-from .xmlsafe import quote_attr as quoteattr  # quoteattr that refuses what XML cannot hold
+from .xmlwrite import attr, number, raw_attr
 
 _DEFAULTS = PathStyle()
-
-
-def _fmt(v: float, precision: int | None) -> str:
-    if precision is not None:
-        v = round(v, precision)
-    if v == 0:
-        return "0"
-    s = repr(v)
-    return s[:-2] if s.endswith(".0") else s
 
 
 def path_data(path: Path, precision: int | None = None) -> str:
     """The ``d`` attribute of one path: absolute M, L, C and Z only."""
     parts: list[str] = []
-    f = _fmt
+    f = number
     for sp in path.subpaths:
         pts = sp.points.tolist()
         kinds = sp.kinds.tolist()
@@ -48,54 +40,54 @@ def path_data(path: Path, precision: int | None = None) -> str:
 
 
 def _style_attrs(st: PathStyle, precision: int | None) -> list[str]:
-    a = [f"fill={quoteattr(st.fill)}"]
+    a = [attr("fill", st.fill)]
     if st.fill_opacity != 1.0:
-        a.append(f'fill-opacity="{_fmt(st.fill_opacity, None)}"')
+        a.append(raw_attr("fill-opacity", number(st.fill_opacity)))
     if st.fill_rule != "nonzero":
-        a.append(f'fill-rule="{st.fill_rule}"')
+        a.append(attr("fill-rule", st.fill_rule))
     if st.stroke != "none":
-        a.append(f"stroke={quoteattr(st.stroke)}")
-        a.append(f'stroke-width="{_fmt(st.stroke_width, precision)}"')
+        a.append(attr("stroke", st.stroke))
+        a.append(raw_attr("stroke-width", number(st.stroke_width, precision)))
         if st.stroke_opacity != 1.0:
-            a.append(f'stroke-opacity="{_fmt(st.stroke_opacity, None)}"')
+            a.append(raw_attr("stroke-opacity", number(st.stroke_opacity)))
         for name, default in (("stroke_linecap", "butt"), ("stroke_linejoin", "miter")):
             v = getattr(st, name)
             if v != default:
-                a.append(f"{name.replace('_', '-')}={quoteattr(v)}")
+                a.append(attr(name.replace("_", "-"), v))
         if st.stroke_miterlimit != 4.0:
-            a.append(f'stroke-miterlimit="{_fmt(st.stroke_miterlimit, None)}"')
+            a.append(raw_attr("stroke-miterlimit", number(st.stroke_miterlimit)))
         if st.stroke_dasharray:
-            a.append('stroke-dasharray="' + " ".join(_fmt(v, precision) for v in st.stroke_dasharray) + '"')
+            a.append(raw_attr("stroke-dasharray", " ".join(number(v, precision) for v in st.stroke_dasharray)))
             if st.stroke_dashoffset:
-                a.append(f'stroke-dashoffset="{_fmt(st.stroke_dashoffset, precision)}"')
+                a.append(raw_attr("stroke-dashoffset", number(st.stroke_dashoffset, precision)))
     if st.opacity != 1.0:
-        a.append(f'opacity="{_fmt(st.opacity, None)}"')
+        a.append(raw_attr("opacity", number(st.opacity)))
     if st.paint_order != "normal":
-        a.append(f"paint-order={quoteattr(st.paint_order)}")
+        a.append(attr("paint-order", st.paint_order))
     return a
 
 
 def drawing_to_svg(drawing: Drawing, precision: int | None = None) -> str:
     """Serialize a drawing; see the module docstring."""
-    vb = " ".join(_fmt(v, precision) for v in drawing.viewbox)
-    head = (f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="{vb}" '
-            f'width="{_fmt(drawing.width, None)}" height="{_fmt(drawing.height, None)}"')
+    vb = " ".join(number(v, precision) for v in drawing.viewbox)
+    head = (f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="{vb}"'
+            f'{raw_attr("width", number(drawing.width))}{raw_attr("height", number(drawing.height))}')
     if drawing.preserve_aspect_ratio:
-        head += f" preserveAspectRatio={quoteattr(drawing.preserve_aspect_ratio)}"
+        head += attr("preserveAspectRatio", drawing.preserve_aspect_ratio)
     for k, v in drawing.data.items():
-        head += f" data-{k}={quoteattr(v)}"
+        head += attr(f"data-{k}", v)
     lines = [head + ">"]
     for p in drawing.paths:
-        attrs = []
+        a = []
         if p.id is not None:
-            attrs.append(f"id={quoteattr(p.id)}")
+            a.append(attr("id", p.id))
         if p.classes:
-            attrs.append(f"class={quoteattr(' '.join(p.classes))}")
+            a.append(attr("class", " ".join(p.classes)))
         for k, v in p.data.items():
-            attrs.append(f"data-{k}={quoteattr(v)}")
-        attrs.append(f'd="{path_data(p, precision)}"')
-        attrs.extend(_style_attrs(p.style, precision))
-        lines.append("<path " + " ".join(attrs) + "/>")
+            a.append(attr(f"data-{k}", v))
+        a.append(raw_attr("d", path_data(p, precision)))
+        a.extend(_style_attrs(p.style, precision))
+        lines.append("<path" + "".join(a) + "/>")
     lines.append("</svg>\n")
     return "\n".join(lines)
 

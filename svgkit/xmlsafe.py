@@ -20,7 +20,7 @@ from pathlib import Path
 
 from lxml import etree
 
-from .errors import InputError, ParseError, RefusedError, printable
+from .errors import InputError, ParseError, RefusedError
 
 
 @dataclass(frozen=True)
@@ -137,41 +137,6 @@ def parse_xml(data: bytes, name: str = "<svg>", limits: Limits = DEFAULT_LIMITS)
 
 
 # -- writing ----------------------------------------------------------------------------------
-
-#: Characters that XML 1.0 cannot hold at all, not even as character references.
-_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
-
-
-def check_xml_chars(value: str, what: str = "text") -> str:
-    """``value`` unchanged if XML can hold it; else InputError naming ``what`` and the character.
-
-    XML 1.0 has no way to write most C0 control characters (U+0000-U+001F but tab, line
-    feed and carriage return), lone surrogates, U+FFFE and U+FFFF: a file that held them
-    would no longer parse.
-    """
-    m = _NOT_XML.search(value)
-    if m is not None:
-        raise InputError(f"{what} '{printable(value, limit=80)}' holds the control character "
-                         f"U+{ord(m.group()):04X}, which an XML file cannot hold")
-    return value
-
-
-_ATTR_ESCAPES = str.maketrans({"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;",
-                               "\t": "&#9;", "\n": "&#10;", "\r": "&#13;"})
-
-
-def escape_attr(value: str, what: str = "attribute value") -> str:
-    """Text for inside a double-quoted XML attribute, read back exactly as given.
-
-    ``& < > "`` become entities, tab, line feed and carriage return character references
-    (a parser would turn them into spaces otherwise); characters XML cannot hold raise
-    :class:`~svgkit.errors.InputError` (:func:`check_xml_chars`).
-    """
-    return check_xml_chars(str(value), what).translate(_ATTR_ESCAPES)
-
-
-def quote_attr(value: str, what: str = "attribute value") -> str:
-    """:func:`xml.sax.saxutils.quoteattr` (quotes included), refusing what XML cannot hold."""
-    from xml.sax.saxutils import quoteattr
-
-    return quoteattr(check_xml_chars(str(value), what))
+# What XML can hold and how text is escaped for it is the writer's (svgkit.xmlwrite): these
+# names stay here for the callers that have always found them beside the parser's rules.
+from .xmlwrite import check_xml_chars, escape_attr, escape_text, quote_attr  # noqa: E402,F401
