@@ -53,7 +53,7 @@ import numpy as np
 from ..errors import InputError
 from .frames import city_to_svg
 from ..transform import Affine
-from ..xmlsafe import check_xml_chars, escape_attr
+from ..xmlwrite import attr, escape_text, exact, fixed, raw_attr
 
 FORMAT_VERSION = "1"
 ROLES = ("focal", "av", "other")
@@ -173,50 +173,22 @@ _STYLE = """
 """
 
 
-def _g(v: float) -> str:
-    s = repr(float(v))
-    return s[:-2] if s.endswith(".0") else s
+#: Decimals of the metadata numbers (timestamps, city positions, predictions): micrometres and
+#: microseconds, finer than any sensor (they come back to within 5e-7 m and 5e-7 s), and twice
+#: as fast to write as the 17-digit round-trip repr.
+META_DECIMALS = 6
+#: Decimals of map path data: 0.1 mm.
+MAP_DECIMALS = 4
 
 
-def _geometry(xy: np.ndarray, closed: bool = False, fmt: str = "%.4f ") -> str:
-    """Path data: ``M`` then every point (extra pairs after M are line-tos).
+def _geometry(xy: np.ndarray, closed: bool = False) -> str:
+    """Path data: ``M`` then every point (extra pairs after M are line-tos), :data:`MAP_DECIMALS`.
 
-    A single point becomes a zero-length line so the path keeps a segment. One ``%``
-    format over the whole array runs in C: twice as fast as joining per-number strings.
+    A single point becomes a zero-length line so the path keeps a segment.
     """
     if len(xy) == 1:
         xy = np.repeat(xy, 2, axis=0)
-    v = np.asarray(xy, dtype=np.float64).ravel().tolist()
-    return "M" + (fmt * len(v) % tuple(v))[:-1] + ("Z" if closed else "")
-
-
-def _exact(values: np.ndarray) -> str:
-    """Metadata numbers with 6 decimals: micrometres and microseconds.
-
-    Twice as fast to write as the 17-digit round-trip repr, and finer than any sensor:
-    positions come back to 5e-7 m, timestamps to 5e-7 s.
-    """
-    v = np.asarray(values, dtype=np.float64).ravel().tolist()
-    return ("%.6f " * len(v) % tuple(v))[:-1]
-
-
-def _attr(name: str, value) -> str:
-    """An escaped attribute: for text that comes from a dataset (ids, types, names).
-
-    Tabs and line breaks are kept as character references; a control character that XML
-    cannot hold raises InputError naming the attribute (the file would not parse).
-    """
-    return f' {name}="{escape_attr(str(value), name)}"'
-
-
-def _text(value: str, what: str) -> str:
-    """Escaped element text (the title)."""
-    return check_xml_chars(str(value), what).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
-
-
-def _num(name: str, value: str) -> str:
-    """An attribute whose value svgkit formatted itself (numbers): nothing to escape."""
-    return f' {name}="{value}"'
+    return "M" + fixed(xy, MAP_DECIMALS) + ("Z" if closed else "")
 
 
 def _bool(v: bool | None) -> str | None:
@@ -227,23 +199,23 @@ def _map_path(m: MapElement) -> str:
     """A map element in city coordinates (the map group carries the city -> SVG transform)."""
     if m._svg is not None and m.attention is None:
         return m._svg
-    a = [_attr("class", f"map {m.kind}"), _attr("data-id", m.id), _attr("data-kind", m.kind)]
+    a = [attr("class", f"map {m.kind}"), attr("data-id", m.id), attr("data-kind", m.kind)]
     for name, v in (("data-turn-direction", m.turn_direction),
                     ("data-is-intersection", _bool(m.is_intersection)),
                     ("data-has-traffic-control", _bool(m.has_traffic_control)),
                     ("data-left-neighbor", m.left_neighbor), ("data-right-neighbor", m.right_neighbor)):
         if v is not None:
-            a.append(_attr(name, v))
+            a.append(attr(name, v))
     if m.predecessors:
-        a.append(_attr("data-predecessors", " ".join(m.predecessors)))
+        a.append(attr("data-predecessors", " ".join(m.predecessors)))
     if m.successors:
-        a.append(_attr("data-successors", " ".join(m.successors)))
+        a.append(attr("data-successors", " ".join(m.successors)))
     for k, v in m.attrs.items():
-        a.append(_attr(f"data-attr-{k}", v))
+        a.append(attr(f"data-attr-{k}", v))
     if len(m.xy) == 1:
-        a.append(_num("data-points", "1"))  # drawn as a zero-length line; one point in truth
+        a.append(raw_attr("data-points", "1"))  # drawn as a zero-length line; one point in truth
     if m.attention is not None:
-        return f'<path{"".join(a)}{_num("data-attention", _g(m.attention))} d="{_geometry(m.xy, m.closed)}"/>'
+        return f'<path{"".join(a)}{raw_attr("data-attention", exact(m.attention))} d="{_geometry(m.xy, m.closed)}"/>'
     m._svg = f'<path{"".join(a)} d="{_geometry(m.xy, m.closed)}"/>'
     return m._svg
 
@@ -254,15 +226,15 @@ def _track_path(tr: Track, part: str, attention: float | None) -> str | None:
     xy, ts = tr.xy[sl], tr.timestamps[sl]
     if len(ts) == 0:
         return None
-    city_xy = _exact(xy)
-    a = [_attr("class", f"agent {part} {tr.role}"), _attr("data-track-id", tr.track_id),
-         _attr("data-object-type", tr.object_type), _attr("data-role", tr.role),
-         _num("data-observed", tr.observed), _num("data-timestamps", _exact(ts)),
-         _num("data-city-xy", city_xy)]
+    city_xy = fixed(xy, META_DECIMALS)
+    a = [attr("class", f"agent {part} {tr.role}"), attr("data-track-id", tr.track_id),
+         attr("data-object-type", tr.object_type), attr("data-role", tr.role),
+         raw_attr("data-observed", tr.observed), raw_attr("data-timestamps", fixed(ts, META_DECIMALS)),
+         raw_attr("data-city-xy", city_xy)]
     for k, v in tr.attrs.items():
-        a.append(_attr(f"data-attr-{k}", v))
+        a.append(attr(f"data-attr-{k}", v))
     if attention is not None and part == "observed":
-        a.append(_num("data-attention", _g(attention)))
+        a.append(raw_attr("data-attention", exact(attention)))
     d = f"M{city_xy} {city_xy}" if len(ts) == 1 else f"M{city_xy}"
     return f'<path{"".join(a)} d="{d}"/>'
 
@@ -271,23 +243,23 @@ def to_svg(scene: Scene) -> str:
     """The scene as SVG text in the format of the module docstring."""
     t = scene.city_to_svg
     r = scene.radius
-    matrix = " ".join(_g(v) for v in t)
+    matrix = " ".join(exact(v) for v in t)
     root = [
         '<svg xmlns="http://www.w3.org/2000/svg"',
-        f' viewBox="{_g(-r)} {_g(-r)} {_g(2 * r)} {_g(2 * r)}" width="800" height="800"',
-        _attr("data-svgnet-scene", FORMAT_VERSION), _attr("data-scene-id", scene.scene_id),
-        _attr("data-dataset", scene.dataset), _attr("data-city", scene.city),
-        _num("data-observed-frames", scene.observed_frames),
-        _num("data-frame-timestamps", _exact(scene.frame_timestamps)),
-        _num("data-city-to-svg", matrix),
-        _num("data-origin", f"{_g(scene.origin[0])} {_g(scene.origin[1])}"),
-        _num("data-heading", _g(scene.heading)), _num("data-radius", _g(r)),
-        _num("data-has-future", "true" if scene.has_future else "false"), ">",
+        f' viewBox="{exact(-r)} {exact(-r)} {exact(2 * r)} {exact(2 * r)}" width="800" height="800"',
+        attr("data-svgnet-scene", FORMAT_VERSION), attr("data-scene-id", scene.scene_id),
+        attr("data-dataset", scene.dataset), attr("data-city", scene.city),
+        raw_attr("data-observed-frames", scene.observed_frames),
+        raw_attr("data-frame-timestamps", fixed(scene.frame_timestamps, META_DECIMALS)),
+        raw_attr("data-city-to-svg", matrix),
+        raw_attr("data-origin", f"{exact(scene.origin[0])} {exact(scene.origin[1])}"),
+        raw_attr("data-heading", exact(scene.heading)), raw_attr("data-radius", exact(r)),
+        raw_attr("data-has-future", "true" if scene.has_future else "false"), ">",
     ]
     # Map and tracks are written in city coordinates under the city -> SVG transform, so a
     # lane's text is made once per city and a track's geometry is its metadata text.
     city = f' transform="matrix({matrix})"'
-    title = _text(f"{scene.dataset} {scene.city} {scene.scene_id}", "title")
+    title = escape_text(f"{scene.dataset} {scene.city} {scene.scene_id}", "title")
     out = ["".join(root), f"<title>{title}</title>",
            f"<style>{_STYLE}</style>", f'<g id="map"{city}>']
     order = {k: i for i, k in enumerate(MAP_KINDS)}
@@ -307,11 +279,11 @@ def to_svg(scene: Scene) -> str:
     out.append("</g>")
     if scene.predictions is not None:
         pr = scene.predictions
-        out.append(f'<g id="predictions"{_attr("data-model", pr.model)}{city}>')
+        out.append(f'<g id="predictions"{attr("data-model", pr.model)}{city}>')
         for k, (xy, p) in enumerate(zip(pr.xy, pr.probabilities)):
-            cxy = _exact(xy)
-            out.append(f'<path class="prediction"{_num("data-mode", k)}{_num("data-probability", _g(p))}'
-                       f'{_num("data-city-xy", cxy)} d="M{cxy}"/>')
+            cxy = fixed(xy, META_DECIMALS)
+            out.append(f'<path class="prediction"{raw_attr("data-mode", k)}{raw_attr("data-probability", exact(p))}'
+                       f'{raw_attr("data-city-xy", cxy)} d="M{cxy}"/>')
         out.append("</g>")
     out.append("</svg>\n")
     return "\n".join(out)
