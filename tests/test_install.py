@@ -63,7 +63,7 @@ def test_base_install_is_svgkit_without_torch(tmp_path):
         else:
             shutil.copy2(ROOT / name, src / name)
     env = {k: v for k, v in os.environ.items()
-           if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV", "SVGKIT_PURE_PYTHON")}
+           if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV", "SVGKIT_PURE_PYTHON", "SUMO_HOME")}
     env["PYTHONNOUSERSITE"] = "1"
     venv = tmp_path / "venv"
     bindir = venv / ("Scripts" if sys.platform == "win32" else "bin")
@@ -94,4 +94,7 @@ def test_base_install_is_svgkit_without_torch(tmp_path):
     # The svgkit command is a script of the base install; --help imports its whole group.
     cli = _run([bindir / "svgkit", "--help"], env, tmp_path, 120)
     assert cli.returncode == 0 and "tensorize" in cli.stdout, cli.stdout + cli.stderr
+    # A command that needs an extra says which, in one line.
+    sumo = _run([bindir / "svgkit", "simulate", "sumo", tmp_path / "sim", "--scenes", "1"], env, tmp_path, 120)
+    assert sumo.returncode == 1 and "pip install 'svgnet[sumo]'" in sumo.stderr, sumo.stdout + sumo.stderr
     print(f"base install into a fresh venv: {install_s:.1f} s")
