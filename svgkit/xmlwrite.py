@@ -11,7 +11,7 @@ lxml tree (several times faster for scenes), and all of them through these funct
 - escaping: :func:`escape_text` (element text), :func:`escape_attr` (a double-quoted attribute
   value), both refusing what XML cannot hold (:func:`check_xml_chars`);
 - elements: :func:`attr` (`` name="escaped value"``), :func:`raw_attr` (a value the writer made
-  itself, such as numbers: not escaped) and :func:`element`.
+  itself, such as numbers: not escaped), :func:`attrs`, :func:`start_tag` and :func:`element`.
 
 Examples
 --------
@@ -162,6 +162,12 @@ def attrs(items: Mapping[str, object] | Iterable[tuple[str, object]], decimals: 
         else:
             out.append(attr(name, v))
     return "".join(out)
+
+
+def start_tag(tag: str, items: Mapping[str, object] | Iterable[tuple[str, object]] = (),
+              decimals: int | None = None) -> str:
+    """``<tag ...>``: the start of an element whose content the caller writes (see :func:`attrs`)."""
+    return f"<{tag}{attrs(items, decimals)}>"
 
 
 def element(tag: str, items: Mapping[str, object] | Iterable[tuple[str, object]] = (), *,

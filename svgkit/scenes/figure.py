@@ -24,11 +24,12 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
-from xml.sax.saxutils import escape, quoteattr
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..transform import Affine
+from ..xmlwrite import Raw, element, number, start_tag
 from .scene import Scene, Track
 
 # -- style ----------------------------------------------------------------------------------
@@ -63,34 +64,46 @@ PX_BOUNDARY, PX_CENTERLINE, PX_CENTERLINE_SPARSE, PX_ATT_LANE = 1.0, 0.9, 1.2, 2
 FONT_LEGEND, FONT_LABEL, FONT_CAPTION, FONT_TITLE = 13.0, 12.0, 11.0, 16.0
 
 
+#: Decimals of every figure number (user units are metres: a millimetre is far below a pixel).
+DECIMALS = 3
+
+
 def _n(v: float) -> str:
-    """A coordinate: 3 decimals, no trailing zeros."""
-    s = f"{v:.3f}".rstrip("0").rstrip(".")
-    return "0" if s in ("", "-0") else s
+    """A coordinate: :data:`DECIMALS` decimals, no trailing zeros."""
+    return number(v, DECIMALS)
 
 
-def _pts(xy: np.ndarray) -> str:
-    return " ".join(f"{_n(x)},{_n(y)}" for x, y in np.asarray(xy, dtype=float).tolist())
+def _el(tag: str, items=(), **kw) -> str:
+    """An element whose float attributes have :data:`DECIMALS` decimals."""
+    return element(tag, items, decimals=DECIMALS, **kw)
 
 
-def _d(xy: np.ndarray, closed: bool = False) -> str:
+def _open(tag: str, items=()) -> str:
+    return start_tag(tag, items, decimals=DECIMALS)
+
+
+def _pts(xy: np.ndarray) -> Raw:
+    """``points`` of a polygon: ``x,y x,y ...``."""
+    return Raw(" ".join(f"{_n(x)},{_n(y)}" for x, y in np.asarray(xy, dtype=float).tolist()))
+
+
+def _d(xy: np.ndarray, closed: bool = False) -> Raw:
+    """Path data through the points (one point: a zero-length line), explicit ``L`` commands."""
     pts = np.asarray(xy, dtype=float).tolist()
     if len(pts) == 1:
         pts = pts * 2
-    return "M" + " L".join(f"{_n(x)} {_n(y)}" for x, y in pts) + ("Z" if closed else "")
+    return Raw("M" + " L".join(f"{_n(x)} {_n(y)}" for x, y in pts) + ("Z" if closed else ""))
 
 
 def _text(x: float, y: float, s: str, size: float, *, anchor: str = "start", color: str = TEXT,
           weight: str = "normal", halo: bool = False) -> str:
     """Text at (x, y) baseline; ``halo`` draws a white outline under it for legibility on the map."""
-    common = (f'x="{_n(x)}" y="{_n(y)}" font-family="{FONT}" font-size="{_n(size)}" '
-              f'text-anchor="{anchor}" font-weight="{weight}"')
-    body = escape(s)
+    common = {"x": x, "y": y, "font-family": FONT, "font-size": size, "text-anchor": anchor, "font-weight": weight}
     out = ""
     if halo:
-        out = (f'<text {common} fill="{BACKGROUND}" stroke="{BACKGROUND}" stroke-width="{_n(size * 0.28)}" '
-               f'stroke-linejoin="round">{body}</text>')
-    return out + f'<text {common} fill="{color}">{body}</text>'
+        out = _el("text", {**common, "fill": BACKGROUND, "stroke": BACKGROUND, "stroke-width": size * 0.28,
+                           "stroke-linejoin": "round"}, text=s)
+    return out + _el("text", {**common, "fill": color}, text=s)
 
 
 def _text_width(s: str, size: float) -> float:
@@ -213,6 +226,358 @@ def _track_xy(tr: Track, t, part: str) -> np.ndarray:
     return xy[np.isfinite(xy).all(axis=1)]
 
 
+@dataclass
+class _Canvas:
+    """What the layers of one figure share, and what they drew (for the legend).
+
+    ``t`` maps the scene's city frame to the figure's user space (metres, SVG y-down);
+    ``content_px`` collects the drawn trajectories in output pixels, so the legend can go
+    where it hides the least.
+    """
+
+    scene: Scene
+    w: Window
+    t: Affine
+    lane_op: dict[int, float]
+    agent_op: dict[str, float]
+    pad: float = 2.0  # metres: what reaches this close to the window is drawn
+    content_px: list[np.ndarray] = field(default_factory=list)
+    # Filled in by the layers, read by the legend.
+    lanes: str | None = None  # "attention", "sparse" (centerlines only), "dense", or None: none drawn
+    has_av: bool = False
+    has_other: bool = False
+    has_truth: bool = False
+    mode_colors: tuple[str, ...] = ()
+
+    @property
+    def px(self) -> float:
+        return self.w.px
+
+
+def _root(scene: Scene, w: Window, size: int) -> list[str]:
+    """The root element's start tag, the title and the background."""
+    box = Raw(f"{_n(w.x0)} {_n(w.y0)} {_n(w.side)} {_n(w.side)}")
+    return [
+        _open("svg", {"xmlns": "http://www.w3.org/2000/svg", "viewBox": box, "width": size, "height": size,
+                      "data-svgkit-figure": "1", "data-scene-id": scene.scene_id, "data-city": scene.city}),
+        _el("title", text=" ".join(s for s in (scene.dataset, scene.city, scene.scene_id) if s)),
+        _el("rect", {"id": "background", "x": w.x0, "y": w.y0, "width": w.side, "height": w.side,
+                     "fill": BACKGROUND}),
+    ]
+
+
+def _map_layer(c: _Canvas) -> list[str]:
+    """Drivable area, crosswalks, boundaries and centerlines, back to front; only what reaches
+    into the window. With attention, the lanes are drawn by weight, the strongest on top."""
+    px = c.px
+    attended: list[tuple[float, str]] = []  # (opacity, path) of lanes drawn by attention
+    by_kind: dict[str, list[str]] = {k: [] for k in ("drivable_area", "crosswalk", "boundary", "centerline")}
+    for i, m in enumerate(c.scene.map):
+        if m.kind not in by_kind or len(m.xy) == 0:
+            continue
+        xy = c.t.apply(np.asarray(m.xy, dtype=float))
+        if not c.w.intersects(xy, c.pad):
+            continue
+        if m.kind == "centerline" and c.lane_op:
+            op = c.lane_op.get(i, ATTENTION_FLOOR)
+            attended.append((op, _el("path", {"d": _d(xy), "stroke-opacity": op})))
+        else:
+            closed = m.closed or m.kind in ("drivable_area", "crosswalk")
+            by_kind[m.kind].append(_el("path", {"d": _d(xy, closed)}))
+    by_kind["centerline"] += [p for _, p in sorted(attended, key=lambda a: a[0])]  # strongest on top
+    if c.lane_op:
+        lanes = {"id": "centerlines", "stroke": ATTENTION, "stroke-width": PX_ATT_LANE * px}
+        c.lanes = "attention"
+    else:
+        sparse = not by_kind["boundary"] and not by_kind["drivable_area"]  # Argoverse 1: centerlines only
+        lanes = {"id": "centerlines", "stroke": CENTERLINE_SPARSE if sparse else CENTERLINE,
+                 "stroke-width": (PX_CENTERLINE_SPARSE if sparse else PX_CENTERLINE) * px,
+                 "stroke-dasharray": Raw(f"{_n(4 * px)} {_n(3 * px)}")}
+        c.lanes = "sparse" if sparse else "dense"
+    if not by_kind["centerline"]:
+        c.lanes = None
+    return [
+        _open("g", {"id": "map", "fill": "none", "stroke-linecap": "round", "stroke-linejoin": "round"}),
+        _open("g", {"id": "drivable-area", "fill": DRIVABLE, "stroke": DRIVABLE, "stroke-width": 0.6 * px}),
+        *by_kind["drivable_area"], "</g>",
+        _open("g", {"id": "crosswalks", "fill": CROSSWALK_FILL, "stroke": CROSSWALK_STROKE,
+                    "stroke-width": 0.8 * px}),
+        *by_kind["crosswalk"], "</g>",
+        _open("g", {"id": "boundaries", "stroke": BOUNDARY, "stroke-width": PX_BOUNDARY * px}),
+        *by_kind["boundary"], "</g>",
+        _open("g", lanes), *by_kind["centerline"], "</g></g>",
+    ]
+
+
+_LAYER = {"fill": "none", "stroke-linecap": "round", "stroke-linejoin": "round"}
+
+
+def _others(scene: Scene) -> list[Track]:
+    """The tracks but the focal one, in drawing order: others, then the AV."""
+    role_order = {"other": 0, "av": 1}
+    return sorted((tr for tr in scene.tracks if tr is not scene.focal), key=lambda tr: role_order.get(tr.role, 0))
+
+
+def _agents_layer(c: _Canvas) -> list[str]:
+    """The other agents' and the AV's observed tracks, a dot at each current position."""
+    px = c.px
+    out = [_open("g", {"id": "agents", **_LAYER})]
+    for tr in _others(c.scene):
+        xy = _track_xy(tr, c.t, "observed")
+        if len(xy) == 0 or not c.w.intersects(xy, c.pad):
+            continue
+        av = tr.role == "av"
+        c.has_av |= av
+        c.has_other |= not av
+        color, width = (AV, PX_AV) if av else (OTHER, PX_OTHER)
+        op = c.agent_op.get(tr.track_id, 1.0)
+        op = op if op < 1 else None
+        out.append(_open("g", {"class": f"agent {tr.role}", "data-track-id": tr.track_id}))
+        if len(xy) > 1:
+            out.append(_el("path", {"d": _d(xy), "stroke": color, "stroke-width": width * px, "stroke-opacity": op}))
+        out.append(_el("circle", {"cx": xy[-1, 0], "cy": xy[-1, 1], "r": (width + 2.2) * px, "fill": color,
+                                  "fill-opacity": op, "stroke": BACKGROUND, "stroke-width": 0.9 * px,
+                                  "stroke-opacity": op}))
+        out.append("</g>")
+        c.content_px.append(c.w.to_px(xy))
+    out.append("</g>")
+    return out
+
+
+def _modes(c: _Canvas, now: np.ndarray) -> list[tuple[int, np.ndarray, float, str]]:
+    """The predicted modes as (index, line from ``now``, probability, color), most likely first."""
+    pred = c.scene.predictions
+    if pred is None:
+        return []
+    pxy = np.asarray(pred.xy, dtype=float)
+    if pxy.ndim == 2:
+        pxy = pxy[None]
+    probs = np.asarray(pred.probabilities, dtype=float).reshape(-1)
+    probs = np.concatenate([probs, np.full(max(0, len(pxy) - len(probs)), np.nan)])[: len(pxy)]
+    rank = sorted(range(len(pxy)), key=lambda k: -(probs[k] if math.isfinite(probs[k]) else -1.0))
+    modes = []
+    for r, k in enumerate(rank):
+        xy = c.t.apply(pxy[k]) if len(pxy[k]) else np.zeros((0, 2))
+        xy = xy[np.isfinite(xy).all(axis=1)]
+        if len(xy):
+            modes.append((k, np.concatenate([now[None], xy]), float(probs[k]),
+                          PREDICTION_COLORS[r % len(PREDICTION_COLORS)]))
+    return modes
+
+
+def _prediction_labels(c: _Canvas, modes) -> list[str]:
+    """Probability labels, most likely first, moved off each other when they would overlap."""
+    px, w = c.px, c.w
+    placed: list[tuple[float, float, float, float]] = []
+    labels = []
+    for k, line, p, color in modes:
+        if not math.isfinite(p):
+            continue
+        ang = _direction(line, 0.5 * px) or 0.0
+        s = f"{p:.2f}"
+        lw, lh = _text_width(s, FONT_LABEL) * px, FONT_LABEL * px
+        end = line[-1] + 16 * px * np.array([math.cos(ang), math.sin(ang)])
+        cands = []
+        for dy in (0, -1, 1, -2, 2, -3, 3, -4, 4):  # the end point, then above and below it
+            # Top-left corner of the label box, kept inside the window.
+            bx = min(max(end[0] - lw / 2, w.x0 + 2 * px), w.x0 + w.side - lw - 2 * px)
+            by = min(max(end[1] - lh / 2 + dy * (lh + 2 * px), w.y0 + 2 * px), w.y0 + w.side - lh - 2 * px)
+            cands.append((bx, by, bx + lw, by + lh))
+        box = next((b for b in cands if all(b[2] < q[0] or b[0] > q[2] or b[3] < q[1] or b[1] > q[3]
+                                            for q in placed)), cands[0])
+        placed.append(box)
+        labels.append(_text(box[0] + lw / 2, box[1] + lh * 0.85, s, FONT_LABEL * px, anchor="middle",
+                            color=color, weight="bold", halo=True))
+    return labels
+
+
+def _predictions_layer(c: _Canvas, now: np.ndarray) -> tuple[list[str], list[str]]:
+    """The K modes from the current position, lowest probability first so the most likely is
+    on top, colors by rank, an arrowhead at each end; and their probability labels (drawn
+    later, over everything)."""
+    modes = _modes(c, now)
+    if not modes:
+        return [], []
+    px = c.px
+    c.mode_colors = tuple(color for *_, color in modes)
+    model = c.scene.predictions.model or None
+    out = [_open("g", {"id": "predictions", **_LAYER, "data-model": model})]
+    for k, line, p, color in reversed(modes):
+        ang = _direction(line, 0.5 * px) or 0.0
+        tip = line[-1] + 3.0 * px * np.array([math.cos(ang), math.sin(ang)])
+        out += [_open("g", {"class": "mode", "data-mode": k, "data-probability": p}),
+                _el("path", {"d": _d(line), "stroke": color, "stroke-width": PX_PRED * px}),
+                _el("polygon", {"points": _pts(_arrowhead(tip, ang, 10 * px, 9 * px)), "fill": color}),
+                "</g>"]
+        c.content_px.append(c.w.to_px(line))
+    out.append("</g>")
+    return out, _prediction_labels(c, modes)
+
+
+def _truth_layer(c: _Canvas, now: np.ndarray, others_future: bool) -> list[str]:
+    """The ground truth over the predictions (dashed: the modes show through its gaps): the
+    focal future from the current position with an end marker, and, faintly, the others'."""
+    px = c.px
+    out = [_open("g", {"id": "ground-truth", **_LAYER})]
+    if others_future:
+        for tr in _others(c.scene):
+            fut = _track_xy(tr, c.t, "future")
+            obs = _track_xy(tr, c.t, "observed")
+            if len(fut) == 0 or not c.w.intersects(fut, c.pad):
+                continue
+            out.append(_el("path", {"d": _d(np.concatenate([obs[-1:], fut])), "stroke": TRUTH,
+                                    "stroke-opacity": "0.35", "stroke-width": 1.4 * px,
+                                    "stroke-dasharray": Raw(f"{_n(5 * px)} {_n(4 * px)}")}))
+    fut = _track_xy(c.scene.focal, c.t, "future")
+    if len(fut):
+        c.has_truth = True
+        line = np.concatenate([now[None], fut])
+        out.append(_el("path", {"class": "focal-future", "d": _d(line), "stroke": TRUTH,
+                                "stroke-width": PX_TRUTH * px,
+                                "stroke-dasharray": Raw(f"{_n(7 * px)} {_n(4.5 * px)}")}))
+        out.append(_el("circle", {"cx": fut[-1, 0], "cy": fut[-1, 1], "r": 5 * px, "fill": TRUTH,
+                                  "stroke": BACKGROUND, "stroke-width": 1.2 * px}))
+        c.content_px.append(c.w.to_px(line))
+    out.append("</g>")
+    return out
+
+
+def _focal_layer(c: _Canvas, hist: np.ndarray, now: np.ndarray) -> list[str]:
+    """The focal agent on top: bold history, a filled circle and a heading arrow."""
+    px = c.px
+    out = [_open("g", {"id": "focal", "data-track-id": c.scene.focal.track_id, "stroke-linecap": "round",
+                       "stroke-linejoin": "round"})]
+    if len(hist) > 1:
+        out.append(_el("path", {"d": _d(hist), "fill": "none", "stroke": FOCAL, "stroke-width": PX_FOCAL * px}))
+        c.content_px.append(c.w.to_px(hist))
+    ang = _direction(hist, 0.5) if len(hist) else None
+    if ang is None:
+        ang = 0.0  # the SVG frame's +x is the focal heading
+    r = 6.0 * px
+    tip = now + (r + 11 * px) * np.array([math.cos(ang), math.sin(ang)])
+    out.append(_el("polygon", {"points": _pts(_arrowhead(tip, ang, 11 * px, 11 * px)), "fill": FOCAL,
+                               "stroke": BACKGROUND, "stroke-width": 1.0 * px, "stroke-linejoin": "round"}))
+    out.append(_el("circle", {"cx": now[0], "cy": now[1], "r": r, "fill": FOCAL, "stroke": BACKGROUND,
+                              "stroke-width": 1.6 * px}))
+    out.append("</g>")
+    return out
+
+
+# -- the overlay, in output pixels ----------------------------------------------------------
+
+SWATCH = 30.0  # px, length of a legend swatch
+
+
+def _line_swatch(color: str, width: float, dash: str = "", opacity: float = 1.0) -> str:
+    return _el("path", {"d": Raw(f"M0 0 L{_n(SWATCH)} 0"), "stroke": color, "stroke-width": width,
+                        "stroke-dasharray": dash or None, "stroke-opacity": opacity if opacity < 1 else None,
+                        "stroke-linecap": "round", "fill": "none"})
+
+
+def _dot(color: str, r: str) -> str:
+    return _el("circle", {"cx": SWATCH, "cy": "0", "r": r, "fill": color})
+
+
+def _legend_entries(c: _Canvas, attention: bool) -> list[tuple[str, str]]:
+    """(swatch drawn at the origin, label) for each thing the figure drew."""
+    entries = [(_line_swatch(FOCAL, PX_FOCAL) + _dot(FOCAL, "4.5"), "focal history")]
+    if c.has_truth:
+        entries.append((_line_swatch(TRUTH, PX_TRUTH, "7 4.5") + _dot(TRUTH, "4"), "ground truth"))
+    if c.mode_colors:
+        n = min(len(c.mode_colors), 6)
+        seg = SWATCH / n
+        sws = "".join(_el("path", {"d": Raw(f"M{_n(i * seg + 1)} 0 L{_n((i + 1) * seg - 1)} 0"),
+                                   "stroke": c.mode_colors[i], "stroke-width": PX_PRED + 0.6,
+                                   "stroke-linecap": "round", "fill": "none"}) for i in range(n))
+        k = len(c.mode_colors)
+        entries.append((sws, "prediction" if k == 1 else f"predictions (K={k})"))
+    if c.has_other:
+        entries.append((_line_swatch(OTHER, PX_OTHER) + _dot(OTHER, "4"), "other agents"))
+    if c.has_av:
+        entries.append((_line_swatch(AV, PX_AV) + _dot(AV, "4.6"), "AV"))
+    if c.lanes == "attention":
+        entries.append((_line_swatch(ATTENTION, PX_ATT_LANE), "lanes"))
+    elif c.lanes is not None:
+        color = CENTERLINE_SPARSE if c.lanes == "sparse" else CENTERLINE
+        entries.append((_line_swatch(color, PX_CENTERLINE + 0.6, "4 3"), "lanes"))
+    if attention:
+        steps = 6
+        ops = np.linspace(ATTENTION_FLOOR, 1.0, steps)
+        ramp = "".join(_el("path", {"d": Raw(f"M{_n(i * SWATCH / steps)} 0 L{_n((i + 1) * SWATCH / steps)} 0"),
+                                    "stroke": ATTENTION, "stroke-width": "6", "stroke-opacity": ops[i],
+                                    "fill": "none"}) for i in range(steps))
+        entries.append((ramp, "attention (low \u2192 high)"))
+    return entries
+
+
+def _legend(c: _Canvas, entries: list[tuple[str, str]], size: int, top: float) -> list[str]:
+    """The legend box, in the corner (top-left, top-right, bottom-right) over the fewest drawn
+    trajectory points; ties keep the earlier corner."""
+    row, padx, margin = 20.0, 10.0, 10.0
+    lw = padx * 2 + SWATCH + 8 + max(_text_width(s, FONT_LEGEND) for _, s in entries)
+    lh = padx * 1.2 + row * len(entries)
+    bottom_reserved = 34.0  # scale bar and caption
+    corners = [(margin, top), (size - margin - lw, top), (size - margin - lw, size - bottom_reserved - lh)]
+    pts_px = np.concatenate(c.content_px) if c.content_px else np.zeros((0, 2))
+
+    def crowd(corner: tuple[float, float]) -> int:
+        if len(pts_px) == 0:
+            return 0
+        x, y = corner
+        inside = (pts_px[:, 0] >= x - 8) & (pts_px[:, 0] <= x + lw + 8) & \
+                 (pts_px[:, 1] >= y - 8) & (pts_px[:, 1] <= y + lh + 8)
+        return int(inside.sum())
+
+    lx, ly = min(corners, key=crowd)
+    out = [_open("g", {"id": "legend", "transform": Raw(f"translate({_n(lx)} {_n(ly)})")}),
+           _el("rect", {"x": "0", "y": "0", "width": lw, "height": lh, "rx": "4", "fill": BACKGROUND,
+                        "fill-opacity": "0.92", "stroke": "#ced4da", "stroke-width": "1"})]
+    for i, (swatch, label) in enumerate(entries):
+        y = padx * 0.6 + row * (i + 0.5)
+        # No inherited round caps: cairosvg cannot set "butt" back on a child (the ramp needs it).
+        out.append(_el("g", {"transform": Raw(f"translate({_n(padx)} {_n(y)})")}, children=[swatch]))
+        out.append(_text(padx + SWATCH + 10, y + FONT_LEGEND * 0.36, label, FONT_LEGEND))
+    out.append("</g>")
+    return out
+
+
+def _scale_bar(w: Window, size: int, margin: float = 10.0) -> list[str]:
+    """A round length (:func:`scale_bar_length`) as a bracket with its label, bottom left."""
+    length = scale_bar_length(w.side)
+    bar = length / w.px
+    bx, by = margin + 6, size - margin - 6
+    bracket = Raw(f"M{_n(bx)} {_n(by - 6)} L{_n(bx)} {_n(by)} L{_n(bx + bar)} {_n(by)} L{_n(bx + bar)} {_n(by - 6)}")
+    return [
+        _open("g", {"id": "scale-bar", "data-length-m": length}),
+        _el("rect", {"x": bx - 6, "y": by - 28, "width": bar + 12, "height": "32", "rx": "3", "fill": BACKGROUND,
+                     "fill-opacity": "0.85"}),
+        _el("path", {"d": bracket, "fill": "none", "stroke": TEXT, "stroke-width": "2", "stroke-linecap": "square"}),
+        _text(bx + bar / 2, by - 10, f"{number(length)} m", FONT_LEGEND, anchor="middle"),
+        "</g>",
+    ]
+
+
+def _overlay(c: _Canvas, size: int, title: str | None, attention: bool) -> list[str]:
+    """Title, legend, scale bar and caption in a group scaled to output pixels."""
+    w = c.w
+    out = [_open("g", {"id": "overlay", "transform": Raw(f"translate({_n(w.x0)} {_n(w.y0)}) scale({w.px!r})")})]
+    top = 10.0
+    if title:
+        out.append(_el("rect", {"x": "0", "y": "0", "width": size, "height": FONT_TITLE + 16, "fill": BACKGROUND,
+                                "fill-opacity": "0.85"}))
+        out.append(_text(size / 2, FONT_TITLE + 5, title, FONT_TITLE, anchor="middle", weight="bold"))
+        top += FONT_TITLE + 16
+    out += _legend(c, _legend_entries(c, attention), size, top)
+    out += _scale_bar(w, size)
+    scene, margin = c.scene, 10.0
+    cap = " \u00b7 ".join(s for s in (scene.dataset, scene.city, scene.scene_id) if s)
+    if cap:
+        caption = _text(size - margin, size - margin, cap, FONT_CAPTION, anchor="end", color=CAPTION, halo=True)
+        out.append(_el("g", {"id": "caption"}, children=[caption]))
+    out.append("</g>")
+    return out
+
+
 def figure_svg(scene: Scene, *, size: int = 800, show_future: bool = True, title: str | None = None,
                others_future: bool = False) -> str:
     """A standalone SVG figure of ``scene`` for a paper, ``size`` x ``size`` pixels.
@@ -221,281 +586,30 @@ def figure_svg(scene: Scene, *, size: int = 800, show_future: bool = True, title
     others_future : also draw the other agents' futures, faintly (needs ``show_future``).
     title : a line of text on top of the figure.
 
-    The user space is the scene's SVG frame (metres); see the module docstring.
+    The user space is the scene's SVG frame (metres); see the module docstring. Layers, back
+    to front: map, other agents, predictions, ground truth, focal agent, prediction labels,
+    overlay (title, legend, scale bar, caption).
     """
     size = int(size)
     if size < 16:
         raise ValueError(f"figure size {size} px is too small")
     w = figure_window(scene, size, show_future)
-    px = w.px
-    t = scene.city_to_svg
     att = _attention(scene)
-    lane_op, agent_op = att if att is not None else ({}, {})
-    out: list[str] = []
-    add = out.append
-    add(f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="{_n(w.x0)} {_n(w.y0)} {_n(w.side)} {_n(w.side)}" '
-        f'width="{size}" height="{size}" data-svgkit-figure="1" data-scene-id={quoteattr(scene.scene_id)} '
-        f'data-city={quoteattr(scene.city)}>')
-    add(f"<title>{escape(' '.join(s for s in (scene.dataset, scene.city, scene.scene_id) if s))}</title>")
-    add(f'<rect id="background" x="{_n(w.x0)}" y="{_n(w.y0)}" width="{_n(w.side)}" height="{_n(w.side)}" '
-        f'fill="{BACKGROUND}"/>')
-
-    # Map, back to front; only what reaches into the window.
-    pad = 2.0
-    attended: list[tuple[float, str]] = []  # (opacity, path) of lanes drawn by attention
-    by_kind: dict[str, list[str]] = {k: [] for k in ("drivable_area", "crosswalk", "boundary", "centerline")}
-    for i, m in enumerate(scene.map):
-        if m.kind not in by_kind or len(m.xy) == 0:
-            continue
-        xy = t.apply(np.asarray(m.xy, dtype=float))
-        if not w.intersects(xy, pad):
-            continue
-        if m.kind == "centerline" and lane_op:
-            op = lane_op.get(i, ATTENTION_FLOOR)
-            attended.append((op, f'<path d="{_d(xy)}" stroke-opacity="{_n(op)}"/>'))
-        else:
-            closed = m.closed or m.kind in ("drivable_area", "crosswalk")
-            by_kind[m.kind].append(f'<path d="{_d(xy, closed)}"/>')
-    add('<g id="map" fill="none" stroke-linecap="round" stroke-linejoin="round">')
-    add(f'<g id="drivable-area" fill="{DRIVABLE}" stroke="{DRIVABLE}" stroke-width="{_n(0.6 * px)}">')
-    out += by_kind["drivable_area"]
-    add("</g>")
-    add(f'<g id="crosswalks" fill="{CROSSWALK_FILL}" stroke="{CROSSWALK_STROKE}" stroke-width="{_n(0.8 * px)}">')
-    out += by_kind["crosswalk"]
-    add("</g>")
-    add(f'<g id="boundaries" stroke="{BOUNDARY}" stroke-width="{_n(PX_BOUNDARY * px)}">')
-    out += by_kind["boundary"]
-    add("</g>")
-    by_kind["centerline"] += [p for _, p in sorted(attended, key=lambda a: a[0])]  # strongest on top
-    sparse = False
-    if lane_op:
-        add(f'<g id="centerlines" stroke="{ATTENTION}" stroke-width="{_n(PX_ATT_LANE * px)}">')
-    else:
-        sparse = not by_kind["boundary"] and not by_kind["drivable_area"]  # Argoverse 1: centerlines only
-        add(f'<g id="centerlines" stroke="{CENTERLINE_SPARSE if sparse else CENTERLINE}" '
-            f'stroke-width="{_n((PX_CENTERLINE_SPARSE if sparse else PX_CENTERLINE) * px)}" '
-            f'stroke-dasharray="{_n(4 * px)} {_n(3 * px)}">')
-    out += by_kind["centerline"]
-    add("</g></g>")
-
-    # Agents: others, then the AV, then predictions, the ground truth and the focal agent on top.
-    focal = scene.focal
-    has_av = has_other = False
-    content_px: list[np.ndarray] = []  # drawn trajectory points, for placing the legend
-    add('<g id="agents" fill="none" stroke-linecap="round" stroke-linejoin="round">')
-    role_order = {"other": 0, "av": 1}
-    others = sorted((tr for tr in scene.tracks if tr is not focal), key=lambda tr: role_order.get(tr.role, 0))
-    for tr in others:
-        xy = _track_xy(tr, t, "observed")
-        if len(xy) == 0 or not w.intersects(xy, pad):
-            continue
-        av = tr.role == "av"
-        has_av |= av
-        has_other |= not av
-        color, width = (AV, PX_AV) if av else (OTHER, PX_OTHER)
-        op = agent_op.get(tr.track_id, 1.0)
-        o = f' stroke-opacity="{_n(op)}"' if op < 1 else ""
-        fo = f' fill-opacity="{_n(op)}"' if op < 1 else ""
-        add(f'<g class="agent {tr.role}" data-track-id={quoteattr(tr.track_id)}>')
-        if len(xy) > 1:
-            add(f'<path d="{_d(xy)}" stroke="{color}" stroke-width="{_n(width * px)}"{o}/>')
-        add(f'<circle cx="{_n(xy[-1, 0])}" cy="{_n(xy[-1, 1])}" r="{_n((width + 2.2) * px)}" fill="{color}"{fo} '
-            f'stroke="{BACKGROUND}" stroke-width="{_n(0.9 * px)}"{o}/>')
-        add("</g>")
-        content_px.append(w.to_px(xy))
-    add("</g>")
-
-    hist = _track_xy(focal, t, "observed")
-    now = hist[-1] if len(hist) else t.apply(np.array([scene.origin], dtype=float))[0]
-
-    # Predictions: lowest probability first so the most likely mode is on top; colors by rank.
-    modes: list[tuple[int, np.ndarray, float, str]] = []
-    if scene.predictions is not None:
-        pxy = np.asarray(scene.predictions.xy, dtype=float)
-        if pxy.ndim == 2:
-            pxy = pxy[None]
-        probs = np.asarray(scene.predictions.probabilities, dtype=float).reshape(-1)
-        probs = np.concatenate([probs, np.full(max(0, len(pxy) - len(probs)), np.nan)])[: len(pxy)]
-        rank = sorted(range(len(pxy)), key=lambda k: -(probs[k] if math.isfinite(probs[k]) else -1.0))
-        for r, k in enumerate(rank):
-            xy = t.apply(pxy[k]) if len(pxy[k]) else np.zeros((0, 2))
-            xy = xy[np.isfinite(xy).all(axis=1)]
-            if len(xy):
-                modes.append((k, np.concatenate([now[None], xy]), float(probs[k]),
-                              PREDICTION_COLORS[r % len(PREDICTION_COLORS)]))
-    labels: list[str] = []
-    if modes:
-        add(f'<g id="predictions" fill="none" stroke-linecap="round" stroke-linejoin="round"'
-            f'{" data-model=" + quoteattr(scene.predictions.model) if scene.predictions.model else ""}>')
-        placed: list[tuple[float, float, float, float]] = []
-        for k, line, p, color in reversed(modes):
-            ang = _direction(line, 0.5 * px) or 0.0
-            tip = line[-1] + 3.0 * px * np.array([math.cos(ang), math.sin(ang)])
-            add(f'<g class="mode" data-mode="{k}" data-probability="{_n(p) if math.isfinite(p) else "nan"}">')
-            add(f'<path d="{_d(line)}" stroke="{color}" stroke-width="{_n(PX_PRED * px)}"/>')
-            add(f'<polygon points="{_pts(_arrowhead(tip, ang, 10 * px, 9 * px))}" fill="{color}"/>')
-            add("</g>")
-            content_px.append(w.to_px(line))
-        # Probability labels, most likely first, moved off each other when they would overlap.
-        for k, line, p, color in modes:
-            if not math.isfinite(p):
-                continue
-            ang = _direction(line, 0.5 * px) or 0.0
-            s = f"{p:.2f}"
-            lw, lh = _text_width(s, FONT_LABEL) * px, FONT_LABEL * px
-            end = line[-1] + 16 * px * np.array([math.cos(ang), math.sin(ang)])
-            cands = []
-            for dy in (0, -1, 1, -2, 2, -3, 3, -4, 4):  # the end point, then above and below it
-                # Top-left corner of the label box, kept inside the window.
-                bx = min(max(end[0] - lw / 2, w.x0 + 2 * px), w.x0 + w.side - lw - 2 * px)
-                by = min(max(end[1] - lh / 2 + dy * (lh + 2 * px), w.y0 + 2 * px), w.y0 + w.side - lh - 2 * px)
-                cands.append((bx, by, bx + lw, by + lh))
-            box = next((c for c in cands if all(c[2] < b[0] or c[0] > b[2] or c[3] < b[1] or c[1] > b[3]
-                                                for b in placed)), cands[0])
-            placed.append(box)
-            labels.append(_text(box[0] + lw / 2, box[1] + lh * 0.85, s, FONT_LABEL * px, anchor="middle",
-                                color=color, weight="bold", halo=True))
-        add("</g>")
-
-    # The ground truth over the predictions (dashed: the modes show through its gaps).
-    has_truth = False
+    c = _Canvas(scene, w, scene.city_to_svg, *(att if att is not None else ({}, {})))
+    out = _root(scene, w, size)
+    out += _map_layer(c)
+    out += _agents_layer(c)
+    hist = _track_xy(scene.focal, c.t, "observed")
+    now = hist[-1] if len(hist) else c.t.apply(np.array([scene.origin], dtype=float))[0]
+    predictions, labels = _predictions_layer(c, now)
+    out += predictions
     if show_future:
-        add('<g id="ground-truth" fill="none" stroke-linecap="round" stroke-linejoin="round">')
-        if others_future:
-            for tr in others:
-                fut = _track_xy(tr, t, "future")
-                obs = _track_xy(tr, t, "observed")
-                if len(fut) == 0 or not w.intersects(fut, pad):
-                    continue
-                line = np.concatenate([obs[-1:], fut])
-                add(f'<path d="{_d(line)}" stroke="{TRUTH}" stroke-opacity="0.35" stroke-width="{_n(1.4 * px)}" '
-                    f'stroke-dasharray="{_n(5 * px)} {_n(4 * px)}"/>')
-        fut = _track_xy(focal, t, "future")
-        if len(fut):
-            has_truth = True
-            line = np.concatenate([now[None], fut])
-            add(f'<path class="focal-future" d="{_d(line)}" stroke="{TRUTH}" stroke-width="{_n(PX_TRUTH * px)}" '
-                f'stroke-dasharray="{_n(7 * px)} {_n(4.5 * px)}"/>')
-            add(f'<circle cx="{_n(fut[-1, 0])}" cy="{_n(fut[-1, 1])}" r="{_n(5 * px)}" fill="{TRUTH}" '
-                f'stroke="{BACKGROUND}" stroke-width="{_n(1.2 * px)}"/>')
-            content_px.append(w.to_px(line))
-        add("</g>")
-
-    # The focal agent on top: bold history, a filled circle and a heading arrow.
-    add(f'<g id="focal" data-track-id={quoteattr(focal.track_id)} stroke-linecap="round" stroke-linejoin="round">')
-    if len(hist) > 1:
-        add(f'<path d="{_d(hist)}" fill="none" stroke="{FOCAL}" stroke-width="{_n(PX_FOCAL * px)}"/>')
-        content_px.append(w.to_px(hist))
-    ang = _direction(hist, 0.5) if len(hist) else None
-    if ang is None:
-        ang = 0.0  # the SVG frame's +x is the focal heading
-    r = 6.0 * px
-    tip = now + (r + 11 * px) * np.array([math.cos(ang), math.sin(ang)])
-    add(f'<polygon points="{_pts(_arrowhead(tip, ang, 11 * px, 11 * px))}" fill="{FOCAL}" '
-        f'stroke="{BACKGROUND}" stroke-width="{_n(1.0 * px)}" stroke-linejoin="round"/>')
-    add(f'<circle cx="{_n(now[0])}" cy="{_n(now[1])}" r="{_n(r)}" fill="{FOCAL}" stroke="{BACKGROUND}" '
-        f'stroke-width="{_n(1.6 * px)}"/>')
-    add("</g>")
+        out += _truth_layer(c, now, others_future)
+    out += _focal_layer(c, hist, now)
     if labels:
-        add('<g id="prediction-labels">')
-        out += labels
-        add("</g>")
-
-    # Overlay in pixel units: title, legend, scale bar, caption.
-    add(f'<g id="overlay" transform="translate({_n(w.x0)} {_n(w.y0)}) scale({px!r})">')
-    top = 10.0
-    if title:
-        add(f'<rect x="0" y="0" width="{size}" height="{_n(FONT_TITLE + 16)}" fill="{BACKGROUND}" '
-            f'fill-opacity="0.85"/>')
-        add(_text(size / 2, FONT_TITLE + 5, title, FONT_TITLE, anchor="middle", weight="bold"))
-        top += FONT_TITLE + 16
-
-    entries: list[tuple[str, str]] = []  # (swatch svg at origin, label)
-    sw = 30.0
-
-    def line_swatch(color: str, width: float, dash: str = "", opacity: float = 1.0) -> str:
-        da = f' stroke-dasharray="{dash}"' if dash else ""
-        op = f' stroke-opacity="{_n(opacity)}"' if opacity < 1 else ""
-        return (f'<path d="M0 0 L{_n(sw)} 0" stroke="{color}" stroke-width="{_n(width)}"{da}{op} '
-                f'stroke-linecap="round" fill="none"/>')
-
-    entries.append((line_swatch(FOCAL, PX_FOCAL) + f'<circle cx="{_n(sw)}" cy="0" r="4.5" fill="{FOCAL}"/>',
-                    "focal history"))
-    if has_truth:
-        entries.append((line_swatch(TRUTH, PX_TRUTH, "7 4.5")
-                        + f'<circle cx="{_n(sw)}" cy="0" r="4" fill="{TRUTH}"/>', "ground truth"))
-    if modes:
-        n = min(len(modes), 6)
-        seg = sw / n
-        sws = "".join(f'<path d="M{_n(i * seg + 1)} 0 L{_n((i + 1) * seg - 1)} 0" stroke="{modes[i][3]}" '
-                      f'stroke-width="{_n(PX_PRED + 0.6)}" stroke-linecap="round" fill="none"/>' for i in range(n))
-        entries.append((sws, "prediction" if len(modes) == 1 else f"predictions (K={len(modes)})"))
-    if has_other:
-        entries.append((line_swatch(OTHER, PX_OTHER) + f'<circle cx="{_n(sw)}" cy="0" r="4" fill="{OTHER}"/>',
-                        "other agents"))
-    if has_av:
-        entries.append((line_swatch(AV, PX_AV) + f'<circle cx="{_n(sw)}" cy="0" r="4.6" fill="{AV}"/>', "AV"))
-    if by_kind["centerline"]:
-        if lane_op:
-            entries.append((line_swatch(ATTENTION, PX_ATT_LANE), "lanes"))
-        else:
-            entries.append((line_swatch(CENTERLINE_SPARSE if sparse else CENTERLINE, PX_CENTERLINE + 0.6, "4 3"),
-                            "lanes"))
-    if att is not None:
-        steps = 6
-        ops = np.linspace(ATTENTION_FLOOR, 1.0, steps)
-        ramp = "".join(f'<path d="M{_n(i * sw / steps)} 0 L{_n((i + 1) * sw / steps)} 0" stroke="{ATTENTION}" '
-                       f'stroke-width="6" stroke-opacity="{_n(ops[i])}" fill="none"/>' for i in range(steps))
-        entries.append((ramp, "attention (low \u2192 high)"))
-
-    row, padx = 20.0, 10.0
-    lw = padx * 2 + sw + 8 + max(_text_width(s, FONT_LEGEND) for _, s in entries)
-    lh = padx * 1.2 + row * len(entries)
-    margin = 10.0
-    bottom_reserved = 34.0  # scale bar and caption
-    corners = [(margin, top), (size - margin - lw, top), (size - margin - lw, size - bottom_reserved - lh)]
-    pts_px = np.concatenate(content_px) if content_px else np.zeros((0, 2))
-
-    def crowd(c: tuple[float, float]) -> int:
-        if len(pts_px) == 0:
-            return 0
-        x, y = c
-        inside = (pts_px[:, 0] >= x - 8) & (pts_px[:, 0] <= x + lw + 8) & \
-                 (pts_px[:, 1] >= y - 8) & (pts_px[:, 1] <= y + lh + 8)
-        return int(inside.sum())
-
-    lx, ly = min(corners, key=crowd)  # ties keep the earlier corner: top-left first
-    add(f'<g id="legend" transform="translate({_n(lx)} {_n(ly)})">')
-    add(f'<rect x="0" y="0" width="{_n(lw)}" height="{_n(lh)}" rx="4" fill="{BACKGROUND}" fill-opacity="0.92" '
-        f'stroke="#ced4da" stroke-width="1"/>')
-    for i, (swatch, label) in enumerate(entries):
-        y = padx * 0.6 + row * (i + 0.5)
-        # No inherited round caps: cairosvg cannot set "butt" back on a child (the ramp needs it).
-        add(f'<g transform="translate({_n(padx)} {_n(y)})">{swatch}</g>')
-        add(_text(padx + sw + 10, y + FONT_LEGEND * 0.36, label, FONT_LEGEND))
-    add("</g>")
-
-    # Scale bar, bottom left.
-    length = scale_bar_length(w.side)
-    bar = length / px
-    label = f"{length:g} m"
-    bx, by = margin + 6, size - margin - 6
-    add(f'<g id="scale-bar" data-length-m="{length:g}">')
-    add(f'<rect x="{_n(bx - 6)}" y="{_n(by - 28)}" width="{_n(bar + 12)}" height="32" rx="3" fill="{BACKGROUND}" '
-        f'fill-opacity="0.85"/>')
-    add(f'<path d="M{_n(bx)} {_n(by - 6)} L{_n(bx)} {_n(by)} L{_n(bx + bar)} {_n(by)} '
-        f'L{_n(bx + bar)} {_n(by - 6)}" '
-        f'fill="none" stroke="{TEXT}" stroke-width="2" stroke-linecap="square"/>')
-    add(_text(bx + bar / 2, by - 10, label, FONT_LEGEND, anchor="middle"))
-    add("</g>")
-
-    # Caption, bottom right.
-    cap = " \u00b7 ".join(s for s in (scene.dataset, scene.city, scene.scene_id) if s)
-    if cap:
-        caption = _text(size - margin, size - margin, cap, FONT_CAPTION, anchor="end", color=CAPTION, halo=True)
-        add(f'<g id="caption">{caption}</g>')
-    add("</g>")
-    add("</svg>\n")
+        out += ['<g id="prediction-labels">', *labels, "</g>"]
+    out += _overlay(c, size, title, att is not None)
+    out.append("</svg>\n")
     return "\n".join(out)
 
 
