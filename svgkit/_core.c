@@ -1027,6 +1027,70 @@ out:
 
 /* ---------------------------------------------------------------- module */
 
+/* ---------------------------------------------------------------- numbers -> text */
+
+/* One finite double as C's "%.*f" (Python's '%.*f' % v): correctly rounded from the exact
+ * binary value, ties to even. Integer and fraction parts are split exactly (a - floor(a) is
+ * exact), so the one inexact step, f * 10^d, errs by at most 10^d * 2^-53 (~1e-10 for d = 6);
+ * a fraction that lands that close to a rounding tie goes to snprintf, which is exact. */
+static int fixed_one(char *out, double v, int d) {
+    double a = fabs(v);
+    if (a < 9007199254740992.0) {           /* 2^53: the integer part fits a uint64 exactly */
+        double ip = floor(a), f = a - ip;
+        double x = f * POW10[d];
+        double r = floor(x), frac = x - r;
+        if (fabs(frac - 0.5) > 1e-6) {
+            uint64_t digits = (uint64_t)r + (frac > 0.5);
+            uint64_t whole = (uint64_t)ip;
+            uint64_t scale = (uint64_t)POW10[d];
+            if (digits >= scale) { digits -= scale; whole += 1; }
+            char tmp[48];
+            int n = 0;
+            for (int k = 0; k < d; k++) { tmp[n++] = (char)('0' + digits % 10); digits /= 10; }
+            if (d > 0) tmp[n++] = '.';
+            do { tmp[n++] = (char)('0' + whole % 10); whole /= 10; } while (whole);
+            int m = 0;
+            if (signbit(v)) out[m++] = '-';
+            while (n) out[m++] = tmp[--n];
+            return m;
+        }
+    }
+    return snprintf(out, 400, "%.*f", d, v);
+}
+
+static PyObject *py_format_fixed(PyObject *self, PyObject *args) {
+    Py_buffer vb;
+    int d;
+    const char *sep;
+    Py_ssize_t seplen;
+    if (!PyArg_ParseTuple(args, "y*is#", &vb, &d, &sep, &seplen)) return NULL;
+    PyObject *result = NULL;
+    char *buf = NULL;
+    Py_ssize_t n = vb.len / (Py_ssize_t)sizeof(double);
+    const double *v = vb.buf;
+    if (d < 0 || d > 9) { PyErr_SetString(PyExc_ValueError, "format_fixed: decimals must be 0..9"); goto out; }
+    for (Py_ssize_t i = 0; i < n; i++)
+        if (!isfinite(v[i])) { result = Py_None; Py_INCREF(result); goto out; } /* Python formats nan/inf */
+    /* a finite double is at most 309 integer digits: 320 + d + sep per number is enough */
+    size_t cap = (size_t)n * (size_t)(330 + d + seplen) + 1;
+    buf = PyMem_Malloc(cap);
+    if (!buf) { PyErr_NoMemory(); goto out; }
+    Py_ssize_t len = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        if (i) { memcpy(buf + len, sep, (size_t)seplen); len += seplen; }
+        len += fixed_one(buf + len, v[i], d);
+    }
+    result = PyUnicode_DecodeASCII(buf, len, NULL);
+out:
+    PyMem_Free(buf);
+    PyBuffer_Release(&vb);
+    return result;
+}
+
+PyDoc_STRVAR(format_fixed_doc,
+"format_fixed(values: float64 buffer, decimals: int, sep: str) -> str | None\n\n"
+"sep.join('%.*f' % (decimals, v) for v in values), the same text; None if any value is not finite.");
+
 static PyMethodDef methods[] = {
     {"parse_path", py_parse_path, METH_VARARGS, parse_path_doc},
     {"pack", py_pack, METH_VARARGS, pack_doc},
@@ -1034,6 +1098,8 @@ static PyMethodDef methods[] = {
     {"flatten", svgk_flatten, METH_VARARGS, svgk_flatten_doc},
     {"pack_flat", py_pack_flat, METH_VARARGS, pack_flat_doc},
     {"nearest_flat", py_nearest_flat, METH_VARARGS, nearest_flat_doc},
+    {"format_fixed", py_format_fixed, METH_VARARGS, format_fixed_doc},
+    {"csv_columns", svgk_csv_columns, METH_VARARGS, svgk_csv_columns_doc},
     {NULL, NULL, 0, NULL},
 };
 

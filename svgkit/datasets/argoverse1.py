@@ -213,10 +213,50 @@ def read_sequence(path: Path) -> dict[str, np.ndarray]:
 
     Raises InputError naming the file and the problem.
     """
+    cols = _read_plain(path)
+    if cols is None:
+        cols = _read_arrow(path)
+    for c in _NUMBERS:
+        bad = ~np.isfinite(cols[c])
+        if bad.any():
+            raise InputError(f"{path}: {int(bad.sum())} rows with a missing, NaN or infinite {c} "
+                             f"(first at data row {int(np.argmax(bad)) + 1})")
+    return cols
+
+
+_NUMBERS = ("TIMESTAMP", "X", "Y")
+_STRINGS = ("TRACK_ID", "OBJECT_TYPE", "CITY_NAME")
+
+
+def _read_plain(path: Path) -> dict[str, np.ndarray] | None:
+    """The compiled reader's columns (svgkit/_csv.c: the same numbers and codes as pyarrow's
+    reading), or None for a file outside its plain case, which pyarrow then reads."""
+    from .. import accel
+
+    read = getattr(accel.core, "csv_columns", None)
+    if read is None:
+        return None
+    try:
+        data = Path(path).read_bytes()
+    except OSError:
+        return None  # pyarrow's reading words the error
+    got = read(data, _NUMBERS, _STRINGS)
+    if got is None:
+        return None
+    _rows, numbers, strings = got
+    cols: dict = {c: np.frombuffer(numbers[c], np.float64) for c in _NUMBERS}
+    for c in _STRINGS:
+        codes, values = strings[c]
+        cols[c], cols[c + "_values"] = np.frombuffer(codes, np.int64), values
+    return cols
+
+
+def _read_arrow(path: Path) -> dict[str, np.ndarray]:
+    """read_sequence through pyarrow's CSV reader: the reference, and the reading of any file."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
-    strings = ("TRACK_ID", "OBJECT_TYPE", "CITY_NAME")
+    strings = _STRINGS
     try:
         table = pacsv.read_csv(
             str(path),
@@ -237,14 +277,7 @@ def read_sequence(path: Path) -> dict[str, np.ndarray]:
         raise InputError(f"{path}: missing columns {', '.join(missing)} (need {','.join(COLUMNS)})")
     if table.num_rows == 0:
         raise InputError(f"{path}: no rows")
-    cols: dict = {}
-    for c in ("TIMESTAMP", "X", "Y"):
-        v = table.column(c).to_numpy(zero_copy_only=False).astype(np.float64)
-        bad = ~np.isfinite(v)
-        if bad.any():
-            raise InputError(f"{path}: {int(bad.sum())} rows with a missing, NaN or infinite {c} "
-                             f"(first at data row {int(np.argmax(bad)) + 1})")
-        cols[c] = v
+    cols: dict = {c: table.column(c).to_numpy(zero_copy_only=False).astype(np.float64) for c in _NUMBERS}
     for c in strings:
         col = table.column(c)
         if col.null_count:
