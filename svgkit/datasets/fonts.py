@@ -65,11 +65,10 @@ import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable
-from xml.sax.saxutils import quoteattr
 
 from ..files import Report, describe_error
 from ..errors import InputError, printable
-from ..xmlsafe import check_xml_chars
+from ..xmlwrite import Raw, check_xml_chars, element, number
 
 __all__ = [
     "DEFAULT_CHARS", "FONT_SUFFIXES", "FontError", "Glyph", "Face", "FontResult", "FontReport",
@@ -271,12 +270,6 @@ def find_fonts(inputs: Iterable[str | os.PathLike]) -> list[Path]:
 
 # --- reading ---------------------------------------------------------------------------------
 
-def _number(v: float) -> str:
-    """Font units as short SVG numbers: integers without a point, others exact."""
-    f = float(v)
-    return str(int(f)) if f.is_integer() else repr(f)
-
-
 def _claimed_char(glyph_name: str) -> str | None:
     """The character a glyph's name stands for (AGL names, ``uniXXXX``, ``uXXXX``), or None.
 
@@ -370,7 +363,7 @@ def _read_face(font, path: Path, source: str, font_number: int | None, chars: st
             face.problem = f"no usable metrics: advance width {advance} for {c!r}"
             face.glyphs = []
             return face
-        pen = SVGPathPen(glyph_set, ntos=_number)
+        pen = SVGPathPen(glyph_set, ntos=number)  # font units: integers without a point
         glyph_set[g].draw(TransformPen(pen, flip))
         face.glyphs.append(Glyph(c, g, advance, pen.getCommands(), bounds[c]))
     for what, text in (("family name", face.family), ("style name", face.style), ("file name", path.name),
@@ -438,10 +431,10 @@ def glyph_box(face: Face, glyph: Glyph) -> tuple[int, int, int, int]:
 def glyph_svg(face: Face, glyph: Glyph) -> str:
     """The SVG text of one glyph file (see the module doc for the layout and attributes)."""
     x0, y0, x1, y1 = glyph_box(face, glyph)
-    w, h = _number(x1 - x0), _number(y1 - y0)
+    w, h = number(x1 - x0), number(y1 - y0)
     attrs = {
         "xmlns": _SVG_NS,
-        "viewBox": f"{_number(x0)} {_number(y0)} {w} {h}",
+        "viewBox": f"{number(x0)} {number(y0)} {w} {h}",
         "width": w,
         "height": h,
         "data-char": glyph.char,
@@ -455,8 +448,7 @@ def glyph_svg(face: Face, glyph: Glyph) -> str:
         attrs["data-font-number"] = str(face.font_number)
     attrs.update({"data-units-per-em": str(face.units_per_em), "data-ascender": str(face.ascender),
                   "data-descender": str(face.descender), "data-advance": str(glyph.advance)})
-    root = " ".join(f"{k}={quoteattr(v)}" for k, v in attrs.items())
-    return f"<svg {root}><path d={quoteattr(glyph.path_data)}/></svg>\n"
+    return element("svg", attrs, children=[element("path", {"d": Raw(glyph.path_data)})]) + "\n"
 
 
 def write_face(face: Face, out_dir: str | os.PathLike, force: bool = False) -> FontResult:
