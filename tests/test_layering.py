@@ -69,46 +69,56 @@ def _module_name(path: Path) -> str:
     return ".".join(parts)
 
 
-def _imports(path: Path, name: str, modules: set[str]) -> set[str]:
-    """The svgkit modules that ``path`` imports anywhere: at the top, in functions, in
-    try blocks; imports under ``if TYPE_CHECKING:`` never run and are left out."""
+def _imports(path: Path, name: str, modules: set[str]) -> list[tuple[str, bool]]:
+    """What ``path`` imports anywhere (at the top, in functions, in try blocks), as (module,
+    at module level) pairs, relative imports resolved: ``from . import accel`` in svgkit/x.py
+    is ``svgkit.accel``, ``from .drawing import Path`` is ``svgkit.drawing``. Imports under
+    ``if TYPE_CHECKING:`` never run and are left out."""
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-    found: set[str] = set()
+    found: list[tuple[str, bool]] = []
 
-    def add(target: str) -> None:
-        while target not in modules and "." in target:  # svgkit.files.Report -> svgkit.files
-            target = target.rpartition(".")[0]
-        if target in modules and target != name:
-            found.add(target)
-
-    def visit(node: ast.AST) -> None:
+    def visit(node: ast.AST, top: bool) -> None:
         if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
             for child in node.orelse:
-                visit(child)
+                visit(child, top)
             return
         if isinstance(node, ast.Import):
-            for alias in node.names:
-                add(alias.name)
+            found.extend((alias.name, top) for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 base = package.split(".")[:len(package.split(".")) - (node.level - 1)]
                 source = ".".join(base + ([node.module] if node.module else []))
             else:
                 source = node.module or ""
-            for alias in node.names:  # "from . import accel" imports the module svgkit.accel
+            for alias in node.names:
                 sub = f"{source}.{alias.name}"
-                add(sub if sub in modules else source)
+                found.append((sub if sub in modules else source, top))
+        inner = top and not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))
         for child in ast.iter_child_nodes(node):
-            visit(child)
+            visit(child, inner)
 
-    visit(ast.parse(path.read_text(encoding="utf-8"), str(path)))
+    visit(ast.parse(path.read_text(encoding="utf-8"), str(path)), True)
     return found
 
 
+def _sources() -> dict[str, Path]:
+    return {_module_name(p): p for p in sorted(SVGKIT.rglob("*.py"))}
+
+
 def _graph() -> dict[str, set[str]]:
-    files = {_module_name(p): p for p in sorted(SVGKIT.rglob("*.py"))}
+    """svgkit module -> the svgkit modules it imports (svgkit.files.Report -> svgkit.files)."""
+    files = _sources()
     modules = set(files) | EXTENSIONS
-    return {name: _imports(path, name, modules) for name, path in files.items()}
+    graph = {}
+    for name, path in files.items():
+        deps = set()
+        for target, _ in _imports(path, name, modules):
+            while target not in modules and "." in target:
+                target = target.rpartition(".")[0]
+            if target in modules and target != name:
+                deps.add(target)
+        graph[name] = deps
+    return graph
 
 
 def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
@@ -193,4 +203,31 @@ def test_layers_import_downwards(layer, forbidden):
         if inside:
             wrong += [f"{name} imports {d}" for d in sorted(deps)
                       if any(d == f or d.startswith(f + ".") for f in forbidden)]
+    assert not wrong, "\n".join(wrong)
+
+
+#: Where each dependency outside the base install, or outside svgkit, may be imported. Each is
+#: imported inside the functions that need it (never at module level), so every svgkit module
+#: imports without it and only the call that needs it fails, naming its extra.
+OPTIONAL = {
+    "cairosvg": {"svgkit.render"},                                          # base, but slow to import
+    "pyarrow": {"svgkit.datasets.argoverse1", "svgkit.datasets.argoverse2"},  # the datasets extra
+    "fontTools": {"svgkit.datasets.fonts"},                                  # the fonts extra
+    "sumo": {"svgkit.datasets.sumo"}, "sumolib": {"svgkit.datasets.sumo"},   # the sumo extra
+    "torch": set(), "svgnet": set(), "click": set(), "cli": set(),          # never in svgkit
+}
+
+
+def test_optional_dependencies_stay_where_they_belong():
+    files = _sources()
+    wrong = []
+    for name, path in files.items():
+        for target, top in _imports(path, name, set(files) | EXTENSIONS):
+            root = target.split(".")[0]
+            if root not in OPTIONAL:
+                continue
+            if name not in OPTIONAL[root]:
+                wrong.append(f"{name} imports {target}")
+            elif top:
+                wrong.append(f"{name} imports {target} at module level")
     assert not wrong, "\n".join(wrong)
