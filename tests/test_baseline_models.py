@@ -15,9 +15,9 @@ from click.testing import CliRunner  # noqa: E402
 from cli.svgnet import main  # noqa: E402
 from conftest import AV1  # noqa: E402
 from svgnet.config import ModelConfig, TrainConfig  # noqa: E402
-from svgnet.losses import loss  # noqa: E402
+from svgnet.trajectories.losses import loss  # noqa: E402
 from svgnet.model import MODELS, MLPBaseline, SVGNet, build_model  # noqa: E402
-from svgnet.model.mlp import N_CENTERLINES, nearest_centerlines  # noqa: E402
+from svgnet.model.mlp_baseline import N_CENTERLINES, nearest_centerlines  # noqa: E402
 
 B, P, S, N, T, H, R = 2, 14, 6, 10, 20, 30, 32
 TINY = ModelConfig(d_m=32, d_z=32, d_f=64, n_heads=4, n_layers_path=1, n_layers_dec=1, n_res_history=1,

@@ -10,7 +10,7 @@ import pytest
 import torch  # a dependency of svgnet, not an extra: without it these fail, never skip
 
 from svgnet.config import PRESETS, ModelConfig  # noqa: E402
-from svgnet.losses import loss  # noqa: E402
+from svgnet.trajectories.losses import loss  # noqa: E402
 from svgnet.model import INPUTS, LSTMBaseline, SVGNet, build_model  # noqa: E402
 
 B, P, S, N, T, H = 3, 5, 7, 4, 20, 30

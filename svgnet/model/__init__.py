@@ -1,10 +1,14 @@
 """SVG-Net and its baseline; one file per part, in dependency order:
 
-layers.py (residual MLP, transformer) -> embedding.py (SVG commands) -> path_encoder.py
-(scene encoder; resnet.py for its rasterized-scene variant) -> history.py (history
-encoders) -> decoder.py -> svgnet.py (SVGNet, Prediction). lstm.py (the LSTM ED baseline)
-and mlp.py (the plain-MLP reference over history, centerlines and agents) have the same
-interface.
+layers.py (residual MLP, feed-forward stack, transformer over packed real tokens) ->
+embedding.py (SVG commands) -> path_encoder.py (scene encoders; resnet.py for the
+rasterized-scene variant) -> history.py (history encoders) -> decoder.py -> svgnet.py
+(SVGNet, Prediction). lstm.py (the LSTM ED baseline) and mlp_baseline.py (the plain-MLP
+reference over history, centerlines and agents) have the same interface. classifier.py
+and reconstruct.py reuse the scene encoder for glyph classification and icon pretraining.
+
+:data:`MODELS` keys ("svgnet", "lstm", "mlp") are the names stored in checkpoints and given
+to ``--model``; they stay as they are.
 """
 
 from __future__ import annotations
@@ -13,7 +17,7 @@ from torch import nn
 
 from ..config import ModelConfig
 from .lstm import LSTMBaseline
-from .mlp import MLPBaseline
+from .mlp_baseline import MLPBaseline
 from .svgnet import INPUTS, Prediction, SVGNet
 
 #: Model names the CLI accepts -> classes built from a ModelConfig.

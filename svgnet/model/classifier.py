@@ -28,7 +28,7 @@ import torch
 from torch import nn
 
 from ..config import ModelConfig
-from .layers import Transformer, mlp, residual_mlp
+from .layers import Transformer, feed_forward, residual_mlp
 from .path_encoder import TransformerPathEncoder
 from .resnet import ResNet18
 
@@ -71,7 +71,7 @@ class GlyphClassifier(nn.Module):
         self.transformer = Transformer(config.d_z, config.n_heads, config.d_f, config.n_layers_dec,
                                        config.dropout, config.shared_layers)
         self.residual = residual_mlp(config.d_z, config.n_res_dec, config.dropout)
-        self.head = mlp([config.d_z, *config.head_hidden, n_classes])
+        self.head = feed_forward([config.d_z, *config.head_hidden, n_classes])
 
     def forward(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         """The batch dict (never modified) -> logits [B, C]."""
@@ -81,7 +81,7 @@ class GlyphClassifier(nn.Module):
         B = paths.shape[0]
         tokens = torch.cat([self.cls.expand(B, -1, -1).to(paths.dtype), paths], 1)  # [B, 1+P, Z]
         mask = torch.cat([torch.ones_like(mask[:, :1]), mask], 1)             # [B, 1+P]
-        r, _ = self.transformer(tokens, mask)                                 # [B, 1+P, Z]
+        r = self.transformer(tokens, mask)                                    # [B, 1+P, Z]
         return self.head(self.residual(r[:, 0]))                              # [B, Z] -> [B, C]
 
 

@@ -8,7 +8,9 @@ Letters: ``B`` batch, ``L`` tokens (= P paths + N agents + 1 main agent), ``Z`` 
 
 The transformer has no positional encoding, so it is equivariant to the order of the paths
 and of the agents; the main agent is read out from its own (last) token, so the prediction
-is invariant to that order. Padding tokens are masked as keys. The speed profiler is a
+is invariant to that order. Only the real tokens are computed (layers.Packing: padding
+paths and agents are neither queries nor keys), and the last layer computes only the main
+agent's token, the one read out. The speed profiler is a
 3-layer perceptron (hidden speed_hidden = 64) over the main agent's flattened history
 features (history.history_features). The final MLP has hidden widths head_hidden =
 (128, 128) and outputs K x H x 2 coordinates (in units of COORD_SCALE_M, scaled back to
@@ -23,7 +25,7 @@ from torch import nn
 
 from ..config import ModelConfig
 from .history import history_features
-from .layers import COORD_SCALE_M, Transformer, mlp, residual_mlp
+from .layers import COORD_SCALE_M, Packing, Transformer, feed_forward, residual_mlp
 
 
 class Decoder(nn.Module):
@@ -34,20 +36,23 @@ class Decoder(nn.Module):
                                        config.dropout, config.shared_layers)
         self.residual = residual_mlp(config.d_z, config.n_res_dec, config.dropout)
         h = config.speed_hidden
-        self.speed_profiler = mlp([3 * config.t_obs, h, h, h])
+        self.speed_profiler = feed_forward([3 * config.t_obs, h, h, h])
         n_logits = config.modes if config.modes > 1 else 0
-        self.head = mlp([config.d_z + h, *config.head_hidden, config.modes * config.d_out + n_logits])
+        self.head = feed_forward([config.d_z + h, *config.head_hidden, config.modes * config.d_out + n_logits])
 
     def forward(self, tokens: torch.Tensor, key_mask: torch.Tensor, hist: torch.Tensor,
                 hist_mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]:
         """tokens [B, L, Z] (main agent last), key_mask [B, L], hist [B, T, 2], hist_mask [B, T]
-        -> traj [B, K, H, 2] metres, logits [B, K] or None, attention of the main token [B, L]."""
+        -> traj [B, K, H, 2] metres, logits [B, K] or None, attention of the main token [B, L]
+        (None with no decoder layers). Padding tokens' contents are never read."""
         B = tokens.shape[0]
-        r, weights = self.transformer(tokens, key_mask)                       # [B, L, Z], [B, L, L]
-        r_main = self.residual(r[:, -1])                                      # [B, Z]
+        packing = Packing(key_mask, buckets=False)  # every row ends with the main token: one length
+        main = packing.counts.cumsum(0) - 1                                   # [B] packed position of each main token
+        r, weights = self.transformer.packed(packing.pack(tokens), packing, readout=main)  # [B, Z], [B, L]
+        r_main = self.residual(r)                                             # [B, Z]
         speed = F.relu(self.speed_profiler(history_features(hist, hist_mask)))  # [B, 3T] -> [B, h]
         out = self.head(torch.cat([r_main, speed], dim=-1))                   # [B, K*H*2 (+ K)]
         K, H = self.modes, self.t_pred
         traj = out[:, : K * H * 2].view(B, K, H, 2) * COORD_SCALE_M           # [B, K, H, 2]
         logits = out[:, K * H * 2:] if K > 1 else None                        # [B, K]
-        return traj, logits, weights[:, -1]                                   # attention: [B, L]
+        return traj, logits, weights                                          # attention: [B, L]

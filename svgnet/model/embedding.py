@@ -35,13 +35,16 @@ class CommandEmbedding(nn.Module):
         self.position = nn.Embedding(config.max_commands, config.d_m)  # DeepSVG's PositionalEncodingLUT
         self.kind = nn.Embedding(config.n_path_kinds, config.d_m)
 
+    def _check(self, S: int) -> None:
+        if S > self.position.num_embeddings:
+            raise ValueError(f"{S} commands per path, but the model was built for max_commands="
+                             f"{self.position.num_embeddings}")
+
     def forward(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         """path_cmd [B, P, S], path_args [B, P, S, 4, 2], path_arg_mask, path_kind -> [B, P, S, D]."""
         cmd = batch["path_cmd"]                                               # [B, P, S]
         B, P, S = cmd.shape
-        if S > self.position.num_embeddings:
-            raise ValueError(f"{S} commands per path, but the model was built for max_commands="
-                             f"{self.position.num_embeddings}")
+        self._check(S)
         used = batch["path_arg_mask"].unsqueeze(-1)                           # [B, P, S, 4, 1]
         args = torch.where(used, batch["path_args"], 0.0)                     # [B, P, S, 4, 2]
         args = args.reshape(B, P, S, N_ARGS) / COORD_SCALE_M                  # [B, P, S, 8]
@@ -49,3 +52,18 @@ class CommandEmbedding(nn.Module):
         x = x + self.position(torch.arange(S, device=cmd.device))             # [S, D] broadcast
         kind = batch["path_kind"].clamp(min=0)  # padding rows may carry -1; they are masked later
         return x + self.kind(kind).unsqueeze(2)                               # [B, P, 1, D] broadcast
+
+    def tokens(self, batch: dict[str, torch.Tensor], flat: torch.Tensor) -> torch.Tensor:
+        """The commands at ``flat`` [n] (positions in the flattened [B, P, S] grid) -> [n, D]:
+        :meth:`forward` at those positions only, without building the [B, P, S, D] grid."""
+        cmd = batch["path_cmd"]                                               # [B, P, S]
+        S = cmd.shape[2]
+        self._check(S)
+        used = batch["path_arg_mask"].reshape(-1, 4, 1).index_select(0, flat)  # [n, 4, 1]
+        args = batch["path_args"].reshape(-1, 4, 2).index_select(0, flat)     # [n, 4, 2]
+        args = torch.where(used, args, 0.0).reshape(-1, N_ARGS) / COORD_SCALE_M  # [n, 8]
+        row = torch.div(flat, S, rounding_mode="floor")                       # [n] b * P + p
+        x = self.command(cmd.reshape(-1).index_select(0, flat)) + self.args(args)  # [n, D]
+        x = x + self.position(flat - row * S)                                 # [n, D]
+        kind = batch["path_kind"].reshape(-1).index_select(0, row).clamp(min=0)  # [n]
+        return x + self.kind(kind)                                            # [n, D]

@@ -61,7 +61,7 @@ class TransformerHistoryEncoder(nn.Module):
         xy = torch.where(mask.unsqueeze(-1), xy, 0.0) / COORD_SCALE_M            # [..., T, 2]
         x = self.inp(xy.reshape(-1, T, 2)) + self.time(torch.arange(T, device=xy.device))  # [R, T, Z]
         m = mask.reshape(-1, T)                                                  # [R, T]
-        h, _ = self.transformer(x, m)                                            # [R, T, Z]
+        h = self.transformer(x, m)                                               # [R, T, Z]
         return self.out(masked_mean(h, m, dim=1)).view(*lead, self.out.out_features)  # [..., Z]
 
 

@@ -1,14 +1,32 @@
-"""Building blocks shared by every part of SVG-Net: residual MLPs and a readable transformer.
+"""Building blocks shared by every part of SVG-Net: residual MLPs and a transformer that
+computes only the real tokens of a padded batch.
 
 Letters: ``R`` independent rows (sequences) of a batch, ``L`` tokens per row, ``D`` width,
-``F`` feed-forward width, ``A`` attention heads.
+``F`` feed-forward width, ``A`` attention heads, ``n`` real tokens of a batch (over all
+rows), ``m`` read-out tokens.
 
 The transformer is written out (nanoGPT style) instead of ``nn.TransformerEncoder`` because
-the decoder must return the attention of one token over all tokens, and because rows whose
-tokens are all padding (a path row with no commands, an agent with no observed frame) must
-give finite numbers instead of the NaN that ``softmax`` over an all ``-inf`` row gives.
-Layers are pre-LayerNorm as in DeepSVG's ``TransformerEncoderLayerImproved``; the stack ends
-with a LayerNorm.
+the decoder must return the attention of one token over all tokens, and because most of a
+scene batch is padding: a map path uses 2-16 of its 16 command slots (5 on average in the
+simulated towns), a scene 6-16 of its 16 agent slots. It runs in one of two layouts:
+
+- **dense** (``Transformer.forward``): a padded ``[R, L, D]`` grid and its key mask. Every
+  slot is computed; padding keys get attention weight exactly 0, and a row with no real key
+  gives finite numbers (0 from the attention). For short or unpadded rows (the
+  reconstruction decoder, glyph classifiers, the history transformer).
+- **packed** (``Transformer.packed``): only the real tokens, ``[n, D]``, with a
+  :class:`Packing` that says where they sit in the ``[R, L]`` grid. Everything that acts on
+  one token (LayerNorm, the qkv and output projections, the feed-forward: nearly all the
+  multiply-adds) runs on the ``n`` real tokens; only the attention needs rows, and it runs
+  on small grids that the Packing groups rows into by length (rows of up to 2, 4, 8, ...
+  slots), so a 2-command path is not attended as 16. The result equals the dense layout's
+  at the real tokens (up to float rounding), whatever the padding holds.
+
+Attention is ``torch.nn.functional.scaled_dot_product_attention`` (fused on CPU and CUDA);
+the one place that needs the weights, the decoder's read-out of the main agent, computes
+them explicitly for that single query (``Transformer.packed(..., readout=...)``), and in
+the last layer only the read-out tokens are computed at all. Layers are pre-LayerNorm as in
+DeepSVG's ``TransformerEncoderLayerImproved``; the stack ends with a LayerNorm.
 """
 
 from __future__ import annotations
@@ -52,7 +70,7 @@ def residual_mlp(dim: int, n_blocks: int, dropout: float = 0.0) -> nn.Sequential
     return nn.Sequential(*[ResidualBlock(dim, dropout) for _ in range(n_blocks)])
 
 
-def mlp(dims: list[int]) -> nn.Sequential:
+def feed_forward(dims: list[int]) -> nn.Sequential:
     """Linear layers of widths ``dims[0] -> ... -> dims[-1]`` with ReLU between them (not after)."""
     layers: list[nn.Module] = []
     for i, (a, b) in enumerate(zip(dims[:-1], dims[1:])):
@@ -62,8 +80,82 @@ def mlp(dims: list[int]) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def _bucket_lengths(L: int) -> list[int]:
+    """Row lengths a Packing groups rows into: 2, 4, 8, ... below L, then L."""
+    out, b = [], 2
+    while b < L:
+        out.append(b)
+        b *= 2
+    return out + [L]
+
+
+class _Bucket:
+    """Rows of one length group: tokens ``tok`` [t] (positions in the packed [n] axis) sit at
+    ``slot`` [t] of the flattened [r, l] grid whose key mask is ``mask`` [r, l]."""
+
+    __slots__ = ("tok", "slot", "mask", "rows", "length")
+
+    def __init__(self, tok, slot, mask, length):
+        self.tok, self.slot, self.mask, self.length = tok, slot, mask, length
+        self.rows = mask.shape[0]
+
+
+class Packing:
+    """Where the real tokens of a padded ``[R, L]`` batch are, for :meth:`Transformer.packed`.
+
+    The packed tokens are the True entries of ``mask`` in row-major order: ``x_packed =
+    x_grid.reshape(R * L, D)[packing.flat]``. For the attention, rows are grouped by their
+    extent (last real slot + 1) into the lengths 2, 4, 8, ... up to L (``buckets=False``:
+    one group of length L), and each group is attended as an ``[r, l]`` grid; a row with no
+    real token is in none. The grouping is computed once per batch (a few index tensors,
+    no loop over samples) and shared by every layer.
+
+    Parameters
+    ----------
+    mask : [R, L] bool, True at the real tokens (any pattern; real tokens need not come first).
+    """
+
+    def __init__(self, mask: torch.Tensor, buckets: bool = True):
+        R, L = mask.shape
+        self.shape, self.mask = (R, L), mask
+        self.flat = mask.reshape(-1).nonzero().squeeze(1)                    # [n] r * L + l
+        self.row = torch.div(self.flat, L, rounding_mode="floor")             # [n] row of each token
+        pos = self.flat - self.row * L                                        # [n] slot of each token
+        self.counts = mask.sum(1)                                             # [R] real tokens per row
+        slots = torch.arange(1, L + 1, device=mask.device)
+        extent = (mask * slots).amax(1)                                       # [R] last real slot + 1 (0: empty)
+        self.buckets: list[_Bucket] = []
+        lo = 0
+        for length in (_bucket_lengths(L) if buckets else [L]):
+            in_bucket = (extent > lo) & (extent <= length)                    # [R]
+            rows = in_bucket.nonzero().squeeze(1)                             # [r]
+            local = in_bucket.cumsum(0) - 1                                   # [R] row index within the group
+            tok = in_bucket[self.row].nonzero().squeeze(1)                    # [t] its tokens (packed positions)
+            slot = local[self.row[tok]] * length + pos[tok]                   # [t] their slots in the group's grid
+            self.buckets.append(_Bucket(tok, slot, mask[rows, :length], length))
+            lo = length
+
+    @property
+    def n(self) -> int:
+        return self.flat.shape[0]
+
+    def pack(self, x: torch.Tensor) -> torch.Tensor:
+        """A grid [R, L, C] -> its real tokens [n, C]."""
+        return x.reshape(-1, x.shape[-1]).index_select(0, self.flat)
+
+    def unpack(self, x: torch.Tensor) -> torch.Tensor:
+        """Real tokens [n, C] -> the grid [R, L, C], 0 at padding."""
+        R, L = self.shape
+        return x.new_zeros(R * L, x.shape[-1]).index_copy(0, self.flat, x).view(R, L, -1)
+
+    def mean(self, x: torch.Tensor) -> torch.Tensor:
+        """Real tokens [n, C] -> each row's mean [R, C] (0 for a row with no real token)."""
+        total = x.new_zeros(self.shape[0], x.shape[-1]).index_add(0, self.row, x)  # [R, C]
+        return total / self.counts.clamp(min=1).unsqueeze(1).to(x.dtype)
+
+
 class SelfAttention(nn.Module):
-    """Multi-head self-attention with a key padding mask; also returns the head-averaged weights."""
+    """Multi-head self-attention with a key padding mask."""
 
     def __init__(self, d: int, n_heads: int, dropout: float = 0.0):
         super().__init__()
@@ -74,22 +166,51 @@ class SelfAttention(nn.Module):
         self.proj = nn.Linear(d, d)
         self.drop = nn.Dropout(dropout)
 
-    def forward(self, x: torch.Tensor, key_mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """x [R, L, D], key_mask [R, L] (True = a real token) -> ([R, L, D], weights [R, L, L]).
-
-        Padding keys get weight exactly 0. A row with no real key attends uniformly (finite
-        output, which the caller masks out later).
-        """
-        R, L, D = x.shape
+    def _attend(self, qkv: torch.Tensor, key_mask: torch.Tensor) -> torch.Tensor:
+        """qkv [R, L, 3D], key_mask [R, L] -> [R, L, D] (before the output projection)."""
+        R, L, D3 = qkv.shape
         A = self.n_heads
-        q, k, v = self.qkv(x).view(R, L, 3, A, D // A).permute(2, 0, 3, 1, 4)  # 3 x [R, A, L, D/A]
-        scores = q @ k.transpose(-2, -1) / math.sqrt(D // A)                  # [R, A, L, L]
-        # The most negative finite number, not -inf: an all-padding row stays finite.
-        scores = scores.masked_fill(~key_mask[:, None, None, :], torch.finfo(scores.dtype).min)
-        weights = scores.softmax(dim=-1)                                      # [R, A, L, L]
-        y = self.drop(weights) @ v                                            # [R, A, L, D/A]
-        y = y.transpose(1, 2).reshape(R, L, D)                                # [R, L, D]
-        return self.proj(y), weights.mean(dim=1)                              # [R, L, D], [R, L, L]
+        q, k, v = qkv.view(R, L, 3, A, D3 // (3 * A)).permute(2, 0, 3, 1, 4)  # 3 x [R, A, L, D/A]
+        y = F.scaled_dot_product_attention(q, k, v, attn_mask=key_mask[:, None, None, :],
+                                           dropout_p=self.drop.p if self.training else 0.0)  # [R, A, L, D/A]
+        return y.transpose(1, 2).reshape(R, L, D3 // 3)                      # [R, L, D]
+
+    def forward(self, x: torch.Tensor, key_mask: torch.Tensor) -> torch.Tensor:
+        """Dense: x [R, L, D], key_mask [R, L] (True = a real token) -> [R, L, D].
+
+        Padding keys get weight exactly 0; a row with no real key gives 0 before ``proj``.
+        """
+        return self.proj(self._attend(self.qkv(x), key_mask))
+
+    def packed(self, x: torch.Tensor, packing: Packing) -> torch.Tensor:
+        """Packed: real tokens x [n, D] -> [n, D]; each length group attended as its own grid."""
+        qkv = self.qkv(x)                                                     # [n, 3D]
+        out = x.new_zeros(x.shape)                                            # [n, D]
+        for b in packing.buckets:
+            grid = qkv.new_zeros(b.rows * b.length, qkv.shape[1]).index_copy(
+                0, b.slot, qkv.index_select(0, b.tok))                        # [r*l, 3D]
+            y = self._attend(grid.view(b.rows, b.length, qkv.shape[1]), b.mask)  # [r, l, D]
+            out = out.index_copy(0, b.tok, y.reshape(-1, x.shape[1]).index_select(0, b.slot))
+        return self.proj(out)                                                 # [n, D]
+
+    def readout(self, x: torch.Tensor, packing: Packing, queries: torch.Tensor
+                ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Only the tokens ``queries`` [m] (packed positions) as queries, over all keys of
+        their rows -> ([m, D], head-averaged weights [m, L] over the rows' slots, 0 at padding)."""
+        D, L = x.shape[1], packing.shape[1]
+        A = self.n_heads
+        w_q, w_kv = self.qkv.weight.split([D, 2 * D])
+        b_q, b_kv = self.qkv.bias.split([D, 2 * D])
+        q = F.linear(x.index_select(0, queries), w_q, b_q).view(-1, A, 1, D // A)  # [m, A, 1, D/A]
+        kv = packing.unpack(F.linear(x, w_kv, b_kv))                          # [R, L, 2D]
+        rows = packing.row.index_select(0, queries)                           # [m]
+        k, v = kv.index_select(0, rows).view(-1, L, 2, A, D // A).permute(2, 0, 3, 1, 4)  # 2 x [m, A, L, D/A]
+        scores = q @ k.transpose(-2, -1) / math.sqrt(D // A)                  # [m, A, 1, L]
+        keys = packing.mask.index_select(0, rows)                             # [m, L]
+        scores = scores.masked_fill(~keys[:, None, None, :], torch.finfo(scores.dtype).min)
+        weights = scores.softmax(dim=-1)                                      # [m, A, 1, L]
+        y = (self.drop(weights) @ v).reshape(-1, D)                           # [m, D]
+        return self.proj(y), weights.mean(dim=1)[:, 0]                        # [m, D], [m, L]
 
 
 class TransformerLayer(nn.Module):
@@ -103,12 +224,23 @@ class TransformerLayer(nn.Module):
         self.ff = nn.Sequential(nn.Linear(d, d_ff), nn.ReLU(), nn.Linear(d_ff, d))
         self.drop = nn.Dropout(dropout)
 
-    def forward(self, x: torch.Tensor, key_mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """x [R, L, D], key_mask [R, L] -> ([R, L, D], attention weights [R, L, L])."""
-        a, weights = self.attn(self.ln1(x), key_mask)
+    def _ff(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
         x = x + self.drop(a)
-        x = x + self.drop(self.ff(self.ln2(x)))
-        return x, weights
+        return x + self.drop(self.ff(self.ln2(x)))
+
+    def forward(self, x: torch.Tensor, key_mask: torch.Tensor) -> torch.Tensor:
+        """Dense: x [R, L, D], key_mask [R, L] -> [R, L, D]."""
+        return self._ff(x, self.attn(self.ln1(x), key_mask))
+
+    def packed(self, x: torch.Tensor, packing: Packing) -> torch.Tensor:
+        """Packed: real tokens x [n, D] -> [n, D]."""
+        return self._ff(x, self.attn.packed(self.ln1(x), packing))
+
+    def readout(self, x: torch.Tensor, packing: Packing, queries: torch.Tensor
+                ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Packed, only the tokens ``queries`` [m] computed -> ([m, D], attention weights [m, L])."""
+        a, weights = self.attn.readout(self.ln1(x), packing, queries)
+        return self._ff(x.index_select(0, queries), a), weights
 
 
 class Transformer(nn.Module):
@@ -126,9 +258,29 @@ class Transformer(nn.Module):
         self.layers = nn.ModuleList([TransformerLayer(d, n_heads, d_ff, dropout) for _ in range(n_distinct)])
         self.ln = nn.LayerNorm(d)
 
-    def forward(self, x: torch.Tensor, key_mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """x [R, L, D], key_mask [R, L] -> ([R, L, D], the last layer's attention [R, L, L])."""
-        weights = x.new_zeros(())
+    def _layer(self, i: int) -> TransformerLayer:
+        return self.layers[i % len(self.layers)]
+
+    def forward(self, x: torch.Tensor, key_mask: torch.Tensor) -> torch.Tensor:
+        """Dense: x [R, L, D], key_mask [R, L] -> [R, L, D] (every slot computed)."""
         for i in range(self.n_layers):
-            x, weights = self.layers[i % len(self.layers)](x, key_mask)
+            x = self._layer(i)(x, key_mask)
+        return self.ln(x)
+
+    def packed(self, x: torch.Tensor, packing: Packing, readout: torch.Tensor | None = None
+               ) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor | None]:
+        """Packed: the real tokens x [n, D] of ``packing`` -> [n, D].
+
+        With ``readout`` [m] (packed positions): the last layer computes only those tokens,
+        and the result is ([m, D], their attention weights [m, L] over their rows' slots in
+        the last layer, mean over heads; None with no layers).
+        """
+        last = self.n_layers - 1 if readout is not None else self.n_layers
+        for i in range(max(last, 0)):
+            x = self._layer(i).packed(x, packing)
+        if readout is None:
+            return self.ln(x)
+        if self.n_layers == 0:
+            return self.ln(x.index_select(0, readout)), None
+        x, weights = self._layer(last).readout(x, packing, readout)
         return self.ln(x), weights

@@ -80,7 +80,7 @@ class ReconstructionDecoder(nn.Module):
         S = self.queries.num_embeddings
         x = self.queries.weight.unsqueeze(0) + self.latent(z).unsqueeze(1)    # [R, S, D]
         every = torch.ones(R, S, dtype=torch.bool, device=z.device)           # [R, S]: no padding
-        h, _ = self.transformer(x, every)                                     # [R, S, D]
+        h = self.transformer(x, every)                                        # [R, S, D]
         return self.command(h), self.args(h).view(R, S, 4, 2)                 # [R, S, 5], [R, S, 4, 2]
 
 

@@ -27,7 +27,7 @@ from torch import nn
 from ..config import ModelConfig
 from .decoder import Decoder
 from .history import build_history_encoder
-from .path_encoder import build_path_encoder
+from .path_encoder import build_scene_encoder
 
 INPUTS = ("history", "history+scene", "history+scene+agents")
 
@@ -78,7 +78,7 @@ class SVGNet(nn.Module):
         super().__init__()
         check_config(config)
         self.config = config
-        self.path_encoder = build_path_encoder(config) if "scene" in config.inputs else None
+        self.path_encoder = build_scene_encoder(config) if "scene" in config.inputs else None
         self.agent_encoder = build_history_encoder(config) if "agents" in config.inputs else None
         self.main_encoder = build_history_encoder(config)
         self.decoder = Decoder(config)
@@ -97,8 +97,14 @@ class SVGNet(nn.Module):
             else:
                 masks.append(batch["path_mask"] & batch["path_cmd_mask"].any(-1))  # [B, P]
         if self.agent_encoder is not None:
-            tokens.append(self.agent_encoder(batch["agents"], batch["agents_mask"]))  # [B, N, Z]
-            masks.append(batch["agents_valid"] & batch["agents_mask"].any(-1))  # [B, N]
+            agents, agents_mask = batch["agents"], batch["agents_mask"]       # [B, N, T, 2], [B, N, T]
+            B, N, T = agents_mask.shape
+            valid = batch["agents_valid"] & agents_mask.any(-1)               # [B, N]
+            real = valid.reshape(-1).nonzero().squeeze(1)                     # [n_a]: only real agents are encoded
+            z = self.agent_encoder(agents.reshape(B * N, T, 2).index_select(0, real),
+                                   agents_mask.reshape(B * N, T).index_select(0, real))  # [n_a, Z]
+            tokens.append(z.new_zeros(B * N, z.shape[1]).index_copy(0, real, z).view(B, N, -1))  # [B, N, Z]
+            masks.append(valid)
         tokens.append(self.main_encoder(hist, hist_mask).unsqueeze(1))        # [B, 1, Z]
         masks.append(torch.ones_like(hist_mask[:, :1]))                       # [B, 1]: always valid
         traj, logits, attention = self.decoder(torch.cat(tokens, 1), torch.cat(masks, 1),
