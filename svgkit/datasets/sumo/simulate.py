@@ -48,9 +48,9 @@ from typing import Callable
 
 import numpy as np
 
-from ..files import Report, worker_pool
-from ..errors import InputError, SvgkitError, UnsupportedError, printable
-from ..files import write_atomic
+from ...files import Report, worker_pool
+from ...errors import InputError, SvgkitError, UnsupportedError, printable
+from ...files import write_atomic
 
 FORMAT_VERSION = 1          # bump when the same arguments would give different files
 HZ = 10                     # frames per second (SUMO --step-length 0.1)
@@ -783,7 +783,7 @@ def simulate(out: str | os.PathLike, scenes: int, network: str = "grid", seed: i
         raise ValueError(f"city must be letters and digits only (it is part of the map file name), not {city!r}")
     sumo = find_sumo()
     out = Path(out)
-    from ..files import check_output_folder
+    from ...files import check_output_folder
 
     check_output_folder(out)  # a file in the way or a read-only folder: say so before simulating
     params = {"network": network, "seed": seed, "city": city, "run_scenes": run_scenes,
