@@ -1100,6 +1100,7 @@ static PyMethodDef methods[] = {
     {"nearest_flat", py_nearest_flat, METH_VARARGS, nearest_flat_doc},
     {"format_fixed", py_format_fixed, METH_VARARGS, format_fixed_doc},
     {"csv_columns", svgk_csv_columns, METH_VARARGS, svgk_csv_columns_doc},
+    {"polylines_near", svgk_polylines_near, METH_VARARGS, svgk_polylines_near_doc},
     {NULL, NULL, 0, NULL},
 };
 

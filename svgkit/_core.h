@@ -94,6 +94,10 @@ int svgk_rows_acquire(Rows *r, Py_buffer views[5], Py_ssize_t P, Py_ssize_t S, P
                       PyObject *args, PyObject *mask, PyObject *pidx, PyObject *cont, int *have);
 void svgk_rows_release(Py_buffer views[5], int have);
 
+/* _spatial.c */
+extern const char svgk_polylines_near_doc[];
+PyObject *svgk_polylines_near(PyObject *self, PyObject *args);
+
 /* _csv.c */
 extern const char svgk_csv_columns_doc[];
 PyObject *svgk_csv_columns(PyObject *self, PyObject *args);

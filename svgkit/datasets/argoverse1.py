@@ -325,14 +325,16 @@ def convert(path: Path, maps: dict[str, CityMap], radius: float = 150.0) -> Scen
     # Whole-array work per sequence, then one small object per track.
     starts = np.flatnonzero(np.r_[True, codes[1:] != codes[:-1]])
     observed = np.add.reduceat((frames_sorted < OBSERVED).astype(np.int64), starts)
-    ts_parts = np.split(ts[order], starts[1:])
-    xy_parts = np.split(xy_all[order], starts[1:])
+    ts_sorted, xy_sorted = ts[order], xy_all[order]
+    bounds = starts.tolist() + [len(order)]
+    tids = codes[starts].tolist()
+    otypes = type_codes[order[starts]].tolist()
     tracks: list[Track] = []
-    for k, start in enumerate(starts.tolist()):
-        tid = track_names[codes[start]]
-        otype = type_names[type_codes[order[start]]]
-        tracks.append(Track(track_id=tid, object_type=otype, role=ROLE.get(otype, "other"),
-                            timestamps=ts_parts[k], xy=xy_parts[k], observed=int(observed[k])))
+    for k, n_obs in enumerate(observed.tolist()):
+        a, b = bounds[k], bounds[k + 1]
+        otype = type_names[otypes[k]]
+        tracks.append(Track(track_id=track_names[tids[k]], object_type=otype, role=ROLE.get(otype, "other"),
+                            timestamps=ts_sorted[a:b], xy=xy_sorted[a:b], observed=n_obs))
     focal = [t for t in tracks if t.role == "focal"]
     if len(focal) != 1:
         raise InputError(f"{path}: {'no AGENT track' if not focal else f'{len(focal)} AGENT tracks'}")

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import accel
+
 _SHIFT = np.int64(1 << 32)
 
 
@@ -59,9 +61,13 @@ class PolylineIndex:
         return np.repeat(lo - np.concatenate([[0], np.cumsum(lens)[:-1]]), lens) + np.arange(total)
 
     def query(self, center: tuple[float, float], radius: float) -> np.ndarray:
-        found = np.zeros(self.size, dtype=bool)
         if len(self._keys) == 0:
             return np.zeros(0, np.int64)
+        near = getattr(accel.core, "polylines_near", None)
+        if near is not None:  # the same steps in C (svgkit/_spatial.c), bit for bit
+            return np.frombuffer(near(self._keys, self._a, self._b, self._owner, self.size, float(center[0]),
+                                      float(center[1]), float(radius), self._reach, self.cell), np.int64)
+        found = np.zeros(self.size, dtype=bool)
         cx, cy = center
         c = self.cell
         r = radius + self._reach
