@@ -32,6 +32,7 @@ from typing import Iterable, Mapping
 
 import numpy as np
 
+from . import accel
 from .errors import InputError, printable
 
 # -- numbers ----------------------------------------------------------------------------------
@@ -68,10 +69,17 @@ def fixed(values, decimals: int) -> str:
     """Every number of ``values`` (any shape, read in C order) with exactly ``decimals`` places,
     separated by spaces: ``fixed([[1, 2.5]], 4) -> "1.0000 2.5000"``; ``""`` for no values.
 
-    One ``%`` format over the whole array runs in C: about twice as fast as joining
-    per-number strings, which matters for scene files (thousands of points each).
+    Scene files hold thousands of such numbers each: the compiled core formats the whole
+    array (``svgkit._core.format_fixed``, the same text, ~7x faster); the reference is one
+    ``%`` format over the whole array, itself twice as fast as joining per-number strings.
     """
-    v = np.asarray(values, dtype=np.float64).ravel().tolist()
+    a = np.ascontiguousarray(values, dtype=np.float64)
+    fast = getattr(accel.core, "format_fixed", None)
+    if fast is not None and 0 <= decimals <= 9:
+        text = fast(a, decimals, " ")
+        if text is not None:  # None: a NaN or infinity, which Python spells
+            return text
+    v = a.ravel().tolist()
     f = _FIXED.get(decimals)
     if f is None:
         f = _FIXED[decimals] = f"%.{int(decimals)}f "
@@ -84,6 +92,8 @@ def fixed(values, decimals: int) -> str:
 _NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
 
 _TEXT_ESCAPES = str.maketrans({"&": "&amp;", "<": "&lt;", ">": "&gt;"})
+#: Whether an attribute value needs escaping or holds what XML cannot: one search for both.
+_ATTR_PLAIN = re.compile('[&<>"\t\n\r\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]').search
 _ATTR_ESCAPES = str.maketrans({"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;",
                                "\t": "&#9;", "\n": "&#10;", "\r": "&#13;"})
 
@@ -114,7 +124,10 @@ def escape_attr(value: str, what: str = "attribute value") -> str:
     (a parser would turn them into spaces otherwise); characters XML cannot hold raise
     :class:`~svgkit.errors.InputError` (:func:`check_xml_chars`).
     """
-    return check_xml_chars(str(value), what).translate(_ATTR_ESCAPES)
+    value = str(value)
+    if _ATTR_PLAIN(value) is None:  # nothing to escape or refuse: most ids and names
+        return value
+    return check_xml_chars(value, what).translate(_ATTR_ESCAPES)
 
 
 def quote_attr(value: str, what: str = "attribute value") -> str:
