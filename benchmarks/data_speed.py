@@ -3,12 +3,12 @@
 The scenes are the real Argoverse 1 sample sequences converted by ``svgkit.datasets.convert.run``,
 copied to ``--files`` scene files (default 1,000). Three figures:
 
-- on the fly: ``svgnet.data.load_sample`` per file (svgkit parses the XML every time), in
+- on the fly: ``svgnet.trajectories.scenes.load_sample`` per file (svgkit parses the XML every time), in
   one process, then ``SceneFiles`` (no cache) through a DataLoader with ``--workers``
   processes (what ``svgnet train --no-cache`` does);
 - cache build: ``svgnet.cache.build_cache`` with ``--workers`` processes, then the
   up-to-date check of a second build (stats only);
-- from the cache: a torch DataLoader over ``SceneDataset`` (batch 64, shuffled,
+- from the cache: a torch DataLoader over ``CachedSamples`` of ``SCENES`` (batch 64, shuffled,
   ``num_workers=0``), whole epochs, pages warm after the first.
 
     .venv/bin/python benchmarks/data_speed.py [--files 1000] [--workers N] [--epochs 3]
@@ -30,9 +30,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from svgkit.datasets import convert  # noqa: E402
-from svgnet.cache import SceneDataset, build_cache  # noqa: E402
+from svgnet.cache import CachedSamples, build_cache  # noqa: E402
 from svgnet.config import DataConfig  # noqa: E402
-from svgnet.data import SceneFiles, collate, load_sample  # noqa: E402
+from svgnet.engine.loop import collate  # noqa: E402
+from svgnet.trajectories.scenes import SCENES, SceneFiles, load_sample  # noqa: E402
 
 AV1 = ROOT.parent / "shared" / "data" / "argoverse1"
 
@@ -83,17 +84,17 @@ def main() -> None:
               f"goal >= 2,000 on 2 workers: {'met' if direct >= 2000 else 'NOT met'}")
 
         t = time.perf_counter()
-        index = build_cache(files, cfg, workers=args.workers)
+        index = build_cache(files, SCENES, cfg, workers=args.workers)
         dt = time.perf_counter() - t
         print(f"cache build ({args.workers} workers):        {len(index) / dt:8,.0f} scenes/s  "
               f"({len(index)} samples, {dt:.2f} s, {len(index.failures)} failed)")
         t = time.perf_counter()
-        build_cache(files, cfg)
+        build_cache(files, SCENES, cfg)
         print(f"up-to-date check:                    {len(files) / (time.perf_counter() - t):8,.0f} files/s")
         size = sum(f.stat().st_size for f in index.folder.rglob("*.npy"))
         print(f"cache size: {size / 2**20:,.0f} MiB ({size / len(index) / 1024:,.1f} KiB per scene)")
 
-        ds = SceneDataset(files, cfg)
+        ds = CachedSamples(files, SCENES, cfg)
         dl = torch.utils.data.DataLoader(ds, batch_size=args.batch_size, shuffle=True, collate_fn=collate,
                                          num_workers=0)
         for epoch in range(args.epochs):

@@ -1,35 +1,81 @@
 """SVG-Net speed: training samples/s, inference latency at batch 1, throughput at batch 64.
 
-Runs on synthetic batches of the data config's shapes (the model's cost does not depend on
-the values), for the ``paper`` and ``cpu`` presets, on the automatically picked device
-(or --device); ``--model`` and ``--path-encoder`` pick a baseline or an ablation row. Run:
+The batches are real scenes (``--scenes``, default examples/scenes, read through the sample
+reader and repeated to the batch size), so the padding is what training sees: map paths use
+2-16 of their 16 command slots, scenes 6-16 of their 16 agent slots. ``--synthetic`` instead
+fills every slot (the worst case, the old benchmark's batches). Training is forward + backward
++ AdamW step at batch 32; each number is the best and the median of ``--repeat`` rounds.
 
-    .venv/bin/python benchmarks/model_speed.py [--device cuda] [--threads N]
-    .venv/bin/python benchmarks/model_speed.py --threads 1 --presets cpu --path-encoder raster
+``--baseline-tree DIR`` times another checkout's model code on the same batches in the same
+run (a subprocess with ``PYTHONPATH=DIR`` per thread count, interleaved with this tree's), e.g.
+the model before packing::
+
+    git worktree add --detach /tmp/old b20b543~1
+    .venv/bin/python benchmarks/model_speed.py --threads 1 2 --baseline-tree /tmp/old
+
+Other runs::
+
+    .venv/bin/python benchmarks/model_speed.py [--device cuda] [--threads 1 2] [--amp]
+    .venv/bin/python benchmarks/model_speed.py --threads 1 --presets cpu --path-encoder raster --synthetic
     .venv/bin/python benchmarks/model_speed.py --threads 1 --model mlp
+    .venv/bin/python benchmarks/model_speed.py --threads 1 --presets paper --profile   # where the time goes
+
+``--amp`` runs forward and backward under bfloat16 autocast (on a CPU with AMX, oneDNN's
+bf16 matrix units), as training does on CUDA.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import torch
 
-from svgnet.config import PRESETS, DataConfig, ModelConfig
-from svgnet.device import pick_device
-from svgnet.losses import loss as loss_fn
-from svgnet.model import MODELS, build_model
-from svgnet.model.path_encoder import PATH_ENCODERS
+ROOT = Path(__file__).resolve().parents[1]
 
 
-def batch(dc: DataConfig, b: int, device) -> dict:
+def project_loss():
+    """svgnet's training loss; its module moved with the package layout, and a
+    ``--baseline-tree`` checkout may have the older one."""
+    for name in ("svgnet.trajectories.losses", "svgnet.losses"):
+        try:
+            return importlib.import_module(name).loss
+        except ImportError:
+            continue
+    raise ImportError("no svgnet loss module")
+
+
+def scene_batches(folder: str, sizes: list[int]) -> dict[int, dict]:
+    """Real scenes -> {size: batch}, the scenes repeated in turn up to each size."""
+    from svgnet.config import DataConfig
+    from svgnet.trajectories.scenes import read_sample
+
+    files = sorted(Path(folder).glob("*.svg"))
+    if not files:
+        raise SystemExit(f"no scene SVGs in {folder}")
+    samples = [{k: torch.from_numpy(v) for k, v in read_sample(f, DataConfig())[0].items()} for f in files]
+    return {b: {k: torch.stack([samples[i % len(samples)][k] for i in range(b)]) for k in samples[0]}
+            for b in sizes}
+
+
+def synthetic_batch(b: int, raster: int = 0) -> dict:
+    """Every path, command and agent slot real (the padding-free worst case)."""
+    from svgnet.config import DataConfig
+
+    dc = DataConfig()
     g = torch.Generator().manual_seed(0)
     P, S, T, N, H = dc.max_paths, dc.max_commands, dc.t_obs, dc.max_agents, dc.t_pred
-    cmd = torch.randint(0, 3, (b, P, S), generator=g)
     out = {
-        "path_cmd": cmd, "path_args": torch.randn(b, P, S, 4, 2, generator=g) * 20,
+        "path_cmd": torch.randint(0, 3, (b, P, S), generator=g), "path_args": torch.randn(b, P, S, 4, 2, generator=g) * 20,
         "path_arg_mask": torch.ones(b, P, S, 4, dtype=torch.bool), "path_cmd_mask": torch.ones(b, P, S, dtype=torch.bool),
         "path_mask": torch.ones(b, P, dtype=torch.bool), "path_kind": torch.zeros(b, P, dtype=torch.long),
         "hist": torch.randn(b, T, 2, generator=g), "hist_mask": torch.ones(b, T, dtype=torch.bool),
@@ -37,9 +83,9 @@ def batch(dc: DataConfig, b: int, device) -> dict:
         "agents_valid": torch.ones(b, N, dtype=torch.bool),
         "future": torch.randn(b, H, 2, generator=g), "future_mask": torch.ones(b, H, dtype=torch.bool),
     }
-    if dc.raster:
-        out["raster"] = torch.randint(0, 256, (b, 3, dc.raster, dc.raster), dtype=torch.uint8, generator=g)
-    return {k: v.to(device) for k, v in out.items()}
+    if raster:
+        out["raster"] = torch.randint(0, 256, (b, 3, raster, raster), dtype=torch.uint8, generator=g)
+    return out
 
 
 def sync(device) -> None:
@@ -47,60 +93,165 @@ def sync(device) -> None:
         torch.cuda.synchronize()
 
 
-def timed(fn, device, repeat: int, warmup: int) -> float:
-    """Seconds per call of ``fn`` after ``warmup`` untimed calls."""
+def rounds(fn, device, repeat: int, calls: int, warmup: int) -> list[float]:
+    """Seconds per call of ``fn``, one value per round of ``calls`` calls, after ``warmup`` calls."""
     for _ in range(warmup):
         fn()
-    sync(device)
-    t = time.perf_counter()
+    out = []
     for _ in range(repeat):
-        fn()
-    sync(device)
-    return (time.perf_counter() - t) / repeat
+        sync(device)
+        t = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        sync(device)
+        out.append((time.perf_counter() - t) / calls)
+    return out
+
+
+def measure(args, batches: dict[int, dict], threads: int) -> list[dict]:
+    """Time every preset at ``threads`` CPU threads with the svgnet on sys.path."""
+    from svgnet.config import PRESETS, ModelConfig
+    from svgnet.model import build_model
+
+    torch.set_num_threads(threads)
+    dev = torch.device(args.device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    loss_fn = project_loss()
+    batches = {b: {k: v.to(dev) for k, v in batch.items()} for b, batch in batches.items()}
+    amp = args.amp or dev.type == "cuda"
+    rows = []
+    for preset in args.presets:
+        torch.manual_seed(0)
+        mc = replace(ModelConfig(), path_encoder=args.path_encoder, **PRESETS[preset])
+        model = build_model(args.model, mc).to(dev)
+        opt = torch.optim.AdamW(model.parameters(), lr=1e-4)
+        b32 = batches[32]
+
+        def step():
+            with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=amp):
+                total, _ = loss_fn(model(b32), b32)
+            opt.zero_grad()
+            total.backward()
+            opt.step()
+
+        calls = 2 if preset == "paper" else 6
+        train = [32 / t for t in rounds(step, dev, args.repeat, calls, warmup=2)]
+        model.eval()
+        with torch.no_grad(), torch.autocast(dev.type, dtype=torch.bfloat16, enabled=amp):
+            lat = [t * 1e3 for t in rounds(lambda: model(batches[1]), dev, args.repeat, 10, warmup=3)]
+            thr = [64 / t for t in rounds(lambda: model(batches[64]), dev, max(2, args.repeat // 2), 1, warmup=1)]
+        rows.append(dict(preset=preset, threads=threads, params=sum(p.numel() for p in model.parameters()),
+                         train_best=max(train), train_median=statistics.median(train),
+                         latency_best=min(lat), latency_median=statistics.median(lat),
+                         infer_best=max(thr), infer_median=statistics.median(thr)))
+    return rows
+
+
+def profile(args, batches: dict[int, dict], threads: int) -> None:
+    """torch.profiler tables of one training step and one batch-1 forward, per preset."""
+    from torch.profiler import ProfilerActivity, profile as prof
+
+    from svgnet.config import PRESETS, ModelConfig
+    from svgnet.model import build_model
+
+    torch.set_num_threads(threads)
+    loss_fn = project_loss()
+    for preset in args.presets:
+        torch.manual_seed(0)
+        model = build_model(args.model, replace(ModelConfig(), path_encoder=args.path_encoder, **PRESETS[preset]))
+        opt = torch.optim.AdamW(model.parameters(), lr=1e-4)
+        b32 = batches[32]
+
+        def step():
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=args.amp):
+                total, _ = loss_fn(model(b32), b32)
+            opt.zero_grad()
+            total.backward()
+            opt.step()
+
+        for _ in range(2):
+            step()
+        with prof(activities=[ProfilerActivity.CPU]) as p:
+            for _ in range(2):
+                step()
+        print(f"\n== {preset}: training step, batch 32, {threads} thread(s) (2 steps)")
+        print(p.key_averages().table(sort_by="self_cpu_time_total", row_limit=args.profile_rows))
+        model.eval()
+        with torch.no_grad():
+            for _ in range(3):
+                model(batches[1])
+            with prof(activities=[ProfilerActivity.CPU]) as p:
+                for _ in range(10):
+                    model(batches[1])
+        print(f"\n== {preset}: inference, batch 1, {threads} thread(s) (10 calls)")
+        print(p.key_averages().table(sort_by="self_cpu_time_total", row_limit=args.profile_rows))
+
+
+def print_rows(rows: list[dict]) -> None:
+    print(f"{'code':10s} {'preset':6s} {'thr':>3s} {'params':>10s} | {'train samples/s':>17s} | "
+          f"{'latency ms (b1)':>17s} | {'infer scenes/s (b64)':>20s}")
+    print(f"{'':10s} {'':6s} {'':>3s} {'':>10s} | {'best':>8s} {'median':>8s} | {'best':>8s} {'median':>8s} | "
+          f"{'best':>9s} {'median':>10s}")
+    for r in rows:
+        print(f"{r['code']:10s} {r['preset']:6s} {r['threads']:3d} {r['params']:10,} | {r['train_best']:8.1f} "
+              f"{r['train_median']:8.1f} | {r['latency_best']:8.2f} {r['latency_median']:8.2f} | "
+              f"{r['infer_best']:9.1f} {r['infer_median']:10.1f}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--device", default=None)
-    ap.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
+    ap.add_argument("--device", default=None, help="cpu or cuda (default: cuda when there is one)")
+    ap.add_argument("--threads", type=int, nargs="+", default=[torch.get_num_threads()],
+                    help="torch CPU thread counts to run, one after the other")
     ap.add_argument("--presets", nargs="+", default=["cpu", "paper"])
-    ap.add_argument("--model", choices=sorted(MODELS), default="svgnet")
-    ap.add_argument("--path-encoder", choices=sorted(PATH_ENCODERS), default="transformer",
-                    help="SVG-Net's scene encoder (raster: ResNet-18 over a ModelConfig.raster-pixel image)")
+    ap.add_argument("--model", default="svgnet", help="svgnet, lstm or mlp")
+    ap.add_argument("--path-encoder", default="transformer",
+                    help="SVG-Net's scene encoder: transformer, mlp or raster (implies --synthetic)")
+    ap.add_argument("--scenes", default=str(ROOT / "examples" / "scenes"), metavar="DIR",
+                    help="scene SVGs the batches are made of")
+    ap.add_argument("--synthetic", action="store_true", help="batches with every slot real instead")
+    ap.add_argument("--repeat", type=int, default=5, help="timing rounds; best and median are reported")
+    ap.add_argument("--amp", action="store_true", help="bfloat16 autocast on the CPU too")
+    ap.add_argument("--baseline-tree", metavar="DIR", help="also time the svgnet of this checkout")
+    ap.add_argument("--profile", action="store_true", help="print torch.profiler tables instead of timing")
+    ap.add_argument("--profile-rows", type=int, default=25)
+    ap.add_argument("--worker", metavar="BATCHES", help=argparse.SUPPRESS)  # a --baseline-tree subprocess
     args = ap.parse_args()
-    if args.threads:
-        torch.set_num_threads(args.threads)
-    dev = pick_device(args.device)
-    mc0 = replace(ModelConfig(), path_encoder=args.path_encoder)
-    dc = replace(DataConfig(), raster=mc0.raster if args.path_encoder == "raster" else 0)
-    print(f"device {dev}, torch {torch.__version__}, {torch.get_num_threads()} CPU threads; "
-          f"{args.model}, path encoder {args.path_encoder}; P={dc.max_paths} S={dc.max_commands} "
-          f"N={dc.max_agents}" + (f" raster {dc.raster}" if dc.raster else ""))
-    for preset in args.presets:
-        mc = replace(mc0, **PRESETS[preset])
-        model = build_model(args.model, mc).to(dev)
-        n = sum(p.numel() for p in model.parameters())
-        opt = torch.optim.AdamW(model.parameters(), lr=1e-4)
-        b32 = batch(dc, 32, dev)
-        amp = dev.type == "cuda"
-        for i in range(2 + 5):
-            if i == 2:
-                sync(dev)
-                t = time.perf_counter()
-            with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=amp):
-                l, _ = loss_fn(model(b32), b32)
-            opt.zero_grad()
-            l.backward()
-            opt.step()
-        sync(dev)
-        train_sps = 5 * 32 / (time.perf_counter() - t)
-        model.eval()
-        with torch.no_grad():
-            b1, b64 = batch(dc, 1, dev), batch(dc, 64, dev)
-            lat = timed(lambda: model(b1), dev, repeat=20, warmup=3) * 1e3
-            thr = 64 / timed(lambda: model(b64), dev, repeat=3, warmup=1)
-        print(f"{preset:6s} {n:>10,} params: train {train_sps:8.1f} samples/s (batch 32), "
-              f"latency {lat:7.2f} ms (batch 1), inference {thr:8.1f} scenes/s (batch 64)")
+
+    if args.worker:
+        batches = torch.load(args.worker, weights_only=True)
+        print(json.dumps(measure(args, batches, args.threads[0])))
+        return
+    raster = 64 if args.path_encoder == "raster" else 0
+    if args.synthetic or raster:
+        batches = {b: synthetic_batch(b, raster) for b in (1, 32, 64)}
+    else:
+        batches = scene_batches(args.scenes, [1, 32, 64])
+    b32 = batches[32]
+    real_cmd = (b32["path_cmd_mask"] & b32["path_mask"].unsqueeze(-1)).float().mean()
+    real_agents = (b32["agents_valid"] & b32["agents_mask"].any(-1)).float().mean()
+    print(f"torch {torch.__version__}, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}; "
+          f"{args.model}, path encoder {args.path_encoder}; batches: "
+          f"{'synthetic' if args.synthetic or raster else args.scenes}, {100 * real_cmd:.0f}% of command slots "
+          f"and {100 * real_agents:.0f}% of agent slots real" + (", bf16 autocast" if args.amp else ""))
+    if args.profile:
+        for n in args.threads:
+            profile(args, batches, n)
+        return
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        saved = os.path.join(tmp, "batches.pt")
+        torch.save(batches, saved)
+        for n in args.threads:
+            if args.baseline_tree:
+                cmd = [sys.executable, __file__, "--worker", saved, "--threads", str(n), "--presets", *args.presets,
+                       "--model", args.model, "--path-encoder", args.path_encoder, "--repeat", str(args.repeat)]
+                cmd += ["--amp"] if args.amp else []
+                cmd += ["--device", args.device] if args.device else []
+                env = dict(os.environ, PYTHONPATH=os.path.abspath(args.baseline_tree))
+                out = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True).stdout
+                rows += [dict(r, code="baseline") for r in json.loads(out.strip().splitlines()[-1])]
+            rows += [dict(r, code="this tree") for r in measure(args, batches, n)]
+    print_rows(rows)
 
 
 if __name__ == "__main__":

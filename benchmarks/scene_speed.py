@@ -43,9 +43,9 @@ from svgkit import accel  # noqa: E402
 from svgkit.datasets import convert  # noqa: E402
 from svgkit import ingest  # noqa: E402
 from svgkit.scenes import scene  # noqa: E402
-from svgnet import data as sdata  # noqa: E402
+from svgnet.trajectories import scenes as sdata  # noqa: E402
 from svgnet.config import DataConfig  # noqa: E402
-from svgnet.data import read_sample  # noqa: E402
+from svgnet.trajectories.scenes import read_sample  # noqa: E402
 
 SHARED_AV1 = ROOT.parent / "shared" / "data" / "argoverse1"
 FIXTURE_AV1 = ROOT / "tests" / "fixtures" / "argoverse1"

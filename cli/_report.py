@@ -8,14 +8,14 @@ for unexpected errors only).
 from __future__ import annotations
 
 import contextlib
+import importlib
 import json
 import sys
 from typing import Iterator
 
 import click
 
-from svgkit.files import Report
-from svgkit.errors import SvgkitError
+from svgkit import Report, SvgkitError, write_atomic
 
 
 def error(message: str) -> None:
@@ -27,8 +27,6 @@ def finish(ctx: click.Context, report: Report, report_path: str | None = None) -
     for _, reason in report.failed:
         error(reason)
     if report_path:
-        from svgkit.files import write_atomic
-
         write_atomic(report_path, json.dumps(report.as_dict(), indent=2))
     click.echo(report.summary(), err=True)
     ctx.exit(report.exit_code)
@@ -42,6 +40,25 @@ def library_errors() -> Iterator[None]:
     except SvgkitError as e:
         error(str(e))
         sys.exit(1)
+
+
+class RegistryChoice(click.Choice):
+    """A ``click.Choice`` of a library registry's names (``RegistryChoice("svgnet.model", "MODELS")``),
+    read when click first needs them: the choices are never written twice, and the module (and
+    torch) is imported only by the command that uses it or its ``--help``."""
+
+    def __init__(self, module: str, name: str, case_sensitive: bool = True) -> None:
+        self._registry = (module, name)
+        super().__init__((), case_sensitive)
+
+    @property
+    def choices(self) -> tuple[str, ...]:
+        module, name = self._registry
+        return tuple(getattr(importlib.import_module(module), name))
+
+    @choices.setter
+    def choices(self, value) -> None:  # click.Choice.__init__ sets it; the registry is the source
+        pass
 
 
 class LazyBar:

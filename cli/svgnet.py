@@ -8,7 +8,7 @@ import sys
 
 import click
 
-from ._report import LazyBar, error, finish, library_errors
+from ._report import LazyBar, RegistryChoice, error, finish, library_errors
 
 _PATH = click.Path(exists=True, path_type=str)
 _CACHE_DIR = click.option("--cache-dir", type=click.Path(file_okay=False, path_type=str), default=None,
@@ -35,7 +35,7 @@ def info() -> None:
 
     import svgkit
     import svgnet
-    from svgnet.device import pick_device
+    from svgnet.engine.device import pick_device
 
     click.echo(f"svgnet {svgnet.__version__}, svgkit {svgkit.__version__}, torch {torch.__version__}")
     click.echo(f"device: {pick_device()}")
@@ -77,11 +77,12 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
     from their scene files, and a warning line says so.
     """
     from svgnet.cache import cache_command
+    from svgnet.trajectories.scenes import SCENES
 
     bar = LazyBar("caching")
     try:
         with library_errors():
-            report = cache_command(data, _data_config(t_obs, t_pred, max_paths, max_agents), workers=workers,
+            report = cache_command(data, SCENES, _data_config(t_obs, t_pred, max_paths, max_agents), workers=workers,
                                    progress=bar.update, on_total=bar.total, cache_dir=cache_dir, verify=verify)
     finally:
         bar.close()
@@ -94,21 +95,23 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
 @click.argument("data", type=_PATH, metavar="DATA")
 @click.option("--val", type=_PATH, default=None, metavar="VAL", help="Validation scenes (metrics every epoch).")
 @click.option("--out", required=True, type=click.Path(path_type=str), metavar="RUN", help="Run folder.")
-@click.option("--model", "model_kind", type=click.Choice(["svgnet", "lstm", "mlp"]), default="svgnet",
+@click.option("--model", "model_kind", type=RegistryChoice("svgnet.model", "MODELS"), default="svgnet",
               show_default=True,
               help="svgnet; lstm: history-only LSTM baseline; mlp: plain MLP over history, 8 centerlines, 8 agents.")
-@click.option("--preset", type=click.Choice(["paper", "cpu"]), default="paper", show_default=True,
+@click.option("--preset", type=RegistryChoice("svgnet.config", "PRESETS"), default="paper", show_default=True,
               help="paper: the paper's sizes; cpu: narrower and shallower, for CPUs.")
 @click.option("--modes", type=click.IntRange(1, 64), default=1, show_default=True, help="K predicted trajectories.")
-@click.option("--inputs", type=click.Choice(["history", "history+scene", "history+scene+agents"]),
+@click.option("--inputs", type=RegistryChoice("svgnet.model", "INPUTS"),
               default="history+scene+agents", show_default=True, help="Input ablation.")
-@click.option("--epochs", type=click.IntRange(min=1), default=20, show_default=True)
+@click.option("--epochs", type=click.IntRange(min=1), default=None,
+              help="[default: 20; with --max-minutes, until the budget runs out or the validation score "
+                   "stops improving for 5 epochs]")
 @click.option("--batch-size", type=click.IntRange(min=1), default=32, show_default=True,
               help="Per process (DDP: times the world size).")
 @click.option("--lr", type=click.FloatRange(min=0, min_open=True), default=1e-4, show_default=True)
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--max-minutes", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Stop after this much training time.")
+              help="Training time budget (the epoch in progress ends there).")
 @click.option("--resume", is_flag=True,
               help="Continue from RUN/last.pt (when there is none yet, say so and start at epoch 1).")
 @_CACHE_DIR
@@ -121,7 +124,8 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
 @click.option("--init-scene-encoder", type=_PATH, default=None, metavar="CKPT", help="Scene encoder weights to start from.")
 @click.option("--freeze-scene-encoder", is_flag=True, help="Keep the initialized scene encoder fixed.")
 @data_options
-def train(data: str, val: str | None, out: str, model_kind: str, preset: str, modes: int, inputs: str, epochs: int,
+def train(data: str, val: str | None, out: str, model_kind: str, preset: str, modes: int, inputs: str,
+          epochs: int | None,
           batch_size: int, lr: float, seed: int, max_minutes: float | None, resume: bool, device: str | None,
           init_scene_encoder: str | None, freeze_scene_encoder: bool, cache_dir: str | None, cache: bool,
           workers: int | None, t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
@@ -130,7 +134,7 @@ def train(data: str, val: str | None, out: str, model_kind: str, preset: str, mo
     Multi-GPU / multi-node: torchrun --nproc_per_node=N -m cli.svgnet train ...
     """
     from svgnet.config import TrainConfig
-    from svgnet.train import train as run
+    from svgnet.trajectories.train import train as run
 
     with library_errors():
         result = run(data, out, val=val, model_kind=model_kind, preset=preset,
@@ -164,7 +168,7 @@ def evaluate(ctx: click.Context, data: str, checkpoints: tuple[str, ...], baseli
     Scenes that cannot be read are left out of the metrics: each is reported on stderr, the
     rows say how many ("failed"), and the exit code is 1.
     """
-    from svgnet.evaluate import evaluate as run, markdown
+    from svgnet.trajectories.evaluate import evaluate as run, markdown
 
     if not checkpoints and not baselines:
         raise click.UsageError("give --checkpoint and/or --baseline")
@@ -198,7 +202,7 @@ def evaluate(ctx: click.Context, data: str, checkpoints: tuple[str, ...], baseli
 @click.option("--rows", default="history,history+scene,history+scene+agents", show_default=True,
               help="Comma-separated rows: history, history+scene, history+scene+agents, raster-resnet18, "
                    "mlp-path-encoder, transformer-history, shared-layers.")
-@click.option("--preset", type=click.Choice(["paper", "cpu"]), default="cpu", show_default=True)
+@click.option("--preset", type=RegistryChoice("svgnet.config", "PRESETS"), default="cpu", show_default=True)
 @click.option("--epochs", type=int, default=20, show_default=True)
 @click.option("--batch-size", type=int, default=32, show_default=True)
 @click.option("--lr", type=float, default=1e-4, show_default=True)
@@ -207,9 +211,9 @@ def evaluate(ctx: click.Context, data: str, checkpoints: tuple[str, ...], baseli
 def ablate(data: str, val: str, out: str, rows: str, preset: str, epochs: int, batch_size: int, lr: float,
            max_minutes: float | None, t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
     """Train and evaluate the paper's ablation rows on the same data and budget; writes DIR/ablation.md."""
-    from svgnet.ablate import ablate as run
     from svgnet.config import TrainConfig
-    from svgnet.evaluate import markdown
+    from svgnet.trajectories.ablate import ablate as run
+    from svgnet.trajectories.evaluate import markdown
 
     with library_errors():
         results = run(data, val, out, rows=tuple(r.strip() for r in rows.split(",") if r.strip()), preset=preset,
@@ -233,7 +237,7 @@ def predict(ctx: click.Context, files: tuple[str, ...], checkpoint: str | None, 
     """Predict the focal agent's future in scene SVGs; write it (and attention) into the files."""
     from pathlib import Path
 
-    from svgnet.predict import predict as run
+    from svgnet.trajectories.predict import predict as run
 
     if checkpoint is None:
         bundled = Path(__file__).resolve().parent.parent / "examples" / "model" / "svgnet-sim.pt"

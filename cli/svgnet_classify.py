@@ -6,7 +6,7 @@ import json
 
 import click
 
-from ._report import library_errors
+from ._report import RegistryChoice, library_errors
 
 _PATH = click.Path(exists=True, path_type=str)
 
@@ -23,16 +23,19 @@ def classify() -> None:
 @classify.command()
 @click.argument("glyphs", nargs=-1, required=True, type=_PATH, metavar="GLYPHS...")
 @click.option("--out", required=True, type=click.Path(path_type=str), metavar="RUN", help="Run folder.")
-@click.option("--model", type=click.Choice(["svgnet", "resnet18"]), default="svgnet", show_default=True,
+@click.option("--model", type=RegistryChoice("svgnet.model.classifier", "CLASSIFIERS"), default="svgnet",
+              show_default=True,
               help="svgnet: SVG-Net without agents, class head; resnet18: ResNet-18 on cairosvg rasters.")
-@click.option("--classes", type=click.Choice(["all", "upper"]), default="all", show_default=True,
+@click.option("--classes", type=RegistryChoice("svgnet.glyphs.data", "CLASS_SETS"), default="all", show_default=True,
               help="all: 0-9 a-z A-Z (62); upper: A-Z (26).")
-@click.option("--preset", type=click.Choice(["cpu", "paper"]), default="cpu", show_default=True,
+@click.option("--preset", type=RegistryChoice("svgnet.config", "PRESETS"), default="cpu", show_default=True,
               help="SVG-Net sizes (cpu: narrower and shallower).")
-@click.option("--epochs", type=int, default=30, show_default=True)
+@click.option("--epochs", type=int, default=None,
+              help="[default: 30; with --max-minutes, until the budget runs out or the validation accuracy "
+                   "stops improving for 5 epochs]")
 @click.option("--batch-size", type=int, default=64, show_default=True)
 @click.option("--lr", type=float, default=1e-3, show_default=True)
-@click.option("--max-minutes", type=float, default=None, help="Stop after this much training time.")
+@click.option("--max-minutes", type=float, default=None, help="Training time budget (the epoch in progress ends there).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seeds the family split and training.")
 @click.option("--raster", type=int, default=64, show_default=True, help="Raster side in pixels (resnet18).")
 @click.option("--canonical/--no-canonical", default=True, show_default=True,
@@ -41,7 +44,8 @@ def classify() -> None:
 @click.option("--device", default=None, help="cpu, cuda, cuda:1, mps (default: automatic).")
 @click.option("--cache-dir", type=click.Path(path_type=str), default=None, metavar="DIR",
               help="Where the tensor cache goes (default: GLYPHS/.svgnet-cache).")
-def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: str, epochs: int, batch_size: int,
+def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: str, epochs: int | None,
+          batch_size: int,
           lr: float, max_minutes: float | None, seed: int, raster: int, canonical: bool, resume: bool, device: str | None,
           cache_dir: str | None) -> None:
     """Train a glyph classifier on the train font families of GLYPHS (svgkit fonts output).
@@ -49,7 +53,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
     Unreadable files are reported as warnings and skipped; the rest trains.
     Prints a JSON summary (best validation accuracy, seconds per epoch, split sizes).
     """
-    from svgnet.classify import train_classifier
+    from svgnet.glyphs.classify import train_classifier
 
     with library_errors():
         result = train_classifier(glyphs, out, model=model, classes=classes, preset=preset, epochs=epochs,
@@ -61,7 +65,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
 @classify.command("eval")
 @click.argument("glyphs", nargs=-1, required=True, type=_PATH, metavar="GLYPHS...")
 @click.option("--checkpoint", required=True, type=_PATH, metavar="CKPT", help="RUN/best.pt of classify train.")
-@click.option("--split", type=click.Choice(["test", "val", "train"]), default="test", show_default=True,
+@click.option("--split", type=RegistryChoice("svgnet.glyphs.data", "SPLITS"), default="test", show_default=True,
               help="Which of the checkpoint's stored family splits to evaluate on.")
 @click.option("--json", "as_json", is_flag=True, help="One JSON object (accuracy 0..1, per-class figures).")
 @click.option("--device", default=None)
@@ -74,7 +78,8 @@ def evaluate(glyphs: tuple[str, ...], checkpoint: str, split: str, as_json: bool
     Without --json: a Markdown table of the accuracy, the o/O/0 and l/I/1 confusions,
     the case pairs and the 10 worst classes.
     """
-    from svgnet.classify import evaluate_classifier, markdown
+    from svgnet.glyphs.classify import evaluate_classifier
+    from svgnet.glyphs.report import markdown
 
     with library_errors():
         result = evaluate_classifier(glyphs, checkpoint, split, device=device, cache_dir=cache_dir, log=_warn)

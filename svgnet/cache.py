@@ -18,14 +18,15 @@ Layout::
         .lock                                  held while a build runs (flock)
 
 ``manifest.json`` holds ``files``: for each resolved path its ``mtime_ns`` and ``size``,
-and either ``shard`` + ``row`` (+ ``scene_id``, ``city``; for SVG datasets ``info``, the
-root's ``data-*`` attributes) or ``error`` (the reason it failed: failed files are
-remembered too, and re-tried once their stat changes). Each shard holds up to
-:data:`SHARD_SIZE` samples. The config says what a sample is: a
-:class:`~svgnet.config.DataConfig` caches scenes (the sample keys of :mod:`svgnet.data`
-plus ``origin`` [2] and ``heading`` [] float64, city frame, metres / radians), an
-:class:`~svgnet.config.SvgConfig` caches any SVG (the keys of :mod:`svgnet.svgdata`:
-icons, glyphs). ``path_cmd`` and ``path_kind`` are stored as uint8.
+and either ``shard`` + ``row`` plus what the reader said about the file (its ``about``: a
+scene's ``scene_id`` and ``city``, a drawing's ``info``, the root's ``data-*`` attributes) or
+``error`` (the reason it failed: failed files are remembered too, and re-tried once their
+stat changes). Each shard holds up to :data:`SHARD_SIZE` samples.
+
+The cache knows no task: a :class:`Reader` says what a sample is and how one file becomes
+one (:data:`svgnet.trajectories.scenes.SCENES`: a scene's sample plus its ``origin`` [2]
+and ``heading`` [] float64, city frame, metres / radians; :data:`svgnet.drawings.DRAWINGS`:
+any SVG, icons and glyphs). ``path_cmd`` and ``path_kind`` are stored as uint8.
 
 Invalidation is per file: a build re-parses only new or changed files and appends them
 in new shards; rows of changed or deleted files become dead. When dead rows exceed
@@ -39,8 +40,9 @@ Damage: every build checks each shard's field files by their ``.npy`` header and
 (microseconds per shard): a missing, truncated or foreign file drops the shard, its files are
 parsed again, and ``CacheIndex.repairs`` (``svgnet cache``: a warning line) says so.
 ``verify=True`` (``svgnet cache --verify``) also reads every float through for NaN or
-infinite values (a flipped bit), which costs a full read of the cache. Samples are checked
-finite when parsed (:func:`svgnet.data.check_sample`), so a sound shard never holds a NaN.
+infinite values (a flipped bit), which costs a full read of the cache. Readers check samples
+finite when they parse them (:func:`svgnet.trajectories.scenes.check_sample`), so a sound
+shard never holds a NaN.
 """
 
 from __future__ import annotations
@@ -54,16 +56,12 @@ import shutil
 import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
+import torch
 
 import svgkit
-from svgkit.files import Report, describe_error, find_svgs, worker_pool
-
-from .config import DataConfig, SvgConfig
-from .data import SampleMeta, SceneDataset, collate, read_sample, sample_fields  # noqa: F401 (re-exported)
-from .svgdata import read_svg, svg_fields
 
 #: 2: samples are checked finite when parsed (a format-1 cache may hold NaN rows: rebuilt).
 FORMAT = 2
@@ -76,34 +74,51 @@ CACHE_FOLDER = ".svgnet-cache"
 _STORE_DTYPE = {"path_cmd": np.dtype(np.uint8), "path_kind": np.dtype(np.uint8)}
 
 
-Config = DataConfig | SvgConfig
+Fields = dict[str, tuple[tuple[int, ...], np.dtype]]
 
 
-def item_fields(cfg: Config) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
-    """Shape and dtype of every key of a dataset item under ``cfg`` (scene or SVG sample)."""
-    return svg_fields(cfg) if isinstance(cfg, SvgConfig) else sample_fields(cfg)
+@dataclass(frozen=True)
+class Reader:
+    """One kind of file the cache holds: what its samples are and how one file becomes one.
+
+    what : the files' name in messages ("scene": "DIR: no scene files (*.svg)").
+    fields : config -> shape and dtype of every key of an item (what a dataset gives).
+    read : (path, config) -> (arrays of ``fields`` and ``extra_fields``, about: a JSON-ready
+        dict kept in the manifest). Raises any exception for a file it cannot read (the
+        cache records the reason; it never stops a build). Module-level functions only: the
+        build's worker processes receive the reader.
+    extra_fields : config -> fields stored beside the item's and read by ``meta`` only
+        (a scene's origin and heading).
+    meta : (about, extras: {key: the file's row}, file) -> what :meth:`CachedSamples.meta`
+        returns; None when the files have none.
+    """
+
+    what: str
+    fields: Callable[[Any], Fields]
+    read: Callable[[str, Any], tuple[dict[str, np.ndarray], dict]]
+    extra_fields: Callable[[Any], Fields] | None = None
+    meta: Callable[[dict, dict[str, np.ndarray], str], Any] | None = None
 
 
-def store_fields(cfg: Config) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+def store_fields(reader: Reader, cfg) -> Fields:
     """Shape (per sample) and on-disk dtype of every cached field."""
-    out = {k: (shape, _STORE_DTYPE.get(k, dt)) for k, (shape, dt) in item_fields(cfg).items()}
-    if isinstance(cfg, DataConfig):
-        out["origin"] = ((2,), np.dtype(np.float64))
-        out["heading"] = ((), np.dtype(np.float64))
+    out = {k: (shape, _STORE_DTYPE.get(k, dt)) for k, (shape, dt) in reader.fields(cfg).items()}
+    if reader.extra_fields is not None:
+        out.update(reader.extra_fields(cfg))
     return out
 
 
-def _fields_json(cfg: Config) -> dict:
-    return {k: {"shape": list(s), "dtype": dt.str} for k, (s, dt) in store_fields(cfg).items()}
+def _fields_json(reader: Reader, cfg) -> dict:
+    return {k: {"shape": list(s), "dtype": dt.str} for k, (s, dt) in store_fields(reader, cfg).items()}
 
 
 # -- files and folders ---------------------------------------------------------------------
 
-def scene_files(files_or_folder) -> list[Path]:
-    """Resolved scene files: folders give every ``*.svg`` under them (not inside a cache)."""
+def sample_files(files_or_folder) -> list[Path]:
+    """Resolved SVG files: folders give every ``*.svg`` under them (not inside a cache)."""
     items = [files_or_folder] if isinstance(files_or_folder, (str, os.PathLike)) else list(files_or_folder)
     out, seen = [], set()
-    for p in find_svgs(items):
+    for p in svgkit.find_svgs(items):
         r = p.resolve()
         if CACHE_FOLDER not in r.parts and r not in seen:
             seen.add(r)
@@ -111,7 +126,7 @@ def scene_files(files_or_folder) -> list[Path]:
     return out
 
 
-def cache_folder(files: list[Path], cfg: Config, cache_dir: str | os.PathLike | None = None) -> Path:
+def cache_folder(files: list[Path], cfg, cache_dir: str | os.PathLike | None = None) -> Path:
     """The cache folder of these files under ``cfg``: one per (data folder, config key).
 
     The data folder is the files' deepest common folder.
@@ -129,17 +144,6 @@ def _stat(p: Path) -> tuple[int, int] | None:
     except OSError:
         return None
     return st.st_mtime_ns, st.st_size
-
-
-def _write_json_atomic(path: Path, obj) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(obj, fh, separators=(",", ":"))
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 class _Lock:
@@ -183,8 +187,8 @@ class CacheIndex:
     """Where each sample of a dataset lives in the cache.
 
     folder : the cache folder. files : the sample files, dataset order (failures left out).
-    scene_ids, cities : of scenes ("" for SVG datasets); infos : the root ``data-*``
-        attributes of SVG datasets ({} for scenes).
+    about : what the reader said about each file (a scene's ``scene_id`` and ``city``, a
+        drawing's ``info``).
     shards : shard folder names; ``shard[i]``, ``row[i]`` locate sample i.
     failures : (file, reason) of the files that could not be read.
     parsed_files : the files this build parsed (new or changed); reused : how many files
@@ -193,14 +197,13 @@ class CacheIndex:
     """
 
     folder: Path
-    cfg: Config
+    reader: Reader
+    cfg: Any
     files: list[str]
     shards: list[str]
     shard: np.ndarray
     row: np.ndarray
-    scene_ids: list[str]
-    cities: list[str]
-    infos: list[dict[str, str]] = field(default_factory=list)
+    about: list[dict] = field(default_factory=list)
     failures: list[tuple[str, str]] = field(default_factory=list)
     parsed_files: list[str] = field(default_factory=list)
     reused: int = 0
@@ -215,16 +218,15 @@ class CacheIndex:
 
     def open(self) -> list[dict[str, np.memmap]]:
         """Every shard's fields as read-only memmaps, in ``shards`` order."""
-        return [{k: np.load(self.folder / s / f"{k}.npy", mmap_mode="r") for k in store_fields(self.cfg)}
+        return [{k: np.load(self.folder / s / f"{k}.npy", mmap_mode="r") for k in store_fields(self.reader, self.cfg)}
                 for s in self.shards]
 
-    def meta(self, i: int) -> SampleMeta:
+    def extras(self, i: int) -> dict[str, np.ndarray]:
+        """Sample i's row of each of the reader's ``extra_fields``."""
         s, r = self.locate(i)
         d = self.folder / self.shards[s]
-        origin = np.load(d / "origin.npy", mmap_mode="r")[r]
-        heading = np.load(d / "heading.npy", mmap_mode="r")[r]
-        return SampleMeta(self.scene_ids[i], self.files[i], self.cities[i],
-                          (float(origin[0]), float(origin[1])), float(heading))
+        keys = self.reader.extra_fields(self.cfg) if self.reader.extra_fields is not None else {}
+        return {k: np.load(d / f"{k}.npy", mmap_mode="r")[r] for k in keys}
 
 
 # -- parsing (in worker processes when workers > 1) ----------------------------------------
@@ -232,25 +234,17 @@ class CacheIndex:
 _WORKER: dict = {}
 
 
-def _init_worker(cfg: Config) -> None:
-    _WORKER["cfg"] = cfg
-    _WORKER["fields"] = store_fields(cfg)
+def _init_worker(reader: Reader, cfg) -> None:
+    _WORKER["reader"], _WORKER["cfg"] = reader, cfg
+    _WORKER["fields"] = store_fields(reader, cfg)
 
 
 def _parse(path: str):
     """(path, arrays in on-disk dtypes, manifest entry fields) or (path, None, reason)."""
-    cfg = _WORKER["cfg"]
     try:
-        if isinstance(cfg, SvgConfig):
-            arrays, info = read_svg(path, cfg)
-            about = {"info": info}
-        else:
-            arrays, meta = read_sample(path, cfg, future=True)
-            arrays["origin"] = np.array(meta.origin)
-            arrays["heading"] = np.array(meta.heading)
-            about = {"scene_id": meta.scene_id, "city": meta.city}
+        arrays, about = _WORKER["reader"].read(path, _WORKER["cfg"])
     except Exception as e:  # one bad file never stops the build
-        return path, None, describe_error(path, e)
+        return path, None, svgkit.describe_error(path, e)
     out = {k: np.asarray(arrays[k], dtype=dt) for k, (_, dt) in _WORKER["fields"].items()}
     return path, out, about
 
@@ -302,27 +296,27 @@ class _ShardWriter:
             shutil.rmtree(self.tmp, ignore_errors=True)
 
 
-def _results(todo: list[str], cfg: Config, workers: int):
+def _results(todo: list[str], reader: Reader, cfg, workers: int):
     """Parse results in ``todo`` order, over a fork pool when workers > 1."""
     workers = max(1, min(workers, len(todo)))
     if workers == 1:
-        _init_worker(cfg)
+        _init_worker(reader, cfg)
         yield from map(_parse, todo)
         return
     # svgkit's pool: workers ignore Ctrl-C and the parent terminates them, so one Ctrl-C stops
     # the build at once without a traceback from each worker.
-    with worker_pool(workers, _init_worker, (cfg,)) as pool:
+    with svgkit.worker_pool(workers, _init_worker, (reader, cfg)) as pool:
         yield from pool.imap(_parse, todo, chunksize=8)
 
 
 # -- building ------------------------------------------------------------------------------
 
-def _read_manifest(folder: Path, cfg: Config) -> dict | None:
+def _read_manifest(folder: Path, reader: Reader, cfg) -> dict | None:
     try:
         m = json.loads((folder / "manifest.json").read_text())
     except (OSError, ValueError):
         return None
-    if (m.get("format") != FORMAT or m.get("key") != cfg.cache_key() or m.get("fields") != _fields_json(cfg)
+    if (m.get("format") != FORMAT or m.get("key") != cfg.cache_key() or m.get("fields") != _fields_json(reader, cfg)
             or not all((folder / s).is_dir() for s in m.get("shards", {}))):
         return None
     return m
@@ -383,14 +377,16 @@ def _compact(folder: Path, fields: dict, shards: dict[str, int], files: dict[str
     return w.done
 
 
-def build_cache(files, cfg: Config, cache_dir: str | os.PathLike | None = None,
+def build_cache(files, reader: Reader, cfg, cache_dir: str | os.PathLike | None = None,
                 progress: Callable[[int], None] | None = None, workers: int = 1,
                 on_total: Callable[[int], None] | None = None, verify: bool = False) -> CacheIndex:
     """Bring the cache of ``files`` under ``cfg`` up to date and index it.
 
     Parameters
     ----------
-    files : scene SVG files and/or folders (every ``*.svg`` under them), or one of either.
+    files : SVG files and/or folders (every ``*.svg`` under them), or one of either.
+    reader : what the files are (:class:`Reader`); cfg : its config, whose ``cache_key()``
+        names the cache folder.
     cache_dir : root for caches; default ``<data folder>/.svgnet-cache`` (see
         :func:`cache_folder`).
     progress : called with the number of files just finished: once with the count taken
@@ -410,11 +406,10 @@ def build_cache(files, cfg: Config, cache_dir: str | os.PathLike | None = None,
     svgkit.InputError : an input does not exist, or the cache folder cannot be created or
         written (the message says to pass ``--cache-dir``).
     """
-    paths = scene_files(files)
+    paths = sample_files(files)
     if not paths:
-        what = "SVG" if isinstance(cfg, SvgConfig) else "scene"
         named = files if isinstance(files, (str, os.PathLike)) else ", ".join(map(str, files))
-        raise svgkit.InputError(f"{named}: no {what} files (*.svg)")
+        raise svgkit.InputError(f"{named}: no {reader.what} files (*.svg)")
     folder = cache_folder(paths, cfg, cache_dir)
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -424,18 +419,19 @@ def build_cache(files, cfg: Config, cache_dir: str | os.PathLike | None = None,
     if on_total is not None:
         on_total(len(paths))
     try:
-        return _build(paths, folder, cfg, progress, workers, verify)
-    except PermissionError as e:
+        return _build(paths, folder, reader, cfg, progress, workers, verify)
+    except (PermissionError, svgkit.OutputError) as e:
         raise svgkit.InputError(f"{folder}: cannot write the cache: {e.strerror or e}"
                                 f"{f' ({e.filename})' if e.filename else ''}; "
                                 "pass --cache-dir DIR, a writable folder for the cache") from None
 
 
-def _build(paths: list[Path], folder: Path, cfg: Config, progress, workers: int, verify: bool) -> CacheIndex:
-    fields = store_fields(cfg)
+def _build(paths: list[Path], folder: Path, reader: Reader, cfg, progress, workers: int, verify: bool
+           ) -> CacheIndex:
+    fields = store_fields(reader, cfg)
     repairs: list[str] = []
     with _Lock(folder):
-        m = _read_manifest(folder, cfg)
+        m = _read_manifest(folder, reader, cfg)
         shards: dict[str, int] = dict(m["shards"]) if m else {}
         old_files: dict[str, dict] = m["files"] if m else {}
         for name, rows in list(shards.items()):
@@ -467,7 +463,7 @@ def _build(paths: list[Path], folder: Path, cfg: Config, progress, workers: int,
             progress(reused)
         w = _ShardWriter(folder, fields, len(todo))
         try:
-            for name, arrays, about in _results(todo, cfg, workers):
+            for name, arrays, about in _results(todo, reader, cfg, workers):
                 e = entries[name]
                 if arrays is None:
                     e["error"] = about
@@ -491,10 +487,10 @@ def _build(paths: list[Path], folder: Path, cfg: Config, progress, workers: int,
             compacted = True
         used = {e["shard"] for e in entries.values() if "shard" in e}
         shards = {s: n for s, n in shards.items() if s in used}
-        _write_json_atomic(folder / "manifest.json", {
-            "format": FORMAT, "key": cfg.cache_key(), "config": asdict(cfg), "fields": _fields_json(cfg),
+        svgkit.write_atomic(folder / "manifest.json", json.dumps({
+            "format": FORMAT, "key": cfg.cache_key(), "config": asdict(cfg), "fields": _fields_json(reader, cfg),
             "shard_size": SHARD_SIZE, "shards": shards, "files": entries,
-        })
+        }, separators=(",", ":")))
         # Shards no longer referenced (and temporaries of a crashed build) go last.
         for d in folder.iterdir():
             if d.is_dir() and d.name not in shards and (d.name.startswith("shard-") or d.name.startswith(".tmp-")):
@@ -504,21 +500,92 @@ def _build(paths: list[Path], folder: Path, cfg: Config, progress, workers: int,
     pos = {s: i for i, s in enumerate(order)}
     ok = [str(p) for p in paths if "shard" in entries[str(p)]]
     return CacheIndex(
-        folder=folder, cfg=cfg, files=ok, shards=order,
+        folder=folder, reader=reader, cfg=cfg, files=ok, shards=order,
         shard=np.array([pos[entries[p]["shard"]] for p in ok], dtype=np.int64),
         row=np.array([entries[p]["row"] for p in ok], dtype=np.int64),
-        scene_ids=[entries[p].get("scene_id", "") for p in ok], cities=[entries[p].get("city", "") for p in ok],
-        infos=[entries[p].get("info", {}) for p in ok],
+        about=[{k: v for k, v in entries[p].items() if k not in _PLACE} for p in ok],
         failures=[(str(p), entries[str(p)]["error"]) for p in paths if "error" in entries[str(p)]],
         parsed_files=todo, reused=reused, compacted=compacted, repairs=repairs,
     )
 
 
+#: Manifest entry keys that place a file (the rest is the reader's ``about``).
+_PLACE = ("mtime_ns", "size", "shard", "row")
+
+
+# -- the dataset ---------------------------------------------------------------------------
+
+class CachedSamples(torch.utils.data.Dataset):
+    """Samples of SVG files (scenes, icons, glyphs) as a torch Dataset, read from the cache.
+
+    The cache is built (or brought up to date) when the dataset is made; after that no
+    XML is parsed: ``__getitem__`` copies one row out of each field's memory-mapped shard.
+
+    Parameters
+    ----------
+    files_or_folder : a folder (every ``*.svg`` under it), one file, or a list of both.
+    reader : what the files are (:class:`Reader`). cfg : its config; its ``cache_key()``
+        names the cache folder.
+    cache_dir : where caches live; default ``<data folder>/.svgnet-cache/``.
+    workers : processes for building the cache. progress : see :func:`build_cache`.
+
+    Items are dicts of torch tensors with the keys, shapes and dtypes of ``reader.fields``;
+    use :func:`svgnet.engine.loop.collate` as the DataLoader's ``collate_fn``. Files that
+    failed are skipped and listed in ``failures`` as ``(file, reason)``; ``about(i)`` is what
+    the reader said about item i, ``meta(i)`` its reader's metadata (a scene's
+    :class:`~svgnet.trajectories.scenes.SampleMeta`).
+    """
+
+    def __init__(self, files_or_folder, reader: Reader, cfg, cache_dir: str | os.PathLike | None = None,
+                 workers: int = 1, progress=None):
+        self.reader, self.cfg = reader, cfg
+        self.index = build_cache(files_or_folder, reader, cfg, cache_dir, progress=progress, workers=workers)
+        self.failures = self.index.failures
+        self.repairs = self.index.repairs  # damaged cache shards this build found and rebuilt
+        self._dtypes = {k: dt for k, (_, dt) in reader.fields(cfg).items()}
+        self._views: list[dict[str, np.ndarray]] | None = None
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def _shards(self) -> list[dict[str, np.ndarray]]:
+        if self._views is None:
+            # Plain ndarray views of the memmaps: the same pages, cheaper to index.
+            self._views = [{k: v.view(np.ndarray) for k, v in s.items()} for s in self.index.open()]
+        return self._views
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"index {i} out of range for {len(self)} samples")
+        shard, row = self.index.locate(i)
+        arrays = self._shards()[shard]
+        return {k: torch.from_numpy(arrays[k][row].astype(dt)) for k, dt in self._dtypes.items()}
+
+    def about(self, i: int) -> dict:
+        """What the reader said about item i (a drawing's ``info``: its root ``data-*`` attributes)."""
+        return self.index.about[i]
+
+    def meta(self, i: int):
+        """Item i's metadata from its reader (a scene's id, file, city, focal origin and heading).
+
+        Raises TypeError when the reader has none (drawings: see :meth:`about`).
+        """
+        if self.reader.meta is None:
+            raise TypeError(f"{self.reader.what} samples have no meta(); see about()")
+        return self.reader.meta(self.index.about[i], self.index.extras(i), self.index.files[i])
+
+    def __getstate__(self):
+        # Memmaps are reopened in each process (a pickled memmap would copy the data).
+        state = self.__dict__.copy()
+        state["_views"] = None
+        return state
+
+
 # -- the CLI's entry point -----------------------------------------------------------------
 
 @dataclass
-class CacheReport(Report):
-    """A :class:`svgkit.files.Report` of a cache build: done = parsed now, skipped = up to date."""
+class CacheReport(svgkit.Report):
+    """A :class:`svgkit.Report` of a cache build: done = parsed now, skipped = up to date."""
 
     cache_dir: str = ""
     samples: int = 0
@@ -534,7 +601,7 @@ class CacheReport(Report):
         return d
 
 
-def cache_command(data, cfg: Config, workers: int = 1, progress: Callable[[int], None] | None = None,
+def cache_command(data, reader: Reader, cfg, workers: int = 1, progress: Callable[[int], None] | None = None,
                   cache_dir: str | os.PathLike | None = None,
                   on_total: Callable[[int], None] | None = None, verify: bool = False) -> CacheReport:
     """``svgnet cache DATA``: build or update the cache of a folder (or files); returns its report.
@@ -543,7 +610,7 @@ def cache_command(data, cfg: Config, workers: int = 1, progress: Callable[[int],
     ``failed``: files that cannot be read, also those remembered from an earlier build,
     so the exit code stays 1 while any file is broken.
     """
-    index = build_cache(data, cfg, cache_dir, progress=progress, workers=workers, on_total=on_total,
+    index = build_cache(data, reader, cfg, cache_dir, progress=progress, workers=workers, on_total=on_total,
                         verify=verify)
     fresh = set(index.parsed_files)
     return CacheReport(

@@ -62,7 +62,7 @@ class SvgConfig:
     raster : side in pixels of a cairosvg raster stored as ``raster`` [1, R, R] uint8 ink
         (the CNN baselines); 0 stores none.
     canonical : put the command rows in DeepSVG's canonical order first
-        (:func:`svgkit.canonical.canonicalize`: closed contours clockwise from their top-left
+        (:func:`svgkit.canonicalize`: closed contours clockwise from their top-left
         point, sorted), so two fonts' identical outlines give identical commands. The raster
         is drawn from the drawing as it is.
     """
@@ -140,9 +140,20 @@ PRESETS: dict[str, dict] = {
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Optimization (the paper: AdamW, lr 1e-4 decayed by 0.9 every 2.5 epochs, batch 32, 20 epochs)."""
+    """Optimization, the same for every task (:func:`svgnet.engine.loop.fit`). The paper: AdamW,
+    lr 1e-4 decayed by 0.9 every 2.5 epochs, batch 32, 20 epochs.
 
-    epochs: int = 20
+    epochs : epochs to train. None: with ``max_minutes``, until the budget runs out or the
+        score has not improved for ``patience`` epochs; without it, the task's default (20
+        for trajectories, the paper's). Default: None.
+    max_minutes : training time budget; the epoch in progress ends there. Default: none.
+    patience : epochs without improvement that end a budget-driven run (``epochs=None``).
+        Default: 5.
+    grad_clip : gradient norm clipping threshold. Default: 5.0.
+    lr_decay, lr_decay_every : lr x ``lr_decay`` every ``lr_decay_every`` epochs (1.0: constant).
+    """
+
+    epochs: int | None = None
     batch_size: int = 32
     lr: float = 1e-4
     lr_decay: float = 0.9
@@ -150,6 +161,8 @@ class TrainConfig:
     weight_decay: float = 1e-2
     seed: int = 0
     max_minutes: float | None = None
+    patience: int = 5
+    grad_clip: float = 5.0
     extra: dict = field(default_factory=dict)
 
 
@@ -191,14 +204,14 @@ _RANGES: dict[str, tuple[float, float]] = {
     "n_res_history": (0, LIMITS["layers"]), "n_res_dec": (0, LIMITS["layers"]),
     "n_path_kinds": (1, LIMITS["kinds"]), "max_commands": (1, LIMITS["commands"]),
     "modes": (1, LIMITS["modes"]), "max_paths": (1, LIMITS["rows"]), "max_agents": (0, LIMITS["agents"]),
-    "epochs": (1, 10**7), "batch_size": (1, 2**20),
+    "epochs": (1, 10**7), "batch_size": (1, 2**20), "patience": (1, 10**7),
 }
 
 
 def _type_ok(value, annotation: str) -> bool:
     a = annotation.replace(" ", "")
-    if a == "float|None":
-        return value is None or _type_ok(value, "float")
+    if a in ("float|None", "int|None"):
+        return value is None or _type_ok(value, a[:-5])
     if a == "int":
         return isinstance(value, int) and not isinstance(value, bool)
     if a == "float":
@@ -254,9 +267,9 @@ def config_problems(cfg) -> list[str]:
             out.append(f"{name}.{'path_radius' if isinstance(cfg, DataConfig) else 'box'} is {size}, expected > 0")
         if not out:
             if isinstance(cfg, DataConfig):
-                from .data import sample_fields as fields_of
+                from .trajectories.scenes import sample_fields as fields_of
             else:
-                from .svgdata import svg_fields as fields_of
+                from .drawings import svg_fields as fields_of
             import numpy as np
 
             nbytes = sum(int(np.prod(s)) * dt.itemsize for s, dt in fields_of(cfg).values())
@@ -265,7 +278,7 @@ def config_problems(cfg) -> list[str]:
                            f"{MAX_SAMPLE_BYTES // 2**20} MiB): max_paths {cfg.max_paths}, max_commands "
                            f"{cfg.max_commands}" + (f", max_agents {cfg.max_agents}" if isinstance(cfg, DataConfig) else ""))
     elif isinstance(cfg, TrainConfig):
-        for k in ("lr", "lr_decay", "lr_decay_every"):
+        for k in ("lr", "lr_decay", "lr_decay_every", "grad_clip"):
             if not getattr(cfg, k) > 0:
                 out.append(f"{name}.{k} is {getattr(cfg, k)}, expected > 0")
         if cfg.weight_decay < 0:
@@ -279,7 +292,7 @@ def check_config(cfg, where: str = "") -> None:
     """Raise svgkit.InputError (prefixed with ``where``) when :func:`config_problems` finds anything."""
     problems = config_problems(cfg)
     if problems:
-        from svgkit.errors import InputError
+        from svgkit import InputError
 
         more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
         raise InputError(f"{where}{': ' if where else ''}{problems[0]}{more}")

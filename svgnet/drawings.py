@@ -1,10 +1,10 @@
-"""Any SVG file (an icon, a font glyph) -> the scene encoder's fixed-shape tensors.
+"""Any SVG drawing (an icon, a font glyph) -> the scene encoder's fixed-shape tensors.
 
 The same path as a scene's map: ``svgkit.load`` parses the file, the drawing is normalized
 (see :class:`svgnet.config.SvgConfig`: a square of side ``box`` centred on the origin, SVG
 y-down, aspect kept), optionally put in DeepSVG's canonical order (``cfg.canonical``), and
 ``Drawing.to_tensors`` makes the command rows. The keys are the
-path keys of a scene sample (:mod:`svgnet.data`), so :class:`svgnet.model.SVGNet`'s path
+path keys of a scene sample (:mod:`svgnet.trajectories.scenes`), so :class:`svgnet.model.SVGNet`'s path
 encoder reads either; every path gets kind 0.
 
 =================  ===================  ==================================================
@@ -21,7 +21,8 @@ key                shape, dtype         meaning
 
 The file's root ``data-*`` attributes come back as the sample's *info* (strings): a glyph
 file's ``char``, ``font-family`` and ``font-style`` (see :mod:`svgkit.datasets.fonts`) are its label
-and its split key.
+and its split key. :data:`DRAWINGS` is the cache's reader of such files
+(:class:`svgnet.cache.CachedSamples`; ``about(i)["info"]`` holds those attributes).
 """
 
 from __future__ import annotations
@@ -32,9 +33,8 @@ from dataclasses import replace
 import numpy as np
 
 import svgkit
-from svgkit.canonical import canonicalize
-from svgkit.render import rasterize
 
+from .cache import Reader
 from .config import SvgConfig
 
 #: The sample's tensor keys, in order (``raster`` follows when the config asks for it).
@@ -85,14 +85,14 @@ def read_svg(path: str | os.PathLike, cfg: SvgConfig) -> tuple[dict[str, np.ndar
     if not d.paths:
         raise svgkit.InputError(f"{name}: no geometry (no visible path or shape)")
     n = normalize(d, cfg)
-    t = (canonicalize(n) if cfg.canonical else n).to_tensors(max_paths=cfg.max_paths, max_commands=cfg.max_commands)
+    t = (svgkit.canonicalize(n) if cfg.canonical else n).to_tensors(max_paths=cfg.max_paths, max_commands=cfg.max_commands)
     out = path_arrays(t, np.zeros(cfg.max_paths, dtype=np.int64))
     if cfg.raster:
         # The normalized drawing, black on white, so every file is drawn the same way
         # whatever its own colours (icons often use currentColor or strokes only).
         ink = replace(n, width=cfg.raster, height=cfg.raster, preserve_aspect_ratio=None,
                       paths=[replace(p, style=_ink(p.style)) for p in n.paths])
-        out["raster"] = rasterize(ink.to_svg(precision=3), cfg.raster, gray=True)[None]
+        out["raster"] = svgkit.rasterize(ink.to_svg(precision=3), cfg.raster, gray=True)[None]
     return out, dict(d.data)
 
 
@@ -100,3 +100,12 @@ def _ink(style: svgkit.PathStyle) -> svgkit.PathStyle:
     fill = "none" if style.fill == "none" else "black"
     stroke = "none" if style.stroke == "none" else "black"
     return replace(style, fill=fill, stroke=stroke, fill_opacity=1.0, stroke_opacity=1.0, opacity=1.0)
+
+
+def _read_entry(path: str, cfg: SvgConfig) -> tuple[dict[str, np.ndarray], dict]:
+    arrays, info = read_svg(path, cfg)
+    return arrays, {"info": info}
+
+
+#: Any SVG files in the cache (:class:`svgnet.cache.CachedSamples`): icons, glyphs.
+DRAWINGS = Reader("SVG", svg_fields, _read_entry)

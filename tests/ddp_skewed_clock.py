@@ -7,7 +7,7 @@ import os
 import time
 import types
 
-import svgnet.train
+import svgnet.engine.loop
 
 if __name__ == "__main__" and os.environ.get("RANK") == "1":
     _calls = [0]
@@ -16,7 +16,7 @@ if __name__ == "__main__" and os.environ.get("RANK") == "1":
         _calls[0] += 1
         return time.monotonic() + (0.0 if _calls[0] == 1 else 36000.0)  # the first call sets the deadline
 
-    svgnet.train.time = types.SimpleNamespace(monotonic=_skewed)
+    svgnet.engine.loop.time = types.SimpleNamespace(monotonic=_skewed)
 
 if __name__ == "__main__":  # pytest's --doctest-modules imports this file: it must not run then
     from cli.svgnet import main

@@ -185,10 +185,10 @@ TC = TrainConfig(epochs=1, batch_size=4, lr=1e-3)
 
 def _train_eval_predict(scenes, tmp_path, **kw):
     from svgkit.scenes import scene as svgscene
-    from svgnet import checkpoint
-    from svgnet.evaluate import evaluate
-    from svgnet.predict import predict
-    from svgnet.train import train
+    from svgnet.engine import checkpoint
+    from svgnet.trajectories.evaluate import evaluate
+    from svgnet.trajectories.predict import predict
+    from svgnet.trajectories.train import train
 
     run = tmp_path / "run"
     result = train(scenes, run, val=scenes, preset="cpu", train_config=TC, log=lambda m: None, **kw)
@@ -214,7 +214,7 @@ def test_raster_train_eval_predict_use_the_checkpoints_rasters(scenes, tmp_path)
     # The data config that trained it carries the model's raster size; eval and predict read it
     # back from the checkpoint (a raster-less batch would fail: the encoder needs "raster").
     assert state["model_config"].path_encoder == "raster" and state["data_config"].raster == 24
-    from svgnet.cache import cache_folder, scene_files
+    from svgnet.cache import cache_folder, sample_files as scene_files
 
     folder = cache_folder(scene_files(scenes), state["data_config"])
     assert folder.is_dir() and list(folder.glob("shard-*/raster.npy"))
@@ -224,7 +224,7 @@ def test_raster_train_eval_predict_use_the_checkpoints_rasters(scenes, tmp_path)
 
 
 def test_ablate_runs_the_raster_row(scenes, tmp_path):
-    from svgnet.ablate import ROWS, ablate
+    from svgnet.trajectories.ablate import ROWS, ablate
 
     assert ROWS["raster-resnet18"] == {"path_encoder": "raster"}
     results = ablate(scenes, scenes, tmp_path / "abl", rows=("raster-resnet18",), train_config=TC, log=lambda m: None)

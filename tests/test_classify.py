@@ -13,10 +13,12 @@ from click.testing import CliRunner
 
 from cli.svgnet import main
 from svgkit.errors import InputError
-from svgnet.cache import SceneDataset
-from svgnet.classify import CLASS_SETS, confusions, load_glyphs, split_families
+from svgnet.cache import CachedSamples
 from svgnet.config import PRESETS, ModelConfig, SvgConfig
-from svgnet.data import collate
+from svgnet.drawings import DRAWINGS
+from svgnet.engine.loop import collate
+from svgnet.glyphs.data import CLASS_SETS, load_glyphs, split_families
+from svgnet.glyphs.report import confusions
 from svgnet.model.classifier import GlyphClassifier, RasterClassifier
 
 GLYPH = ('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 120" data-char="{c}" '
@@ -96,7 +98,7 @@ def test_split_keeps_every_style_of_a_family_together(tmp_path):
 
 def test_glyph_classifier_shapes_and_exact_trimming(tmp_path):
     make_glyphs(tmp_path, families=1, styles=("Regular",))
-    ds = SceneDataset(tmp_path, SvgConfig())
+    ds = CachedSamples(tmp_path, DRAWINGS, SvgConfig())
     batch = collate([ds[i] for i in range(len(ds))])
     torch.manual_seed(0)
     net = GlyphClassifier(ModelConfig(**PRESETS["cpu"]), 62).eval()
@@ -198,7 +200,7 @@ def test_upper_has_26_classes_and_leaves_the_rest_out(tmp_path):
     res = json.loads(run("eval", data, "--checkpoint", out / "best.pt", "--json").stdout)
     assert res["n_classes"] == 26 and set(res["per_class"]) <= set("ABC") and res["n"] == 2 * 3
     assert "o/O/0" not in res["confusions"] and "case pairs" not in res["confusions"]
-    from svgnet.classify import load_classifier
+    from svgnet.glyphs.classify import load_classifier
 
     net, state = load_classifier(out / "best.pt")
     assert net.head[-1].out_features == 26 and state["extra"]["chars"] == CLASS_SETS["upper"]

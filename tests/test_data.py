@@ -1,4 +1,4 @@
-"""svgnet.data and svgnet.cache on scenes converted from the real Argoverse 1 sample sequences."""
+"""svgnet.trajectories.scenes and svgnet.cache on scenes converted from the real Argoverse 1 sample sequences."""
 
 from __future__ import annotations
 
@@ -19,8 +19,10 @@ from svgkit.datasets import convert
 from svgkit.scenes import scene as sc
 from svgkit.tensors import CMD_END, SLOTS
 from svgnet import cache as svgcache
+from svgnet.cache import CachedSamples
 from svgnet.config import PATH_KINDS, DataConfig
-from svgnet.data import KEYS, SceneDataset, collate, load_sample, read_sample, sample_fields
+from svgnet.engine.loop import collate
+from svgnet.trajectories.scenes import KEYS, SCENES, load_sample, read_sample, sample_fields
 from conftest import AV1
 
 CFG = DataConfig()
@@ -231,7 +233,7 @@ def assert_same(item: dict[str, torch.Tensor], arrays: dict[str, np.ndarray]) ->
 
 
 def test_dataset_matches_load_sample_and_reads_without_parsing(data_dir, monkeypatch):
-    ds = SceneDataset(data_dir, CFG)
+    ds = CachedSamples(data_dir, SCENES, CFG)
     assert len(ds) == 5 and ds.index.folder == data_dir / ".svgnet-cache" / CFG.cache_key()
     expected = [load_sample(p, CFG) for p in sorted(data_dir.glob("*.svg"))]
 
@@ -239,7 +241,7 @@ def test_dataset_matches_load_sample_and_reads_without_parsing(data_dir, monkeyp
         raise AssertionError("svgkit.load called")
 
     monkeypatch.setattr(svgkit, "load", no_parsing)
-    again = SceneDataset(data_dir, CFG)
+    again = CachedSamples(data_dir, SCENES, CFG)
     assert again.index.parsed_files == [] and again.index.reused == 5
     for i, arrays in enumerate(expected):
         assert_same(again[i], arrays)
@@ -250,46 +252,46 @@ def test_dataset_matches_load_sample_and_reads_without_parsing(data_dir, monkeyp
 
 
 def test_touching_a_file_invalidates_it(data_dir):
-    build = svgcache.build_cache(data_dir, CFG)
+    build = svgcache.build_cache(data_dir, SCENES, CFG)
     assert len(build.parsed_files) == 5
     p = sorted(data_dir.glob("*.svg"))[2]
     st = p.stat()
     os.utime(p, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000_000))
-    again = svgcache.build_cache(data_dir, CFG)
+    again = svgcache.build_cache(data_dir, SCENES, CFG)
     assert again.parsed_files == [str(p.resolve())] and again.reused == 4
-    ds = SceneDataset(data_dir, CFG)
+    ds = CachedSamples(data_dir, SCENES, CFG)
     assert ds.index.parsed_files == []
     assert_same(ds[2], load_sample(p, CFG))
     # An edit (new size) too.
     p.write_text(p.read_text().replace('data-scene-id="', 'data-scene-id="x', 1))
-    third = svgcache.build_cache(data_dir, CFG)
-    assert third.parsed_files == [str(p.resolve())] and third.scene_ids[2] == "x" + p.stem
+    third = svgcache.build_cache(data_dir, SCENES, CFG)
+    assert third.parsed_files == [str(p.resolve())] and third.about[2]["scene_id"] == "x" + p.stem
 
 
 def test_changes_compact_without_parsing(data_dir, monkeypatch):
-    svgcache.build_cache(data_dir, CFG)
+    svgcache.build_cache(data_dir, SCENES, CFG)
     files = sorted(data_dir.glob("*.svg"))
     for p in files[:2]:
         st = p.stat()
         os.utime(p, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000_000))
     files[4].unlink()
-    index = svgcache.build_cache(data_dir, CFG)  # 3 dead rows of 7: compacted
+    index = svgcache.build_cache(data_dir, SCENES, CFG)  # 3 dead rows of 7: compacted
     assert index.compacted and len(index.shards) == 1 and len(index) == 4
     assert sorted(d.name for d in index.folder.iterdir() if d.is_dir()) == index.shards
-    ds = SceneDataset(data_dir, CFG)
+    ds = CachedSamples(data_dir, SCENES, CFG)
     for i, p in enumerate(files[:4]):
         assert_same(ds[i], load_sample(p, CFG))
 
 
 def test_another_config_another_key(data_dir):
-    a = svgcache.build_cache(data_dir, CFG)
+    a = svgcache.build_cache(data_dir, SCENES, CFG)
     other = replace(CFG, max_paths=8)
-    b = svgcache.build_cache(data_dir, other)
+    b = svgcache.build_cache(data_dir, SCENES, other)
     assert a.folder != b.folder and b.folder.name == other.cache_key() != CFG.cache_key()
     assert len(b.parsed_files) == 5
-    assert SceneDataset(data_dir, other)[0]["path_cmd"].shape == (8, CFG.max_commands)
-    assert svgcache.build_cache(data_dir, CFG).parsed_files == []  # the first cache is still there
-    elsewhere = svgcache.build_cache(data_dir, CFG, cache_dir=data_dir.parent / "caches")
+    assert CachedSamples(data_dir, SCENES, other)[0]["path_cmd"].shape == (8, CFG.max_commands)
+    assert svgcache.build_cache(data_dir, SCENES, CFG).parsed_files == []  # the first cache is still there
+    elsewhere = svgcache.build_cache(data_dir, SCENES, CFG, cache_dir=data_dir.parent / "caches")
     assert elsewhere.folder.parent == data_dir.parent / "caches" and len(elsewhere.parsed_files) == 5
 
 
@@ -297,36 +299,36 @@ def test_corrupt_file_is_a_failure_and_skipped(data_dir):
     (data_dir / "broken.svg").write_text('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 1')
     (data_dir / "sub").mkdir()
     (data_dir / "sub" / "drawing.svg").write_text('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 1 1"/>')
-    report = svgcache.cache_command(data_dir, CFG, workers=1)
+    report = svgcache.cache_command(data_dir, SCENES, CFG, workers=1)
     assert report.exit_code == 1 and len(report.done) == 5 and report.samples == 5
     failed = dict(report.failed)
     assert set(failed) == {str(data_dir / "broken.svg"), str(data_dir / "sub" / "drawing.svg")}
     assert "broken.svg" in failed[str(data_dir / "broken.svg")] and "XML" in failed[str(data_dir / "broken.svg")]
     assert "not a scene" in failed[str(data_dir / "sub" / "drawing.svg")]
-    ds = SceneDataset(data_dir, CFG)
+    ds = CachedSamples(data_dir, SCENES, CFG)
     assert len(ds) == 5 and len(ds.failures) == 2 and ds.index.parsed_files == []  # failures are remembered
     assert all("broken" not in f for f in ds.index.files)
-    again = svgcache.cache_command(data_dir, CFG)
+    again = svgcache.cache_command(data_dir, SCENES, CFG)
     assert len(again.skipped) == 5 and len(again.failed) == 2 and "5 samples" in again.summary()
 
 
 def test_parallel_build_and_progress(data_dir, tmp_path):
     ticks: list[int] = []
-    par = svgcache.build_cache(data_dir, CFG, cache_dir=tmp_path / "par", workers=2, progress=ticks.append)
+    par = svgcache.build_cache(data_dir, SCENES, CFG, cache_dir=tmp_path / "par", workers=2, progress=ticks.append)
     assert sum(ticks) == 5 and len(par) == 5
-    ser = SceneDataset(data_dir, CFG, cache_dir=tmp_path / "ser")
-    pards = SceneDataset(data_dir, CFG, cache_dir=tmp_path / "par")
+    ser = CachedSamples(data_dir, SCENES, CFG, cache_dir=tmp_path / "ser")
+    pards = CachedSamples(data_dir, SCENES, CFG, cache_dir=tmp_path / "par")
     assert pards.index.parsed_files == []
     for i in range(5):
         for k in KEYS:
             assert torch.equal(ser[i][k], pards[i][k])
     ticks.clear()
-    svgcache.build_cache(data_dir, CFG, cache_dir=tmp_path / "par", progress=ticks.append)
+    svgcache.build_cache(data_dir, SCENES, CFG, cache_dir=tmp_path / "par", progress=ticks.append)
     assert ticks == [5]
 
 
 def test_memmap_backed_and_bounded(data_dir):
-    ds = SceneDataset(data_dir, CFG)
+    ds = CachedSamples(data_dir, SCENES, CFG)
     shards = ds.index.open()
     assert all(isinstance(v, np.memmap) for s in shards for v in s.values())
     view = ds._shards()[0]["path_args"]
@@ -336,7 +338,7 @@ def test_memmap_backed_and_bounded(data_dir):
     assert isinstance(base, mmap.mmap)
     # one file per field per shard, no per-scene files, no pickles
     names = {f.name for f in ds.index.folder.rglob("*") if f.is_file()}
-    assert names == {f"{k}.npy" for k in svgcache.store_fields(CFG)} | {"manifest.json", ".lock"}
+    assert names == {f"{k}.npy" for k in svgcache.store_fields(SCENES, CFG)} | {"manifest.json", ".lock"}
     # a pickled dataset (DataLoader workers under spawn) carries no sample data
     assert len(pickle.dumps(ds)) < 20_000
     # items are writable copies, not views into the cache
@@ -346,7 +348,7 @@ def test_memmap_backed_and_bounded(data_dir):
 
 
 def test_dataloader_batches(data_dir):
-    ds = SceneDataset(data_dir, CFG)
+    ds = CachedSamples(data_dir, SCENES, CFG)
     dl = torch.utils.data.DataLoader(ds, batch_size=2, shuffle=True, collate_fn=collate, num_workers=0)
     batches = list(dl)
     assert [b["hist"].shape[0] for b in batches] == [2, 2, 1]
@@ -359,9 +361,9 @@ def test_dataloader_batches(data_dir):
 
 def test_missing_input_and_empty_folder(tmp_path):
     with pytest.raises(svgkit.InputError, match="no such file"):
-        svgcache.build_cache(tmp_path / "nope", CFG)
+        svgcache.build_cache(tmp_path / "nope", SCENES, CFG)
     with pytest.raises(svgkit.InputError, match="no scene files"):
-        SceneDataset(tmp_path, CFG)
+        CachedSamples(tmp_path, SCENES, CFG)
 
 
 # -- the rasterized scene (the raster + ResNet-18 ablation's input) ------------------------

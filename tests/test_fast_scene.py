@@ -19,7 +19,7 @@ import pytest
 import svgkit
 from svgkit import accel, ingest
 from svgkit.datasets import convert
-from svgnet import data as sdata
+from svgnet.trajectories import scenes as sdata
 from svgnet.config import DataConfig
 
 from conftest import AV1, SHARED_DATA

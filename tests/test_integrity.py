@@ -90,7 +90,7 @@ def scenes(tmp_path_factory) -> Path:
 def good_run(scenes, tmp_path_factory) -> Path:
     """A tiny trained run (best.pt, last.pt), one epoch."""
     from svgnet.config import TrainConfig
-    from svgnet.train import train
+    from svgnet.trajectories.train import train
 
     out = tmp_path_factory.mktemp("run")
     data = tmp_path_factory.mktemp("data")
@@ -194,7 +194,7 @@ def test_scene_reader_refuses_non_finite(scenes, tmp_path, attr, after, value, n
 @needs_av1
 def test_sample_reader_refuses_absurd_coordinates(scenes, tmp_path):
     from svgnet.config import DataConfig
-    from svgnet.data import read_sample
+    from svgnet.trajectories.scenes import read_sample
     from svgkit.errors import InputError
 
     good = first_scene(scenes)
@@ -207,7 +207,7 @@ def test_sample_reader_refuses_absurd_coordinates(scenes, tmp_path):
 
 
 def test_a_nan_prediction_is_a_miss():
-    from svgnet.metrics import MetricSum, miss_rate
+    from svgnet.trajectories.metrics import MetricSum, miss_rate
 
     assert miss_rate(torch.tensor([float("nan"), 1.0, 3.0])).tolist() == [1.0, 0.0, 1.0]
     acc = MetricSum()
@@ -232,7 +232,7 @@ def test_one_nan_scene_among_good_ones(scenes, good_run, tmp_path):
     r = invoke(svgnet_main, "train", data, "--out", run, *CPU, "--epochs", 2)
     assert r.exit_code == 0, r.output
     assert any("nan-scene.svg" in line and line.startswith("warning:") for line in r.output.splitlines())
-    from svgnet import checkpoint
+    from svgnet.engine import checkpoint
 
     for name in ("best.pt", "last.pt"):
         state = checkpoint.load(run / name)  # refuses non-finite weights
@@ -255,7 +255,8 @@ def test_one_nan_scene_among_good_ones(scenes, good_run, tmp_path):
 
 @needs_av1
 def test_non_finite_loss_stops_training_and_keeps_good_checkpoints(scenes, tmp_path, monkeypatch):
-    from svgnet import checkpoint, train as train_mod
+    from svgnet.engine import checkpoint
+    from svgnet.trajectories import train as train_mod
     from svgnet.config import TrainConfig
 
     data = copy_scenes(scenes, tmp_path / "data")
@@ -280,8 +281,8 @@ def test_non_finite_loss_stops_training_and_keeps_good_checkpoints(scenes, tmp_p
 
 @needs_av1
 def test_predict_never_writes_a_nan_prediction(scenes, good_run, tmp_path):
-    from svgnet.checkpoint import load_model
-    from svgnet.predict import predict_file
+    from svgnet.trajectories.predict import predict_file
+    from svgnet.trajectories.train import load_model
     from svgkit.errors import InputError
 
     model, state = load_model(good_run / "best.pt")
@@ -431,11 +432,12 @@ def _damage(field_file: Path, how: str) -> None:
 @pytest.mark.parametrize("how", ["truncated", "missing", "garbage-header", "empty", "nan-data"])
 def test_damaged_cache_shard_is_rebuilt(scenes, tmp_path, how):
     from svgnet.cache import build_cache
+    from svgnet.trajectories.scenes import SCENES
     from svgnet.config import DataConfig
 
     data = copy_scenes(scenes, tmp_path / "data")
     cfg = DataConfig()
-    first = build_cache(data, cfg)
+    first = build_cache(data, SCENES, cfg)
     want = {k: np.array(v) for k, v in first.open()[0].items()}
     _damage(_shard_dir(first) / "path_args.npy", how)
     verify = how == "nan-data"
@@ -444,7 +446,7 @@ def test_damaged_cache_shard_is_rebuilt(scenes, tmp_path, how):
     warnings = [line for line in r.output.splitlines() if line.startswith("warning:")]
     assert len(warnings) == 1 and "damaged cache shard" in warnings[0] and "path_args.npy" in warnings[0]
     assert "rebuilt 1 damaged shard" in r.output
-    again = build_cache(data, cfg, verify=True)
+    again = build_cache(data, SCENES, cfg, verify=True)
     assert again.repairs == [] and again.parsed_files == [] and len(again) == len(first)
     got = again.open()[0]
     for i, f in enumerate(first.files):
@@ -494,7 +496,7 @@ def test_cache_lock_and_folder_errors(scenes, tmp_path, monkeypatch, case):
     from svgnet.config import DataConfig
 
     data = copy_scenes(scenes, tmp_path / "data")
-    folder = svgcache.cache_folder(svgcache.scene_files(data), DataConfig())
+    folder = svgcache.cache_folder(svgcache.sample_files(data), DataConfig())
     folder.mkdir(parents=True)
     (folder / ".lock").touch()  # another user's build made it
     real_open = open
@@ -539,7 +541,7 @@ def test_train_refuses_bad_numbers(scenes, tmp_path, args):
 
 
 def test_train_library_refuses_zero_modes(tmp_path):
-    from svgnet.train import train
+    from svgnet.trajectories.train import train
     from svgkit.errors import InputError
 
     with pytest.raises(InputError, match="ModelConfig.modes is 0"):
@@ -570,9 +572,9 @@ def test_eval_of_an_all_broken_folder(tmp_path):
 def test_best_without_val_is_the_lowest_training_loss(scenes, tmp_path):
     import csv
 
-    from svgnet import checkpoint
+    from svgnet.engine import checkpoint
     from svgnet.config import TrainConfig
-    from svgnet.train import train
+    from svgnet.trajectories.train import train
 
     run = tmp_path / "run"
     result = train(scenes, run, preset="cpu", device="cpu", log=lambda m: None,
@@ -597,7 +599,7 @@ def test_ddp_ranks_stop_together_on_a_skewed_clock(scenes, tmp_path):
     res = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=240)
     assert res.returncode == 0, res.stderr[-3000:]
     assert "stopped after 30.0 minutes" in res.stderr and "epoch 1 " in res.stderr
-    from svgnet import checkpoint
+    from svgnet.engine import checkpoint
 
     assert checkpoint.load(run / "last.pt")["epoch"] == 1
 
@@ -605,7 +607,7 @@ def test_ddp_ranks_stop_together_on_a_skewed_clock(scenes, tmp_path):
 # -- fault injection: kill at random points, resume --------------------------------------------
 
 def _best_score(run: Path) -> float | None:
-    from svgnet import checkpoint
+    from svgnet.engine import checkpoint
 
     if not (run / "best.pt").exists():
         return None
@@ -616,7 +618,7 @@ def _best_score(run: Path) -> float | None:
 @needs_av1
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_killed_training_resumes_and_never_loses_its_best(scenes, tmp_path, seed):
-    from svgnet import checkpoint
+    from svgnet.engine import checkpoint
 
     rng = random.Random(seed)
     run = tmp_path / "run"
@@ -682,7 +684,7 @@ def test_resume_reads_the_score_of_a_newer_best_checkpoint(scenes, good_run, tmp
 @pytest.mark.parametrize("loss", [float("nan"), float("inf"), 1.0])
 def test_check_epoch_refuses_a_diverged_epoch(tmp_path, loss):
     """The guard pretraining and classification run before saving an epoch."""
-    from svgnet.train import TrainingError, check_epoch
+    from svgnet.engine.loop import TrainingError, check_epoch
 
     net = torch.nn.Linear(2, 2)
     if loss == 1.0:

@@ -10,8 +10,8 @@ import pytest
 
 import torch  # a dependency of svgnet, not an extra: without it these fail, never skip
 
-from svgnet.losses import loss  # noqa: E402
-from svgnet.metrics import MetricSum, ade, displacement_metrics, fde, metric_names, miss_rate  # noqa: E402
+from svgnet.trajectories.losses import loss  # noqa: E402
+from svgnet.trajectories.metrics import MetricSum, ade, displacement_metrics, fde, metric_names, miss_rate  # noqa: E402
 
 
 def t(x) -> torch.Tensor:

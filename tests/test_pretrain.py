@@ -15,14 +15,17 @@ from click.testing import CliRunner
 import svgkit
 from cli.svgnet import main
 from svgkit.tensors import CMD_C, CMD_END, CMD_L, CMD_M
-from svgnet import checkpoint
+from svgnet.cache import CachedSamples
 from svgnet.config import SvgConfig, TrainConfig
-from svgnet.data import SceneDataset, collate
+from svgnet.drawings import DRAWINGS
+from svgnet.engine import checkpoint
+from svgnet.engine.loop import collate
 from svgnet.model.layers import COORD_SCALE_M
 from svgnet.model.reconstruct import Reconstruction, SVGAutoencoder
-from svgnet.pretrain import (chamfer, command_counts, finish_counts, load_autoencoder, loss, model_config,
-                             pack_rows, pretrain, sample_points)
-from svgnet.train import train
+from svgnet.icons.geometry import chamfer, sample_points
+from svgnet.icons.objective import command_counts, finish_counts, loss, pack_rows
+from svgnet.icons.pretrain import load_autoencoder, model_config, pretrain
+from svgnet.trajectories.train import train
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "examples" / "scenes"
@@ -93,7 +96,7 @@ def test_a_tiny_run_saves_loads_and_writes_metrics_and_pictures(pretrained):
 
 def test_loss_goes_down_on_a_repeated_tiny_batch(tmp_path):
     torch.manual_seed(0)
-    ds = SceneDataset(write_icons(tmp_path / "icons", n=4), SvgConfig(max_paths=8))
+    ds = CachedSamples(write_icons(tmp_path / "icons", n=4), DRAWINGS, SvgConfig(max_paths=8))
     batch = pack_rows(collate([ds[i] for i in range(4)]))
     model = SVGAutoencoder(model_config("cpu", SvgConfig(max_paths=8)))
     opt = torch.optim.AdamW(model.parameters(), lr=3e-3)
@@ -197,8 +200,8 @@ def test_sample_points_lie_on_lines_cubics_and_closing_lines():
 
 def test_input_geometry_from_tensors_is_the_drawing_also_across_split_rows(tmp_path):
     """A closed 40-gon takes 3 rows of 16 commands; its Z sits in a continuation row."""
-    from svgnet.pretrain import icon_geometry
-    from svgnet.svgdata import normalize, read_svg
+    from svgnet.drawings import normalize, read_svg
+    from svgnet.icons.geometry import icon_geometry
 
     t = np.linspace(0, 2 * np.pi, 40, endpoint=False)
     pts = " L".join(f"{12 + 10 * np.cos(a):.3f} {12 + 8 * np.sin(a):.3f}" for a in t)
@@ -279,7 +282,7 @@ def test_trajectory_commands_refuse_a_pretraining_checkpoint(tmp_path):
     from click.testing import CliRunner
 
     from cli.svgnet import main
-    from svgnet import checkpoint
+    from svgnet.engine import checkpoint
     from svgnet.config import ModelConfig, SvgConfig
     from svgnet.model.reconstruct import SVGAutoencoder
 

@@ -1,4 +1,4 @@
-"""svgnet.data.SceneFiles: training straight from scene SVG files, no cache."""
+"""svgnet.trajectories.scenes.SceneFiles: training straight from scene SVG files, no cache."""
 
 from __future__ import annotations
 
@@ -9,8 +9,10 @@ import pytest
 import torch
 
 from svgkit.datasets import convert
+from svgnet.cache import CachedSamples
 from svgnet.config import DataConfig
-from svgnet.data import SceneDataset, SceneFiles, collate
+from svgnet.engine.loop import collate
+from svgnet.trajectories.scenes import SCENES, SceneFiles
 from conftest import AV1
 
 
@@ -25,7 +27,7 @@ def scenes(tmp_path_factory) -> Path:
 def test_items_equal_the_cache_items(scenes, tmp_path):
     cfg = DataConfig()
     files = SceneFiles(scenes, cfg)
-    cached = SceneDataset(scenes, cfg, cache_dir=tmp_path)
+    cached = CachedSamples(scenes, SCENES, cfg, cache_dir=tmp_path)
     assert len(files) == len(cached) == 5
     at = {f: i for i, f in enumerate(files.files)}
     for j, f in enumerate(cached.index.files):

@@ -1,4 +1,4 @@
-"""Any SVG -> scene-encoder tensors (svgnet.svgdata) and the cache over SVG datasets."""
+"""Any SVG -> scene-encoder tensors (svgnet.drawings) and the cache over SVG datasets."""
 
 from __future__ import annotations
 
@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 
 import svgkit
-from svgnet.cache import build_cache
+from svgnet.cache import CachedSamples, build_cache
 from svgnet.config import SvgConfig
-from svgnet.data import SceneDataset
-from svgnet.svgdata import read_svg, svg_fields
+from svgnet.drawings import DRAWINGS, read_svg, svg_fields
 
 ROOT = Path(__file__).resolve().parents[1]
 ICON = ROOT / "examples" / "svg" / "icon-arcs.svg"
@@ -71,14 +70,14 @@ def test_cache_of_svg_files_keeps_info_and_skips_bad_files(tmp_path):
     (tmp_path / "bad.svg").write_text("<svg")
     (tmp_path / "empty.svg").write_text('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 1 1"/>')
     cfg = SvgConfig(raster=8)
-    ds = SceneDataset(tmp_path, cfg)
+    ds = CachedSamples(tmp_path, DRAWINGS, cfg)
     assert len(ds) == 2
-    assert [ds.info(i)["char"] for i in range(2)] == ["A", "B"]
+    assert [ds.about(i)["info"]["char"] for i in range(2)] == ["A", "B"]
     assert {Path(f).name for f, _ in ds.failures} == {"bad.svg", "empty.svg"}
     item = ds[0]
     assert item["path_cmd"].dtype.is_floating_point is False and tuple(item["raster"].shape) == (1, 8, 8)
-    again = build_cache(tmp_path, cfg)
-    assert again.parsed_files == [] and again.infos[1]["char"] == "B"  # reused, labels kept
+    again = build_cache(tmp_path, DRAWINGS, cfg)
+    assert again.parsed_files == [] and again.about[1]["info"]["char"] == "B"  # reused, labels kept
     with pytest.raises(TypeError):
         ds.meta(0)
 
@@ -86,7 +85,7 @@ def test_cache_of_svg_files_keeps_info_and_skips_bad_files(tmp_path):
 def test_checkpoint_keeps_an_svg_data_config(tmp_path):
     import torch
 
-    from svgnet import checkpoint
+    from svgnet.engine import checkpoint
     from svgnet.config import ModelConfig
 
     cfg = SvgConfig(max_paths=4, raster=8)

@@ -19,10 +19,9 @@ from typing import Callable
 
 import torch
 
-from svgkit.errors import InputError
-from svgkit.files import write_atomic
+from svgkit import InputError, write_atomic
 
-from .config import DataConfig, ModelConfig, SvgConfig, TrainConfig, check_config
+from ..config import DataConfig, ModelConfig, SvgConfig, TrainConfig, check_config
 
 _DATA_KINDS = {"scene": DataConfig, "svg": SvgConfig}
 
@@ -172,35 +171,16 @@ def load(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> d
     return state
 
 
-def load_model(path: str | os.PathLike, device: str | torch.device = "cpu",
-               build: Callable[[dict], torch.nn.Module] | None = None):
+def load_model(path: str | os.PathLike, device: str | torch.device, build: Callable[[dict], torch.nn.Module]):
     """The model a checkpoint describes, with its weights, in eval mode: ``(model, state)``.
 
-    build : the loaded state -> the model to fill (pretraining and classification pass their
-        own, which raise InputError for a checkpoint of another task); by default a
-        trajectory model of :data:`svgnet.model.MODELS`.
+    build : the loaded state -> the model to fill; each task passes its own, which raises
+        InputError for a checkpoint of another task (:func:`svgnet.trajectories.train.load_model`,
+        :func:`svgnet.icons.pretrain.load_autoencoder`, :func:`svgnet.glyphs.classify.load_classifier`).
 
-    Raises InputError naming the file when it holds another kind of model or the weights do
-    not fit the stored config.
+    Raises InputError naming the file when the weights do not fit the stored config.
     """
-    from .model import MODELS, build_model
-
     state = load(path, map_location=device)
-    if build is None:
-        if state["model_kind"] not in MODELS:
-            raise InputError(f"{path}: a {state['model_kind']!r} checkpoint, not a trajectory model "
-                             f"({', '.join(MODELS)})")
-        mc, dc = state["model_config"], state["data_config"]
-        if not isinstance(dc, DataConfig):
-            raise InputError(f"{path}: a checkpoint of SVG data, not of scenes")
-        differ = [f"{k} {getattr(mc, k)} vs {getattr(dc, k)}" for k in ("t_obs", "t_pred", "max_commands")
-                  if getattr(mc, k) != getattr(dc, k)]
-        if differ:
-            raise InputError(f"{path}: damaged checkpoint: its model and data configs disagree ({', '.join(differ)})")
-
-        def build(state: dict) -> torch.nn.Module:
-            return build_model(state["model_kind"], state["model_config"])
-
     # First on the meta device, which allocates nothing: a config whose model does not fit
     # the stored weights (a width of a million) is reported before it can take gigabytes.
     try:

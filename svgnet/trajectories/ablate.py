@@ -12,9 +12,9 @@ import json
 import os
 from pathlib import Path
 
-from svgkit.errors import InputError
+from svgkit import InputError
 
-from .config import DataConfig, TrainConfig
+from ..config import DataConfig, TrainConfig
 from .evaluate import evaluate, markdown
 from .train import train
 

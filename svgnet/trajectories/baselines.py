@@ -5,14 +5,14 @@
   the focal frame) is closest in L2; with K modes, the K nearest, ranked by distance.
 - ``lstm`` lives in :mod:`svgnet.model.lstm` (it is trained like SVG-Net).
 
-All take the batch dict of :mod:`svgnet.data` and return a Prediction in the focal frame.
+All take the batch dict of :mod:`svgnet.trajectories.scenes` and return a Prediction in the focal frame.
 """
 
 from __future__ import annotations
 
 import torch
 
-from .model.svgnet import Prediction
+from ..model.svgnet import Prediction
 
 
 class ConstantVelocity(torch.nn.Module):

@@ -1,6 +1,6 @@
 """Evaluation: a checkpoint or a baseline over a folder of scene SVGs, by one metric code.
 
-Metrics (metres; :mod:`svgnet.metrics`, like the official Argoverse evaluators): ADE, FDE,
+Metrics (metres; :mod:`svgnet.trajectories.metrics`, like the official Argoverse evaluators): ADE, FDE,
 MR (final error > 2.0 m) for K = 1; with K > 1 also minADE, minFDE, MR over K and
 brier-minFDE. Baselines: ``cv`` (constant velocity), ``nn`` (nearest neighbour over the
 training scenes given with ``train_data``), and ``lstm`` checkpoints like any model.
@@ -13,15 +13,15 @@ import os
 import torch
 from torch.utils.data import DataLoader
 
-from svgkit.errors import InputError
+from svgkit import InputError
 
+from ..cache import CachedSamples
+from ..config import DataConfig
+from ..engine.device import pick_device
+from ..engine.loop import NonFiniteOutput, collate
 from .baselines import ConstantVelocity, NearestNeighbour
-from .cache import SceneDataset
-from .config import DataConfig
-from .data import collate
-from .device import pick_device
-from .checkpoint import load_model
-from .train import NonFinitePrediction, validate
+from .scenes import SCENES
+from .train import load_model, validate
 
 
 def evaluate(data: str | os.PathLike, *, checkpoint_path: str | os.PathLike | None = None,
@@ -49,7 +49,7 @@ def evaluate(data: str | os.PathLike, *, checkpoint_path: str | os.PathLike | No
         elif baseline == "nn":
             if train_data is None:
                 raise InputError("the nn baseline needs --train DATA (the scenes to look neighbours up in)")
-            fit_set = SceneDataset(train_data, dc, cache_dir=cache_dir)
+            fit_set = CachedSamples(train_data, SCENES, dc, cache_dir=cache_dir)
             lost = fit_set.failures  # training scenes the baseline could not look up: reported too
             fit = DataLoader(fit_set, batch_size=256, collate_fn=collate)
             model, name = NearestNeighbour.fit(fit, modes=modes), f"nearest neighbour (K={modes})"
@@ -59,14 +59,14 @@ def evaluate(data: str | os.PathLike, *, checkpoint_path: str | os.PathLike | No
         raise InputError("give a checkpoint or a baseline")
     if modes < 1:
         raise InputError(f"--modes is {modes}, expected at least 1")
-    ds = SceneDataset(data, dc, cache_dir=cache_dir)
+    ds = CachedSamples(data, SCENES, dc, cache_dir=cache_dir)
     if len(ds) == 0:
         raise InputError(f"{data}: no usable scenes" + (f" ({len(ds.failures)} could not be read: "
                                                         f"{ds.failures[0][1]})" if ds.failures else ""))
     loader = DataLoader(ds, batch_size=batch_size, collate_fn=collate)
     try:
         metrics = validate(model.to(dev), loader, dev, modes)
-    except NonFinitePrediction as e:
+    except NonFiniteOutput as e:
         raise InputError(f"{checkpoint_path or name}: {e}") from None
     metrics.pop("loss", None)  # a training quantity, not an evaluation metric
     return {"model": name, "scenes": len(ds), "failed": len(ds.failures), **metrics,

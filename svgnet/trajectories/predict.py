@@ -18,13 +18,12 @@ import numpy as np
 import torch
 
 import svgkit
-from svgkit.scenes import scene as svgscene
-from svgkit.errors import InputError
-from svgkit.files import Report, describe_error, find_svgs
+import svgkit.scenes
+from svgkit import InputError, Report, describe_error, find_svgs
 
-from .checkpoint import load_model
-from .data import read_sample
-from .device import pick_device
+from ..engine.device import pick_device
+from .scenes import read_sample
+from .train import load_model
 
 
 @torch.no_grad()
@@ -41,8 +40,8 @@ def predict_file(path: Path, model, state: dict, device: torch.device, out: Path
     if not (np.isfinite(city).all() and np.isfinite(probs).all()):
         # Never written into the scene (it would read "Mnan nan..."): the file stays as it was.
         raise InputError(f"{path}: the model predicted NaN or infinite positions; the file was not written")
-    scene = svgscene.from_drawing(drawing, future=True)
-    scene.predictions = svgscene.Prediction(city, probs, model=f"{state['model_kind']}")
+    scene = svgkit.scenes.from_drawing(drawing, future=True)
+    scene.predictions = svgkit.scenes.Prediction(city, probs, model=f"{state['model_kind']}")
     if pred.attention is not None:
         parts = pred.split_attention()
         per_path = state["model_config"].path_encoder != "raster"  # a raster: one weight, no map element's
@@ -58,7 +57,7 @@ def predict_file(path: Path, model, state: dict, device: torch.device, out: Path
                 m.attention = by_id[m.id]
         scene.attention = {tid: float(w) for tid, w in zip(meta.agent_ids, aa)}
     target = out / path.name if out is not None else path
-    svgscene.write(scene, target)
+    svgkit.scenes.write(scene, target)
     return {"scene_id": meta.scene_id, "file": str(target), "modes": [
         {"probability": float(p), "xy": c.tolist()} for p, c in zip(probs, city)]}
 
@@ -75,7 +74,7 @@ def predict(files, checkpoint_path: str | os.PathLike, *, out: str | os.PathLike
         try:
             result = predict_file(p, model, state, dev, out_dir)
             if png:
-                from svgkit.scenes.figure import render_scene
+                from svgkit.scenes.figure import render_scene  # not in svgkit.scenes.__all__ yet
 
                 png_path = Path(result["file"]).with_suffix(".png")
                 render_scene(result["file"], png_path)

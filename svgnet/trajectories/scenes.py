@@ -1,8 +1,8 @@
-"""Scene SVGs -> fixed-shape samples in the focal frame; the dataset and its collate.
+"""Scene SVGs -> fixed-shape samples in the focal frame: the cache's reader and the uncached dataset.
 
-Every SVG comes in through svgkit: ``svgkit.ingest.flatten`` (the compiled walker: geometry,
+Every SVG comes in through svgkit: ``svgkit.flatten`` (the compiled walker: geometry,
 ids, classes and data, exactly as ``svgkit.load`` gives them, for scenes whose sheets cannot
-change geometry) or else ``svgkit.load`` parses it, ``svgkit.scenes.scene.from_drawing`` reads the
+change geometry) or else ``svgkit.load`` parses it, ``svgkit.scenes.from_drawing`` reads the
 tracks, the map rows are packed by svgkit's tensor packing. No parser of svgnet's own.
 
 Frames (see :mod:`svgkit.scenes.frames`). The **focal frame**: origin at the focal agent's last
@@ -57,19 +57,19 @@ import numpy as np
 import torch
 
 import svgkit
-from svgkit import ingest
-from svgkit.scenes import scene as svgscene
-from svgkit.ingest import FlatDrawing
-from svgkit.render import rasterize
+import svgkit.scenes
+from svgkit import FlatDrawing, rasterize
+from svgkit.scenes.scene import TRACK_NUMBERS  # not in svgkit.scenes.__all__ yet (see tests/test_public_api.py)
 
-from .config import PATH_KINDS, DataConfig
-from .svgdata import KEYS as PATH_KEYS
-from .svgdata import path_arrays, path_fields
+from ..cache import Reader, sample_files
+from ..config import PATH_KINDS, DataConfig
+from ..drawings import KEYS as PATH_KEYS
+from ..drawings import path_arrays, path_fields
 
 _KIND_INDEX = {k: i for i, k in enumerate(PATH_KINDS)}
 _FLIP = svgkit.Affine(1.0, 0.0, 0.0, -1.0, 0.0, 0.0)  # SVG user space <-> focal frame
 _FRAME_TOLERANCE_S = 5e-3
-#: read_sample tries svgkit.ingest.flatten before svgkit.load (False: always load; for
+#: read_sample tries svgkit.flatten before svgkit.load (False: always load; for
 #: differential tests and benchmarks).
 FLAT = True  # a track's timestamp matches a frame within this (frames are ~0.1 s apart)
 
@@ -136,7 +136,7 @@ def _frame_index(ts: np.ndarray, frames: np.ndarray) -> np.ndarray:
 def _map_rows(d, cfg: DataConfig) -> tuple[tuple[str, ...], dict[str, np.ndarray]]:
     """The nearest map paths as command tensors in the focal frame with their kinds, and each row's element id.
 
-    ``d`` is the scene's Drawing or its :class:`svgkit.ingest.FlatDrawing` (the same
+    ``d`` is the scene's Drawing or its :class:`svgkit.FlatDrawing` (the same
     geometry): for a flat one, Paths are made only for the selected rows.
     """
     P, S = cfg.max_paths, cfg.max_commands
@@ -234,7 +234,7 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True,
 
     Parameters
     ----------
-    path : a scene SVG (see :mod:`svgkit.scenes.scene`).
+    path : a scene SVG (see :mod:`svgkit.scenes`).
     future : read the ground truth (``future``, ``future_mask``); without it, or in a
         test-split scene, they are zeros and False.
     drawing : ``svgkit.load(path)`` when the caller has it already (predict reads the
@@ -249,15 +249,15 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True,
     d = drawing
     if d is None:
         # The fast path: the scene's geometry and attributes straight from the bytes, no
-        # styles, Paths only for the map rows kept (svgkit.ingest.flatten); a document
+        # styles, Paths only for the map rows kept (svgkit.flatten); a document
         # outside its subset (or one it cannot read) goes through svgkit.load.
         try:
-            d = ingest.flatten(path, numeric=svgscene.TRACK_NUMBERS) if FLAT else None
+            d = svgkit.flatten(path, numeric=TRACK_NUMBERS) if FLAT else None
         except svgkit.SvgkitError:
             d = None
         if d is None:
             d = svgkit.load(path)
-    scene = svgscene.from_drawing(d, future=future, maps=False)
+    scene = svgkit.scenes.from_drawing(d, future=future, maps=False)
     focal = next((t for t in scene.tracks if t.role == "focal"), None)
     if focal is None:
         raise svgkit.InputError(f"{name}: no focal track")
@@ -267,7 +267,7 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True,
     frames = scene.frame_timestamps
     to_focal = _FLIP @ scene.city_to_svg  # city -> focal frame
 
-    def frame_xy(tr: svgscene.Track) -> tuple[np.ndarray, np.ndarray]:
+    def frame_xy(tr: svgkit.scenes.Track) -> tuple[np.ndarray, np.ndarray]:
         return _frame_index(tr.timestamps, frames), to_focal.apply(tr.xy) if len(tr.xy) else tr.xy
 
     f_idx, f_xy = frame_xy(focal)
@@ -343,35 +343,20 @@ def load_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True) -
     return read_sample(path, cfg, future)[0]
 
 
-def collate(batch: list[dict[str, torch.Tensor] | None]) -> dict[str, torch.Tensor]:
-    """Stack samples into a batch: every key gets a leading ``B``. ``None`` items (scenes
-    that :class:`SceneFiles` could not read) are left out.
-
-    >>> b = collate([{"hist": torch.zeros(20, 2)}, None, {"hist": torch.ones(20, 2)}])
-    >>> tuple(b["hist"].shape)
-    (2, 20, 2)
-    """
-    batch = [s for s in batch if s is not None]
-    if not batch:
-        raise svgkit.InputError("a batch in which no scene could be read (see the warnings above)")
-    return {k: torch.stack([s[k] for s in batch]) for k in batch[0]}
-
-
 class SceneFiles(torch.utils.data.Dataset):
     """Scene SVGs as a torch Dataset read straight from the files: no cache, each item parsed
     by :func:`read_sample` when it is asked for (in the DataLoader's workers).
 
     The files are the dataset: nothing is built first and nothing is written. A scene that
-    cannot be read gives ``None`` (which :func:`collate` leaves out) and one warning per
-    process naming the file, as it is met; :class:`SceneDataset` (the cache) finds them all
-    up front instead and lists them in ``failures``. Items and ``meta(i)`` as SceneDataset's.
+    cannot be read gives ``None`` (which :func:`svgnet.engine.loop.collate` leaves out) and
+    one warning per process naming the file, as it is met; the cache
+    (:class:`svgnet.cache.CachedSamples` with :data:`SCENES`) finds them all up front instead
+    and lists them in ``failures``. Items and ``meta(i)`` as the cached samples'.
     """
 
     def __init__(self, files_or_folder, cfg: DataConfig, warn=None):
-        from .cache import scene_files
-
         self.cfg = cfg
-        self.files = [str(p) for p in scene_files(files_or_folder)]
+        self.files = [str(p) for p in sample_files(files_or_folder)]
         self.failures: list[tuple[str, str]] = []  # (file, reason), as met in this process
         self.repairs: list[str] = []
         self._warn = warn
@@ -404,67 +389,24 @@ class SceneFiles(torch.utils.data.Dataset):
         return got[1]
 
 
-class SceneDataset(torch.utils.data.Dataset):
-    """Scene SVGs as a torch Dataset, read from the memory-mapped cache (:mod:`svgnet.cache`).
+def _read_entry(path: str, cfg: DataConfig) -> tuple[dict[str, np.ndarray], dict]:
+    """The cache's reading of one scene: the sample, its origin and heading, and its id and city."""
+    arrays, meta = read_sample(path, cfg, future=True)
+    arrays["origin"] = np.array(meta.origin)
+    arrays["heading"] = np.array(meta.heading)
+    return arrays, {"scene_id": meta.scene_id, "city": meta.city}
 
-    The cache is built (or brought up to date) when the dataset is made; after that no
-    XML is parsed: ``__getitem__`` copies one row out of each field's memory-mapped shard.
-    With an :class:`~svgnet.config.SvgConfig` the files are any SVGs (icons, glyphs) and
-    the items have the keys of :mod:`svgnet.svgdata`; ``info(i)`` gives their labels.
 
-    Parameters
-    ----------
-    files_or_folder : a folder (every ``*.svg`` under it), one file, or a list of both.
-    cfg : the data config (DataConfig: scenes; SvgConfig: any SVG); its ``cache_key()``
-        names the cache folder.
-    cache_dir : where caches live; default ``<data folder>/.svgnet-cache/``.
-    workers : processes for building the cache. progress : see :func:`svgnet.cache.build_cache`.
+def _extra_fields(cfg: DataConfig) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    return {"origin": ((2,), np.dtype(np.float64)), "heading": ((), np.dtype(np.float64))}
 
-    Items are dicts of torch tensors with the keys and shapes of :func:`load_sample`; use
-    :func:`collate` as the DataLoader's ``collate_fn``. Files that failed are skipped and
-    listed in ``failures`` as ``(file, reason)``; ``meta(i)`` gives item i's
-    :class:`SampleMeta`.
-    """
 
-    def __init__(self, files_or_folder, cfg, cache_dir: str | os.PathLike | None = None,
-                 workers: int = 1, progress=None):
-        from .cache import build_cache, item_fields
+def _meta(about: dict, extras: dict[str, np.ndarray], path: str) -> SampleMeta:
+    origin = extras["origin"]
+    return SampleMeta(about.get("scene_id", ""), path, about.get("city", ""), (float(origin[0]), float(origin[1])),
+                      float(extras["heading"]))
 
-        self.cfg = cfg
-        self.index = build_cache(files_or_folder, cfg, cache_dir, progress=progress, workers=workers)
-        self.failures = self.index.failures
-        self.repairs = self.index.repairs  # damaged cache shards this build found and rebuilt
-        self._dtypes = {k: dt for k, (_, dt) in item_fields(cfg).items()}
-        self._views: list[dict[str, np.ndarray]] | None = None
 
-    def __len__(self) -> int:
-        return len(self.index)
-
-    def _shards(self) -> list[dict[str, np.ndarray]]:
-        if self._views is None:
-            # Plain ndarray views of the memmaps: the same pages, cheaper to index.
-            self._views = [{k: v.view(np.ndarray) for k, v in s.items()} for s in self.index.open()]
-        return self._views
-
-    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
-        if not -len(self) <= i < len(self):
-            raise IndexError(f"index {i} out of range for {len(self)} samples")
-        shard, row = self.index.locate(i)
-        arrays = self._shards()[shard]
-        return {k: torch.from_numpy(arrays[k][row].astype(dt)) for k, dt in self._dtypes.items()}
-
-    def meta(self, i: int) -> SampleMeta:
-        """Item i's scene id, file, city, and focal origin and heading (city frame)."""
-        if not isinstance(self.cfg, DataConfig):
-            raise TypeError("meta() is for scene datasets; SVG datasets have info()")
-        return self.index.meta(i)
-
-    def info(self, i: int) -> dict[str, str]:
-        """Item i's root ``data-*`` attributes (SVG datasets; {} for scenes)."""
-        return self.index.infos[i]
-
-    def __getstate__(self):
-        # Memmaps are reopened in each process (a pickled memmap would copy the data).
-        state = self.__dict__.copy()
-        state["_views"] = None
-        return state
+#: Scenes in the cache (:class:`svgnet.cache.CachedSamples`): items with the keys of
+#: :func:`sample_fields`, ``meta(i)`` a :class:`SampleMeta` (without path and agent ids).
+SCENES = Reader("scene", sample_fields, _read_entry, _extra_fields, _meta)

@@ -1,4 +1,4 @@
-"""Training SVG-Net (or the LSTM baseline) on folders of scene SVGs.
+"""Training SVG-Net (or the LSTM or MLP baseline) on folders of scene SVGs.
 
 Single process (device picked automatically: CUDA, then MPS, then CPU)::
 
@@ -10,86 +10,44 @@ Several GPUs or machines with torch.distributed (DDP), one process per device::
 
 Each process takes ``--batch-size`` samples per step, so the effective batch is
 ``batch_size x world_size``; the learning rate is not rescaled (say so when comparing
-runs). On CPUs DDP uses gloo, on CUDA nccl. Rank 0 alone logs, evaluates and writes
-checkpoints; the seed of rank r is ``seed + r``.
+runs). On CPUs DDP uses gloo, on CUDA nccl. Rank 0 alone logs and writes checkpoints; the
+seed of rank r is ``seed + r``.
 
-The loop is the paper's: AdamW, lr decayed by 0.9 every 2.5 epochs (per step, so
-fractional epochs decay on time), MSE (K = 1) or winner-takes-all (K > 1). Logs go to
-``OUT/log.csv`` (and TensorBoard when installed); ``OUT/last.pt`` after every epoch and
-``OUT/best.pt`` whenever the validation FDE (minFDE for K > 1) improves (without validation
-data: the epoch's training loss); ``--resume`` continues from ``OUT/last.pt``, and when there
-is none yet (a run killed in its first epoch) says so and starts at epoch 1, so a restart
-loop can always pass it. A resumed run never replaces ``best.pt`` by a worse epoch: it reads
-the score ``best.pt`` was saved with.
-
-Integrity: a NaN or infinite loss (on any rank), gradient norm, weight or validation score
-stops training with a :class:`TrainingError` naming the run, the epoch and the step, before
-anything is saved, so ``best.pt`` and ``last.pt`` keep the last good epoch. Under DDP the
-ranks take every stop decision together (one all-reduce of the flags per step), so
-``--max-minutes`` stops them all at the same step.
+The loop is the engine's (:mod:`svgnet.engine.loop`: AdamW, the paper's step decay,
+clipping, AMP, DDP, the budget, the files, resume, the integrity checks); this task gives it
+the model, the batches, the loss (MSE for K = 1, winner-takes-all for K > 1:
+:mod:`svgnet.trajectories.losses`) and the validation metric: ``best.pt`` is the epoch of
+the lowest validation FDE (minFDE for K > 1), without validation data the lowest training loss.
 """
 
 from __future__ import annotations
 
-import math
 import os
-import random
-import time
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
 import torch
 import torch.distributed as dist
 from torch.utils.data import DataLoader, DistributedSampler
 
-from svgkit.errors import InputError, SvgkitError
+from svgkit import InputError
 
-from . import checkpoint
-from .cache import SceneDataset
-from .config import PRESETS, DataConfig, ModelConfig, TrainConfig, check_config
-from .data import SceneFiles, collate
-from .device import pick_device
+from ..cache import CachedSamples
+from ..config import PRESETS, DataConfig, ModelConfig, TrainConfig, check_config
+from ..engine import checkpoint
+from ..engine.device import pick_device
+from ..engine.loop import NonFiniteOutput, Task, collate, fit, seed_everything, to_device
+from ..model import MODELS, build_model
 from .losses import loss as loss_fn
 from .metrics import MetricSum
-from .model import MODELS, build_model
-from .progress import Progress, append_csv
-
-
-def seed_everything(seed: int) -> torch.Generator:
-    random.seed(seed)
-    np.random.seed(seed % 2**32)
-    torch.manual_seed(seed)
-    g = torch.Generator()
-    g.manual_seed(seed)
-    return g
-
-
-def step_decay(optimizer: torch.optim.Optimizer, tc: TrainConfig, steps_per_epoch: int):
-    """The paper's schedule: lr x ``tc.lr_decay`` every ``tc.lr_decay_every`` epochs, stepped per
-    batch (so a fractional decay period decays on time)."""
-    return torch.optim.lr_scheduler.LambdaLR(
-        optimizer, lambda step: tc.lr_decay ** math.floor(step / steps_per_epoch / tc.lr_decay_every))
-
-
-def to_device(batch: dict, device: torch.device) -> dict:
-    return {k: v.to(device, non_blocking=True) if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
-
-
-class NonFinitePrediction(SvgkitError):
-    """A model (damaged, or diverged) predicted NaN or infinite positions."""
-
-
-class TrainingError(SvgkitError):
-    """Training cannot go on (the loss or the weights became NaN or infinite); the message
-    names the run folder, the epoch and step, and what the checkpoints hold."""
+from .scenes import SCENES, SceneFiles
 
 
 @torch.no_grad()
 def validate(model: torch.nn.Module, loader: DataLoader, device: torch.device, modes: int) -> dict[str, float]:
-    """The metrics of :mod:`svgnet.metrics` over a loader (summed across ranks under DDP).
+    """The metrics of :mod:`svgnet.trajectories.metrics` over a loader (summed across ranks under DDP).
 
-    Raises NonFinitePrediction when the model predicts a NaN or an infinity for any scene
+    Raises NonFiniteOutput when the model predicts a NaN or an infinity for any scene
     (decided after the ranks' counts are summed, so every rank raises together).
     """
     model.eval()
@@ -110,7 +68,7 @@ def validate(model: torch.nn.Module, loader: DataLoader, device: torch.device, m
         dist.all_reduce(t)
         total, n, bad = float(t[0]), int(t[1]), int(t[2])
     if bad:
-        raise NonFinitePrediction(f"the model predicts NaN or infinite positions for {bad} of {n} scenes")
+        raise NonFiniteOutput(f"the model predicts NaN or infinite positions for {bad} of {n} scenes")
     out = acc.compute()
     out["loss"] = total / max(n, 1)
     return out
@@ -124,39 +82,8 @@ def _first_failures(failures: list[tuple[str, str]], what: str, log, limit: int 
         log(f"warning: {len(failures) - limit} more {what} files could not be read (left out)")
 
 
-def _finite_params(model: torch.nn.Module) -> str | None:
-    """The name of the first parameter or buffer holding a NaN or an infinity, or None."""
-    for name, t in list(model.named_parameters()) + list(model.named_buffers()):
-        if t.is_floating_point() and not bool(torch.isfinite(t).all()):
-            return name
-    return None
-
-
-def check_epoch(model: torch.nn.Module, train_loss: float | None, out: Path, epoch: int) -> None:
-    """Before an epoch's checkpoints are written (pretraining and classification too): raise
-    TrainingError when the training loss or a weight is NaN or infinite, so a good checkpoint
-    is never replaced by a diverged one."""
-    bad = _finite_params(model)
-    if bad is not None or (train_loss is not None and not math.isfinite(train_loss)):
-        what = f"weight {bad}" if bad is not None else f"the training loss ({train_loss})"
-        raise TrainingError(f"{out}: training stopped at epoch {epoch + 1}: {what} became NaN or infinite; "
-                            "nothing of this epoch was saved (lower --lr, or check the data)")
-
-
-def _stored_best(path: Path, score_key: str, log) -> float | None:
-    """The score best.pt was saved with (for a resumed run, so it is never replaced by a worse one)."""
-    if not path.exists():
-        return None
-    try:
-        state = checkpoint.load(path)
-    except InputError as e:
-        log(f"warning: {e}; it will be replaced at the next improvement")
-        return None
-    x = state["extra"]
-    value = x.get("score_value", x.get("best"))
-    if x.get("score") != score_key or not isinstance(value, (int, float)) or not math.isfinite(value):
-        return None
-    return float(value)
+def _step(model: torch.nn.Module, batch: dict) -> tuple[torch.Tensor, dict]:
+    return loss_fn(model(batch), batch)
 
 
 def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.PathLike | None = None,
@@ -218,7 +145,7 @@ def _train(data, out: Path, val, model_kind: str, mc: ModelConfig, dc: DataConfi
     def dataset(files):
         # The cache reads every scene once, up front; without it the DataLoader's workers
         # parse the SVG files themselves, every epoch (SceneFiles).
-        return SceneDataset(files, dc, cache_dir=cache_dir) if cache else SceneFiles(files, dc, warn=log)
+        return CachedSamples(files, SCENES, dc, cache_dir=cache_dir) if cache else SceneFiles(files, dc, warn=log)
 
     train_set = dataset(data)
     if is_main:
@@ -247,137 +174,40 @@ def _train(data, out: Path, val, model_kind: str, mc: ModelConfig, dc: DataConfi
     if is_main:
         log(f"{model_kind}: {n_params:,} parameters on {dev}; {len(train_set):,} training scenes"
             + (f", {len(val_set):,} validation scenes" if val_set is not None else ""))
-    params = [p for p in model.parameters() if p.requires_grad]
-    optimizer = torch.optim.AdamW(params, lr=tc.lr, weight_decay=tc.weight_decay)
-    steps_per_epoch = max(1, len(train_loader))
-    scheduler = step_decay(optimizer, tc, steps_per_epoch)
-    # Without validation data the training loss is the score (lower is better, like the FDE).
-    score_key = ("FDE" if mc.modes == 1 else "minFDE") if val_loader is not None else "train_loss"
-    start_epoch, best = 0, None
-    if resume:
-        last = out / "last.pt"
-        if last.exists():
-            state = checkpoint.load(last, map_location=dev)
-            if state["model_config"] != mc or state["data_config"] != dc or state["model_kind"] != model_kind:
-                raise InputError(f"{last}: a checkpoint of another config; use another --out or no --resume")
-            model.load_state_dict(state["model"])
-            if state["optimizer"] is not None:
-                optimizer.load_state_dict(state["optimizer"])
-            if state["scheduler"] is not None:
-                scheduler.load_state_dict(state["scheduler"])
-            start_epoch = state["epoch"]
-            x = state["extra"]
-            best = x.get("best") if x.get("score") == score_key else None
-            if is_main:
-                log(f"resumed from {last} at epoch {start_epoch}")
-                if best is None and x.get("best") is not None:
-                    log(f"note: {last} scored its best by {x.get('score')}, this run by {score_key}: "
-                        "best.pt is replaced by the next epoch")
-        elif is_main:
-            log(f"note: --resume: no {last} yet (nothing to resume): starting at epoch 1")
-        stored = _stored_best(out / "best.pt", score_key, log if is_main else (lambda m: None))
-        if stored is not None and (best is None or stored < best):
-            best = stored  # best.pt is newer than last.pt (a run killed between the two saves)
-    ddp_model = torch.nn.parallel.DistributedDataParallel(model) if distributed else model
 
-    use_amp = dev.type == "cuda"
-    amp_dtype = torch.bfloat16 if use_amp and torch.cuda.is_bf16_supported() else torch.float16
-    scaler = torch.amp.GradScaler("cuda", enabled=use_amp and amp_dtype == torch.float16)
-    writer = _tensorboard(out) if is_main else None
-    log_path = out / "log.csv"
-    deadline = time.monotonic() + tc.max_minutes * 60 if tc.max_minutes else None
-    out.mkdir(parents=True, exist_ok=True)
-    saved = "best.pt and last.pt keep the last good epoch" if (out / "last.pt").exists() else "no checkpoint was written"
+    def fits(state: dict) -> str | None:
+        same = state["model_config"] == mc and state["data_config"] == dc and state["model_kind"] == model_kind
+        return None if same else "a checkpoint of another config"
 
-    def fail(epoch: int, step: int, what: str) -> TrainingError:
-        return TrainingError(f"{out}: training stopped at epoch {epoch + 1}, step {step}: {what}; {saved} "
-                             f"(lower --lr, or check the data)")
+    task = Task(model=model, batches=train_loader, step=_step,
+                validate=(lambda m: validate(m, val_loader, dev, mc.modes)) if val_loader is not None else None,
+                score="FDE" if mc.modes == 1 else "minFDE", fits=fits, default_epochs=20,
+                saved=dict(model_config=mc, data_config=dc, model_kind=model_kind))
+    result = fit(task, out, tc, resume=resume, log=log)
+    return {"best": result.best, "score": result.score, "parameters": n_params}
 
-    stopped = False
-    try:
-        for epoch in range(start_epoch, tc.epochs):
-            if sampler is not None:
-                sampler.set_epoch(epoch)
-            ddp_model.train()
-            bar = Progress(steps_per_epoch, f"epoch {epoch + 1}/{tc.epochs}") if is_main else None
-            t0, seen, running = time.monotonic(), 0, 0.0
-            for step, batch in enumerate(train_loader, 1):
-                batch = to_device(batch, dev)
-                with torch.autocast(dev.type, dtype=amp_dtype, enabled=use_amp):
-                    pred = ddp_model(batch)
-                    loss, parts = loss_fn(pred, batch)
-                # One decision for every rank (a rank that left the loop alone would hang the
-                # others in their next all-reduce): stop on a non-finite loss anywhere, and when
-                # any rank is past --max-minutes.
-                flags = torch.tensor([0.0 if bool(torch.isfinite(loss.detach())) else 1.0,
-                                      1.0 if deadline is not None and time.monotonic() > deadline else 0.0],
-                                     device=dev)
-                if distributed:
-                    dist.all_reduce(flags, op=dist.ReduceOp.MAX)
-                if flags[0] > 0:
-                    raise fail(epoch, step, f"the loss is {float(loss.detach())}" if bool(~torch.isfinite(loss.detach()))
-                               else "the loss is NaN or infinite on another rank")
-                optimizer.zero_grad(set_to_none=True)
-                scaler.scale(loss).backward()
-                scaler.unscale_(optimizer)
-                norm = torch.nn.utils.clip_grad_norm_(params, 5.0)
-                if not scaler.is_enabled() and not bool(torch.isfinite(norm)):
-                    # (With fp16 loss scaling an infinite gradient is normal: the scaler skips the step.)
-                    raise fail(epoch, step, f"the gradient norm is {float(norm)}")
-                scaler.step(optimizer)
-                scaler.update()
-                scheduler.step()
-                seen += len(batch["hist"])
-                running = 0.9 * running + 0.1 * loss.item() if seen > len(batch["hist"]) else loss.item()
-                if bar is not None:
-                    bar.update(1, loss=running)
-                if flags[1] > 0:
-                    stopped = True
-                    break
-            if bar is not None:
-                bar.close()
-            elapsed = time.monotonic() - t0
-            bad = _finite_params(model)
-            if bad is not None:
-                raise fail(epoch, seen, f"weight {bad} became NaN or infinite")
-            try:
-                metrics = validate(model, val_loader, dev, mc.modes) if val_loader is not None else {}
-            except NonFinitePrediction as e:
-                raise fail(epoch, steps_per_epoch, f"on the validation data {e}") from None
-            score = metrics.get(score_key, running) if val_loader is not None else running
-            if not math.isfinite(score):
-                raise fail(epoch, steps_per_epoch, f"the {score_key} is {score}")
-            if is_main:
-                row = {"epoch": epoch + 1, "train_loss": running, "lr": scheduler.get_last_lr()[0],
-                       "samples_per_s": seen * (dist.get_world_size() if distributed else 1) / max(elapsed, 1e-9),
-                       **{f"val_{k}": v for k, v in metrics.items()}}
-                append_csv(log_path, row)
-                if writer is not None:
-                    for k, v in row.items():
-                        writer.add_scalar(k, v, epoch + 1)
-                log(" ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()))
-                improved = best is None or score < best
-                if improved:
-                    best = score
-                common = dict(model=model, model_config=mc, data_config=dc, train_config=tc, optimizer=optimizer,
-                              scheduler=scheduler, epoch=epoch + 1, metrics=metrics, model_kind=model_kind,
-                              extra={"best": best, "score": score_key, "score_value": score})
-                # best.pt first: a run killed between the two saves resumes from the older
-                # last.pt, and the resumed run reads best.pt's score (never saves a worse one).
-                if improved:
-                    checkpoint.save(out / "best.pt", **common)
-                checkpoint.save(out / "last.pt", **common)
-                saved = "best.pt and last.pt keep the last good epoch"
-            if stopped:
-                if is_main:
-                    log(f"stopped after {tc.max_minutes} minutes (--max-minutes)")
-                break
-    finally:
-        if writer is not None:
-            writer.close()
-    if distributed:
-        dist.barrier()
-    return {"best": best, "score": score_key, "parameters": n_params}
+
+def load_model(path: str | os.PathLike, device: str | torch.device = "cpu"):
+    """A trajectory checkpoint's model (:data:`svgnet.model.MODELS`) with its weights, in eval
+    mode: ``(model, state)``.
+
+    Raises InputError naming the file when it holds another kind of model (a pretraining or
+    classification checkpoint), its configs disagree, or the weights do not fit.
+    """
+    def build(state: dict) -> torch.nn.Module:
+        if state["model_kind"] not in MODELS:
+            raise InputError(f"{path}: a {state['model_kind']!r} checkpoint, not a trajectory model "
+                             f"({', '.join(MODELS)})")
+        mc, dc = state["model_config"], state["data_config"]
+        if not isinstance(dc, DataConfig):
+            raise InputError(f"{path}: a checkpoint of SVG data, not of scenes")
+        differ = [f"{k} {getattr(mc, k)} vs {getattr(dc, k)}" for k in ("t_obs", "t_pred", "max_commands")
+                  if getattr(mc, k) != getattr(dc, k)]
+        if differ:
+            raise InputError(f"{path}: damaged checkpoint: its model and data configs disagree ({', '.join(differ)})")
+        return build_model(state["model_kind"], mc)
+
+    return checkpoint.load_model(path, device, build)
 
 
 def _load_scene_encoder(model: torch.nn.Module, path: str, freeze: bool) -> None:
@@ -421,11 +251,3 @@ def _load_scene_encoder(model: torch.nn.Module, path: str, freeze: bool) -> None
     if freeze:
         for p in encoder.parameters():
             p.requires_grad_(False)
-
-
-def _tensorboard(out: Path):
-    try:
-        from torch.utils.tensorboard import SummaryWriter
-    except Exception:  # tensorboard is optional
-        return None
-    return SummaryWriter(str(out / "tb"))

@@ -1,0 +1,191 @@
+"""Glyphs for classification: the labelled files, the class sets and the split by font family.
+
+**Inputs.** One SVG per glyph whose root carries ``data-char`` (the label) and
+``data-font-family`` / ``data-font-style`` (the split key), as :mod:`svgkit.datasets.fonts` writes
+them. Files go through the cache (:class:`svgnet.cache.CachedSamples`, :data:`svgnet.drawings.DRAWINGS`) with an
+:class:`~svgnet.config.SvgConfig` (``fit="viewbox"``: the glyph's advance box fills the
+100-unit square, so size and baseline are kept and ``o`` is smaller than ``O``). Files that
+cannot be read (not SVG, no geometry) are skipped and listed; files without the attributes
+or whose character is not in the class set are left out and counted.
+
+**Classes.** ``"all"``: ``0-9 a-z A-Z`` (62, the order of the logits); ``"upper"``:
+``A-Z`` (26).
+
+**Split by font family** (:func:`split_families`). Test fonts are never seen in training:
+all styles of a family (Bold, Italic, Condensed...) go to the same split. The families,
+sorted by name, are shuffled with ``random.Random(seed)``; walking that order, a family
+goes to **test** while test holds less than 15 % of the glyphs, then to **val** while val
+holds less than 15 %, and the rest to **train** (each split gets at least one family, so at
+least 3 are needed). Shares are of glyphs, not of families, because families differ in
+size (one face or eight). The split is stored in the checkpoint and ``eval`` uses it, so a
+test family can never be one the model trained on, whatever folder is evaluated.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import string
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from svgkit import InputError
+
+from ..cache import CachedSamples
+from ..config import SvgConfig
+from ..drawings import DRAWINGS
+from ..drawings import KEYS as PATH_KEYS
+from ..engine.loop import collate
+
+#: Class sets: the characters, in the order of the logits.
+CLASS_SETS = {"all": string.digits + string.ascii_lowercase + string.ascii_uppercase,
+              "upper": string.ascii_uppercase}
+#: Share of the glyphs that the test and the validation families hold (at least).
+TEST_SHARE, VAL_SHARE = 0.15, 0.15
+SPLITS = ("train", "val", "test")
+
+
+@dataclass
+class Glyphs:
+    """The usable glyphs of a folder: the dataset, and each item's label and font.
+
+    index : dataset rows kept (in the class set, with a family). labels : class index of
+        each kept row. families, styles : of each kept row. chars : the class set.
+    failures : (file, reason) of files that could not be read. left_out : files read
+        but not used, with the reason (no ``data-char``/``data-font-family``, or a
+        character outside the class set), as (file, reason).
+    """
+
+    dataset: CachedSamples
+    chars: str
+    index: np.ndarray
+    labels: np.ndarray
+    families: list[str]
+    styles: list[str]
+    failures: list[tuple[str, str]]
+    left_out: list[tuple[str, str]]
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def family_counts(self) -> dict[str, int]:
+        return dict(Counter(self.families))
+
+    def select(self, families) -> np.ndarray:
+        """Positions (into ``index``) of the glyphs of these families."""
+        keep = set(families)
+        return np.array([i for i, f in enumerate(self.families) if f in keep], dtype=np.int64)
+
+    def describe(self, positions: np.ndarray) -> dict:
+        """Families, fonts (family + style) and glyphs among these positions."""
+        fam = {self.families[i] for i in positions}
+        fonts = {(self.families[i], self.styles[i]) for i in positions}
+        return {"families": len(fam), "fonts": len(fonts), "glyphs": int(len(positions))}
+
+
+def load_glyphs(glyphs, cfg: SvgConfig, chars: str, cache_dir: str | os.PathLike | None = None,
+                progress=None) -> Glyphs:
+    """Glyph SVGs (files and/or folders) -> :class:`Glyphs` for the class set ``chars``.
+
+    Raises
+    ------
+    InputError : an input does not exist, a folder holds no SVG file, or no file is a
+        usable glyph (the message gives the first reasons).
+    """
+    items = [glyphs] if isinstance(glyphs, (str, os.PathLike)) else list(glyphs)
+    if not items:
+        raise InputError("no glyph files or folders given")
+    ds = CachedSamples(items, DRAWINGS, cfg, cache_dir=cache_dir, progress=progress)
+    lookup = {c: i for i, c in enumerate(chars)}
+    index, labels, families, styles, left_out = [], [], [], [], []
+    for i in range(len(ds)):
+        info = ds.about(i)["info"]
+        c, fam = info.get("char"), info.get("font-family")
+        if c is None or not fam:
+            left_out.append((ds.index.files[i], "no data-char or data-font-family on the root"))
+        elif c not in lookup:
+            left_out.append((ds.index.files[i], f"character {c!r} is not in the class set"))
+        else:
+            index.append(i)
+            labels.append(lookup[c])
+            families.append(fam)
+            styles.append(info.get("font-style", ""))
+    g = Glyphs(ds, chars, np.array(index, dtype=np.int64), np.array(labels, dtype=np.int64), families, styles,
+               list(ds.failures), left_out)
+    if not len(g):
+        reasons = [r for _, r in (g.failures + g.left_out)[:3]]
+        raise InputError(f"{', '.join(map(str, items))}: no usable glyphs ({len(ds.failures)} unreadable, "
+                         f"{len(left_out)} without a label in the class set)"
+                         + (": " + "; ".join(reasons) if reasons else ""))
+    return g
+
+
+def split_families(counts: dict[str, int], seed: int = 0, test_share: float = TEST_SHARE,
+                   val_share: float = VAL_SHARE) -> dict[str, list[str]]:
+    """Families -> ``{"train": [...], "val": [...], "test": [...]}`` (each sorted).
+
+    ``counts``: glyphs per family. The rule is the module docstring's: shuffle the sorted
+    names with ``seed``; test takes families while it holds less than ``test_share`` of
+    the glyphs, then val while it holds less than ``val_share``, train the rest; each
+    split keeps at least one family.
+
+    >>> s = split_families({"A": 10, "B": 10, "C": 10}, seed=0)
+    >>> sorted(len(v) for v in s.values())
+    [1, 1, 1]
+    >>> split_families({"A": 10, "B": 10})
+    Traceback (most recent call last):
+    ...
+    svgkit.errors.InputError: 2 font families (A, B): a split by family needs at least 3 (train, val, test)
+    """
+    names = sorted(counts)
+    if len(names) < 3:
+        raise InputError(f"{len(names)} font families ({', '.join(names)}): a split by family needs "
+                         "at least 3 (train, val, test)")
+    order = names[:]
+    random.Random(seed).shuffle(order)
+    total = sum(counts.values())
+    out: dict[str, list[str]] = {"train": [], "val": [], "test": []}
+    held = {"val": 0, "test": 0}
+    for k, fam in enumerate(order):
+        after = len(order) - k - 1  # families still to place after this one
+        if held["test"] < test_share * total and after >= 1 + (not out["val"]):
+            split = "test"  # ... leaving at least one for val (unless it has one) and one for train
+        elif held["val"] < val_share * total and after >= 1:
+            split = "val"
+        else:
+            split = "train"
+        out[split].append(fam)
+        if split in held:
+            held[split] += counts[fam]
+    return {k: sorted(v) for k, v in out.items()}
+
+
+class LabelledRows(torch.utils.data.Dataset):
+    """Rows of the cached glyphs with their labels, only the keys a model reads."""
+
+    def __init__(self, ds: CachedSamples, rows: np.ndarray, labels: np.ndarray, keys: tuple[str, ...]):
+        self.ds, self.rows, self.labels, self.keys = ds, rows, labels, keys
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        item = self.ds[int(self.rows[i])]
+        out = {k: item[k] for k in self.keys}
+        out["label"] = torch.tensor(int(self.labels[i]))
+        return out
+
+
+def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: bool, gen=None):
+    """A DataLoader of the glyphs at ``positions`` (into ``g.index``) with the keys a model reads and ``label``."""
+    items = LabelledRows(g.dataset, g.index[positions], g.labels[positions], keys)
+    return torch.utils.data.DataLoader(items, batch_size=batch_size, shuffle=shuffle, generator=gen,
+                                       collate_fn=collate, drop_last=shuffle and len(items) > batch_size)
+
+
+def model_keys(kind: str) -> tuple[str, ...]:
+    """The item keys a classifier of this kind reads."""
+    return ("raster",) if kind == "resnet18" else PATH_KEYS

@@ -1,0 +1,1 @@
+"""Pretraining the scene encoder on icons: objective (loss, counts), geometry (Chamfer), pictures, pretrain."""
