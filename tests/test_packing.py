@@ -144,9 +144,11 @@ def test_packing_covers_every_real_token_once():
     mask[7, 1:] = False                                                       # a row of one token
     p = Packing(mask)
     assert p.n == int(mask.sum()) and [b.length for b in p.buckets] == [2, 4, 8, 16]
-    toks = torch.cat([b.tok for b in p.buckets])
-    assert torch.equal(toks.sort().values, torch.arange(p.n))                 # each real token in one group
-    assert sum(int(b.mask.sum()) for b in p.buckets) == p.n
+    assert torch.equal(p.flat.sort().values, mask.reshape(-1).nonzero().squeeze(1))  # each real token once
+    assert p.sizes == [int(b.mask.sum()) for b in p.buckets] and sum(p.sizes) == p.n
+    for b, flat in zip(p.buckets, p.flat.split(p.sizes)):                    # a group's slice of the packed axis
+        rows = torch.div(flat, 16, rounding_mode="floor")
+        assert ((flat % 16) < b.length).all() and rows.unique().numel() == b.rows
     x = torch.randn(40, 16, 3, generator=g)
     grid = p.unpack(p.pack(x))
     assert torch.equal(grid, torch.where(mask.unsqueeze(-1), x, 0.0))

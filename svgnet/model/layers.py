@@ -90,25 +90,26 @@ def _bucket_lengths(L: int) -> list[int]:
 
 
 class _Bucket:
-    """Rows of one length group: tokens ``tok`` [t] (positions in the packed [n] axis) sit at
-    ``slot`` [t] of the flattened [r, l] grid whose key mask is ``mask`` [r, l]."""
+    """Rows of one length group: its ``t`` tokens (a slice of the packed axis) sit at ``slot``
+    [t] of the flattened [r, l] grid whose key mask is ``mask`` [r, l]."""
 
-    __slots__ = ("tok", "slot", "mask", "rows", "length")
+    __slots__ = ("slot", "mask", "rows", "length")
 
-    def __init__(self, tok, slot, mask, length):
-        self.tok, self.slot, self.mask, self.length = tok, slot, mask, length
+    def __init__(self, slot, mask, length):
+        self.slot, self.mask, self.length = slot, mask, length
         self.rows = mask.shape[0]
 
 
 class Packing:
     """Where the real tokens of a padded ``[R, L]`` batch are, for :meth:`Transformer.packed`.
 
-    The packed tokens are the True entries of ``mask`` in row-major order: ``x_packed =
-    x_grid.reshape(R * L, D)[packing.flat]``. For the attention, rows are grouped by their
-    extent (last real slot + 1) into the lengths 2, 4, 8, ... up to L (``buckets=False``:
-    one group of length L), and each group is attended as an ``[r, l]`` grid; a row with no
-    real token is in none. The grouping is computed once per batch (a few index tensors,
-    no loop over samples) and shared by every layer.
+    For the attention, rows are grouped by their extent (last real slot + 1) into the lengths
+    2, 4, 8, ... up to L (``buckets=False``: one group of length L), and each group is
+    attended as an ``[r, l]`` grid; a row with no real token is in none. The packed tokens are
+    the real tokens group after group, row-major within a group, so a group's tokens are one
+    slice of the packed axis: ``x_packed = x_grid.reshape(R * L, D)[packing.flat]``. The
+    grouping is computed once per batch (a few index tensors, no loop over samples) and
+    shared by every layer.
 
     Parameters
     ----------
@@ -118,22 +119,22 @@ class Packing:
     def __init__(self, mask: torch.Tensor, buckets: bool = True):
         R, L = mask.shape
         self.shape, self.mask = (R, L), mask
-        self.flat = mask.reshape(-1).nonzero().squeeze(1)                    # [n] r * L + l
-        self.row = torch.div(self.flat, L, rounding_mode="floor")             # [n] row of each token
-        pos = self.flat - self.row * L                                        # [n] slot of each token
         self.counts = mask.sum(1)                                             # [R] real tokens per row
         slots = torch.arange(1, L + 1, device=mask.device)
         extent = (mask * slots).amax(1)                                       # [R] last real slot + 1 (0: empty)
         self.buckets: list[_Bucket] = []
-        lo = 0
+        flat, lo = [], 0
         for length in (_bucket_lengths(L) if buckets else [L]):
-            in_bucket = (extent > lo) & (extent <= length)                    # [R]
-            rows = in_bucket.nonzero().squeeze(1)                             # [r]
-            local = in_bucket.cumsum(0) - 1                                   # [R] row index within the group
-            tok = in_bucket[self.row].nonzero().squeeze(1)                    # [t] its tokens (packed positions)
-            slot = local[self.row[tok]] * length + pos[tok]                   # [t] their slots in the group's grid
-            self.buckets.append(_Bucket(tok, slot, mask[rows, :length], length))
+            rows = ((extent > lo) & (extent <= length)).nonzero().squeeze(1)  # [r]
+            m = mask.index_select(0, rows)[:, :length]                        # [r, l]
+            slot = m.reshape(-1).nonzero().squeeze(1)                         # [t] slots in the group's grid
+            local = torch.div(slot, length, rounding_mode="floor")            # [t] row within the group
+            flat.append(rows.index_select(0, local) * L + slot - local * length)  # [t] r * L + l
+            self.buckets.append(_Bucket(slot, m, length))
             lo = length
+        self.flat = torch.cat(flat)                                           # [n] positions in the [R, L] grid
+        self.row = torch.div(self.flat, L, rounding_mode="floor")             # [n] row of each token
+        self.sizes = [b.slot.shape[0] for b in self.buckets]                  # tokens per group
 
     @property
     def n(self) -> int:
@@ -170,10 +171,18 @@ class SelfAttention(nn.Module):
         """qkv [R, L, 3D], key_mask [R, L] -> [R, L, D] (before the output projection)."""
         R, L, D3 = qkv.shape
         A = self.n_heads
+        p = self.drop.p if self.training else 0.0
+        if L <= 2:
+            # Rows of 1-2 tokens (most map paths: M + L): elementwise products instead of
+            # R x A matrix products of 2 x 2, which cost ~10x more in kernel overhead.
+            q, k, v = qkv.view(R, L, 3, A, D3 // (3 * A)).unbind(2)          # 3 x [R, L, A, D/A]
+            scores = (q.unsqueeze(2) * k.unsqueeze(1)).sum(-1) / math.sqrt(D3 // (3 * A))  # [R, Lq, Lk, A]
+            scores = scores.masked_fill(~key_mask[:, None, :, None], torch.finfo(scores.dtype).min)
+            weights = F.dropout(scores.softmax(dim=2), p)                     # [R, Lq, Lk, A]
+            return (weights.unsqueeze(-1) * v.unsqueeze(1)).sum(2).reshape(R, L, D3 // 3)  # [R, L, D]
         q, k, v = qkv.view(R, L, 3, A, D3 // (3 * A)).permute(2, 0, 3, 1, 4)  # 3 x [R, A, L, D/A]
-        y = F.scaled_dot_product_attention(q, k, v, attn_mask=key_mask[:, None, None, :],
-                                           dropout_p=self.drop.p if self.training else 0.0)  # [R, A, L, D/A]
-        return y.transpose(1, 2).reshape(R, L, D3 // 3)                      # [R, L, D]
+        y = F.scaled_dot_product_attention(q, k, v, attn_mask=key_mask[:, None, None, :], dropout_p=p)
+        return y.transpose(1, 2).reshape(R, L, D3 // 3)                      # [R, A, L, D/A] -> [R, L, D]
 
     def forward(self, x: torch.Tensor, key_mask: torch.Tensor) -> torch.Tensor:
         """Dense: x [R, L, D], key_mask [R, L] (True = a real token) -> [R, L, D].
@@ -185,13 +194,15 @@ class SelfAttention(nn.Module):
     def packed(self, x: torch.Tensor, packing: Packing) -> torch.Tensor:
         """Packed: real tokens x [n, D] -> [n, D]; each length group attended as its own grid."""
         qkv = self.qkv(x)                                                     # [n, 3D]
-        out = x.new_zeros(x.shape)                                            # [n, D]
-        for b in packing.buckets:
-            grid = qkv.new_zeros(b.rows * b.length, qkv.shape[1]).index_copy(
-                0, b.slot, qkv.index_select(0, b.tok))                        # [r*l, 3D]
-            y = self._attend(grid.view(b.rows, b.length, qkv.shape[1]), b.mask)  # [r, l, D]
-            out = out.index_copy(0, b.tok, y.reshape(-1, x.shape[1]).index_select(0, b.slot))
-        return self.proj(out)                                                 # [n, D]
+        out = []
+        for b, part in zip(packing.buckets, qkv.split(packing.sizes)):       # [t, 3D] each
+            if part.shape[0] == b.rows * b.length:                            # every slot real: the grid itself
+                grid = part
+            else:
+                grid = part.new_zeros(b.rows * b.length, part.shape[1]).index_put_((b.slot,), part)
+            y = self._attend(grid.view(b.rows, b.length, part.shape[1]), b.mask)  # [r, l, D]
+            out.append(y.reshape(-1, x.shape[1]) if grid is part else y.reshape(-1, x.shape[1])[b.slot])
+        return self.proj(torch.cat(out))                                      # [n, D]
 
     def readout(self, x: torch.Tensor, packing: Packing, queries: torch.Tensor
                 ) -> tuple[torch.Tensor, torch.Tensor]:
