@@ -1,0 +1,67 @@
+"""The training engine (svgnet.engine.loop.fit) on a toy task: the budget, the patience, the default count."""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import types
+
+import pytest
+import torch
+
+from svgnet.config import ModelConfig, SvgConfig, TrainConfig
+from svgnet.engine import checkpoint, loop
+
+
+def toy_task(scores, default_epochs: int = 20) -> loop.Task:
+    """A linear model on one fixed batch whose validation score is the next of ``scores``."""
+    torch.manual_seed(0)
+    model = torch.nn.Linear(2, 1)
+    batches = [{"x": torch.randn(8, 2), "y": torch.randn(8, 1)}]
+    it = iter(scores)
+
+    def step(m, batch):
+        return torch.nn.functional.mse_loss(m(batch["x"]), batch["y"]), {}
+
+    return loop.Task(model=model, batches=batches, step=step, validate=lambda m: {"loss": next(it)},
+                     score="loss", default_epochs=default_epochs,
+                     saved=dict(model_config=ModelConfig(), data_config=SvgConfig(), model_kind="toy"))
+
+
+def test_a_budget_without_epochs_stops_when_the_score_stops_improving(tmp_path):
+    lines = []
+    scores = [3.0, 2.0, 2.5, 2.6, 2.7] + [9.0] * 100
+    run = loop.fit(toy_task(scores), tmp_path, TrainConfig(epochs=None, max_minutes=60, patience=3),
+                   log=lines.append)
+    assert run.stopped == "patience" and run.epochs == 5 and run.best == 2.0 and run.best_epoch == 2
+    assert any("has not improved for 3 epochs" in line for line in lines)
+    assert len(list(csv.DictReader((tmp_path / "log.csv").open()))) == 5
+    assert checkpoint.load(tmp_path / "best.pt")["epoch"] == 2 and checkpoint.load(tmp_path / "last.pt")["epoch"] == 5
+
+
+def test_a_budget_without_epochs_trains_past_the_default_count(tmp_path, monkeypatch):
+    """Always improving: the budget alone ends the run, long after the task's default of 20."""
+    clock = itertools.count(0.0, 0.5)  # every reading of the clock half a second later
+    monkeypatch.setattr(loop, "time", types.SimpleNamespace(monotonic=lambda: next(clock)))
+    scores = (100.0 - i for i in itertools.count())
+    run = loop.fit(toy_task(scores), tmp_path, TrainConfig(epochs=None, max_minutes=3, patience=2),
+                   log=lambda m: None)
+    assert run.stopped == "budget" and run.epochs > 30 and run.best_epoch == run.epochs
+
+
+def test_no_epochs_and_no_budget_is_the_tasks_default_count(tmp_path):
+    run = loop.fit(toy_task(itertools.repeat(1.0), default_epochs=3), tmp_path, TrainConfig(), log=lambda m: None)
+    assert run.epochs == 3 and run.stopped is None  # the patience counts only for a budget
+
+
+def test_a_given_epoch_count_ignores_the_patience(tmp_path):
+    run = loop.fit(toy_task(itertools.repeat(1.0)), tmp_path, TrainConfig(epochs=4, max_minutes=60, patience=1),
+                   log=lambda m: None)
+    assert run.epochs == 4 and run.stopped is None
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf")])
+def test_a_non_finite_score_stops_before_saving(tmp_path, value):
+    with pytest.raises(loop.TrainingError, match="epoch 2, step 1: the loss is"):
+        loop.fit(toy_task([1.0, value]), tmp_path, TrainConfig(epochs=3), log=lambda m: None)
+    assert checkpoint.load(tmp_path / "last.pt")["epoch"] == 1
