@@ -226,7 +226,7 @@ def test_optional_dependencies_stay_where_they_belong():
             root = target.split(".")[0]
             if root not in OPTIONAL:
                 continue
-            if name not in OPTIONAL[root]:
+            if not any(name == m or name.startswith(m + ".") for m in OPTIONAL[root]):  # a module or a package
                 wrong.append(f"{name} imports {target}")
             elif top:
                 wrong.append(f"{name} imports {target} at module level")
