@@ -28,9 +28,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..transform import Affine
-from ..xmlwrite import Raw, element, number, start_tag
-from .scene import Scene, Track
+from ...transform import Affine
+from ...xmlwrite import Raw, element, number, start_tag
+from ..scene import Scene, Track
 
 # -- style ----------------------------------------------------------------------------------
 
@@ -620,9 +620,9 @@ def render_scene(path: str | os.PathLike, out_png: str | os.PathLike, size: int 
     The PNG is written atomically; rendering goes through :func:`svgkit.render.render_png`
     (cairosvg, external resources refused), over a white background.
     """
-    from ..render import render_png
-    from .scene import read
-    from ..files import write_atomic
+    from ...render import render_png
+    from ..scene import read
+    from ...files import write_atomic
 
     scene = read(path, future=True)
     svg = figure_svg(scene, size=size, show_future=show_future, title=title)
