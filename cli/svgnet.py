@@ -203,12 +203,14 @@ def evaluate(ctx: click.Context, data: str, checkpoints: tuple[str, ...], baseli
               help="Comma-separated rows: history, history+scene, history+scene+agents, raster-resnet18, "
                    "mlp-path-encoder, transformer-history, shared-layers.")
 @click.option("--preset", type=RegistryChoice("svgnet.config", "PRESETS"), default="cpu", show_default=True)
-@click.option("--epochs", type=int, default=20, show_default=True)
+@click.option("--epochs", type=click.IntRange(min=1), default=None,
+              help="Per row [default: 20; with --max-minutes, until the budget runs out or the validation "
+                   "score stops improving for 5 epochs].")
 @click.option("--batch-size", type=int, default=32, show_default=True)
 @click.option("--lr", type=float, default=1e-4, show_default=True)
-@click.option("--max-minutes", type=float, default=None, help="Training time per row.")
+@click.option("--max-minutes", type=float, default=None, help="Training time budget per row.")
 @data_options
-def ablate(data: str, val: str, out: str, rows: str, preset: str, epochs: int, batch_size: int, lr: float,
+def ablate(data: str, val: str, out: str, rows: str, preset: str, epochs: int | None, batch_size: int, lr: float,
            max_minutes: float | None, t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
     """Train and evaluate the paper's ablation rows on the same data and budget; writes DIR/ablation.md."""
     from svgnet.config import TrainConfig

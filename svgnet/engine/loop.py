@@ -110,7 +110,7 @@ def _finite_params(model: torch.nn.Module) -> str | None:
 
 
 def check_epoch(model: torch.nn.Module, train_loss: float | None, out: Path, epoch: int) -> None:
-    """Before an epoch's checkpoints are written: raise TrainingError when the training loss
+    """Before an epoch is validated and saved (epoch counts from 0): raise TrainingError when the training loss
     or a weight is NaN or infinite, so a good checkpoint is never replaced by a diverged one."""
     bad = _finite_params(model)
     if bad is not None or (train_loss is not None and not math.isfinite(train_loss)):
@@ -320,9 +320,7 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, l
                 bar.close()
             elapsed = time.monotonic() - t0
             result.epoch_seconds.append(elapsed)
-            bad = _finite_params(model)
-            if bad is not None:
-                raise fail(epoch, seen, f"weight {bad} became NaN or infinite")
+            check_epoch(model, running, out, epoch)
             t1 = time.monotonic()
             try:
                 metrics = task.validate(model) if task.validate is not None else {}
