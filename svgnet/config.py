@@ -171,7 +171,7 @@ class TrainConfig:
 # Configs come from the command line and from checkpoints (files anyone can hand over): a
 # string where an int belongs, a negative width or a size that would allocate gigabytes must
 # be a one-line error, not a traceback or an out-of-memory kill. ``check_config`` is called by
-# training before anything is built and by :func:`svgnet.checkpoint.load` on every stored config.
+# training before anything is built and by :func:`svgnet.engine.checkpoint.load` on every stored config.
 
 #: Upper bounds far above any sensible model or scene, low enough that nothing they allow
 #: allocates more than a few hundred MB.
