@@ -97,4 +97,10 @@ def test_base_install_is_svgkit_without_torch(tmp_path):
     # A command that needs an extra says which, in one line.
     sumo = _run([bindir / "svgkit", "simulate", "sumo", tmp_path / "sim", "--scenes", "1"], env, tmp_path, 120)
     assert sumo.returncode == 1 and "pip install 'svgnet[sumo]'" in sumo.stderr, sumo.stdout + sumo.stderr
+    fixtures = ROOT / "tests" / "fixtures"
+    for command, extra in ((["convert", "argoverse", fixtures / "argoverse2", tmp_path / "scenes"], "datasets"),
+                           (["fonts", fixtures / "fonts", "-o", tmp_path / "glyphs"], "fonts")):
+        got = _run([bindir / "svgkit", *command], env, tmp_path, 120)
+        assert got.returncode == 1 and f"pip install 'svgnet[{extra}]'" in got.stderr, got.stdout + got.stderr
+        assert "internal error" not in got.stderr, got.stderr  # one clear line, not one per input
     print(f"base install into a fresh venv: {install_s:.1f} s")

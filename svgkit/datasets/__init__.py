@@ -1,1 +1,22 @@
 """Dataset converters: Argoverse 1 and 2 to scene SVGs, and a SUMO-simulated Argoverse 1 dataset."""
+
+from __future__ import annotations
+
+import importlib
+from types import ModuleType
+
+from ..errors import UnsupportedError
+
+
+def require(module: str, extra: str) -> ModuleType:
+    """``import module``, or :class:`~svgkit.errors.UnsupportedError` naming the extra that brings it.
+
+    The converters' dependencies are extras of the svgnet distribution (pyproject.toml):
+    ``require("pyarrow", "datasets")`` raises "pyarrow is not installed: install the datasets
+    extra: pip install 'svgnet[datasets]'" where pyarrow is missing.
+    """
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise UnsupportedError(f"{module} is not installed: install the {extra} extra: "
+                               f"pip install 'svgnet[{extra}]'") from None

@@ -30,6 +30,7 @@ from typing import Iterator
 
 import numpy as np
 
+from . import require
 from ..errors import InputError, printable
 from ..scenes.frames import heading_from_track
 from ..scenes.scene import MapElement, Scene, Track
@@ -253,8 +254,8 @@ def _read_plain(path: Path) -> dict[str, np.ndarray] | None:
 
 def _read_arrow(path: Path) -> dict[str, np.ndarray]:
     """read_sequence through pyarrow's CSV reader: the reference, and the reading of any file."""
-    import pyarrow as pa
-    import pyarrow.csv as pacsv
+    pa = require("pyarrow", "datasets")
+    pacsv = require("pyarrow.csv", "datasets")
 
     strings = _STRINGS
     try:

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import require
 from ..errors import InputError
 from ..scenes.scene import MapElement, Scene, Track
 from ..scenes.spatial import PolylineIndex
@@ -142,7 +143,7 @@ def read_scenario(path: str | os.PathLike) -> Scenario:
         track is missing, lacks one of the 50 observed frames or has no finite heading at
         timestep 49.
     """
-    import pyarrow.parquet as pq
+    pq = require("pyarrow.parquet", "datasets")
 
     path = Path(path)
     try:

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from . import require
 from ..files import Report, describe_error, worker_pool
 from ..errors import InputError, OutputError
 from ..scenes.scene import FORMAT_VERSION, to_svg
@@ -209,6 +210,7 @@ def run(src: str | os.PathLike, out: str | os.PathLike, *, maps: str | os.PathLi
     if not (math.isfinite(radius) and radius > 0):
         raise InputError(f"radius {radius!r}: must be a positive number of metres")
     kind = detect(src)
+    require("pyarrow", "datasets")  # once, before any work: not once per failed input
     map_files: dict[str, Path] = {}
     if kind == "argoverse1":
         from .argoverse1 import find_maps

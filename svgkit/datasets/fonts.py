@@ -66,6 +66,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable
 
+from . import require
 from ..files import Report, describe_error
 from ..errors import InputError, printable
 from ..xmlwrite import Raw, check_xml_chars, element, number
@@ -391,6 +392,7 @@ def read_faces(font_path: str | os.PathLike, chars: str = DEFAULT_CHARS) -> list
     FontError : the file is not a font fontTools can read, or is corrupt.
     OSError : the file cannot be opened.
     """
+    require("fontTools", "fonts")
     from fontTools.ttLib import TTCollection, TTFont, TTLibError
 
     # fontTools logs harmless oddities (an old 'created' timestamp in head) without naming the
@@ -500,6 +502,7 @@ def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLik
     ------
     InputError : an input does not exist, or ``chars`` is unusable.
     """
+    require("fontTools", "fonts")  # once, before any work: not once per failed input
     chars = check_chars(chars)
     inputs = list(inputs)
     paths = find_fonts(inputs)
