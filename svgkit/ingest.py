@@ -121,7 +121,7 @@ def tensorize(source: bytes | str | os.PathLike, max_paths: int = 64, max_comman
                                   path_mask=path_mask, path_index=path_index, continues=continues,
                                   to_source=to_source, viewbox=viewbox, size=size, dropped_paths=dropped)
     stats["fallback"] += 1
-    from . import loads
+    from .reader import loads
 
     return loads(data, name, limits).to_tensors(max_paths, max_commands, quantize)
 

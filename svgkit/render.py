@@ -30,7 +30,7 @@ def render_png(svg: str | bytes, size: int | None = None, width: int | None = No
         raise InputError(f"empty document ({len(data)} bytes): nothing to render")
     kwargs = {}
     if size is not None:
-        from . import loads
+        from .reader import loads
 
         try:
             d = loads(data)

@@ -55,11 +55,7 @@ EXTENSIONS = {"svgkit._core"}
 #: ``loads`` from the package (svgkit/__init__.py), which imports the importer: the cure is
 #: the two functions in a module below ingest, render and scenes (svgkit/__init__.py re-exporting
 #: them) and the three imports taking them from there.
-KNOWN_LOOPS = {
-    ("svgkit.ingest", "svgkit"),         # ingest.tensorize's fallback: from . import loads
-    ("svgkit.render", "svgkit"),         # render_png with a size: from . import loads
-    ("svgkit.scenes.scene", "svgkit"),   # scene.read: from .. import load
-}
+KNOWN_LOOPS: set[tuple[str, str]] = set()  # none left: keep it that way
 
 
 def _module_name(path: Path) -> str:

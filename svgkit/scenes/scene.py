@@ -477,7 +477,7 @@ def read(path: str | os.PathLike, future: bool = False) -> Scene:
 
     Raises InputError naming the file when it is not a (readable) scene.
     """
-    from .. import load
+    from ..reader import load
 
     return from_drawing(load(path), future=future)
 
