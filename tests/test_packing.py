@@ -138,12 +138,13 @@ def test_batch_of_one_equals_its_row_in_a_batch():
 
 def test_packing_covers_every_real_token_once():
     g = torch.Generator().manual_seed(0)
-    mask = torch.rand(40, 16, generator=g) > 0.6
-    mask[3] = False                                                           # an empty row
-    mask[5] = True                                                            # a full row
-    mask[7, 1:] = False                                                       # a row of one token
+    extent = torch.randint(0, 17, (40,), generator=g)                         # rows of 0..16 slots
+    mask = (torch.arange(16) < extent.unsqueeze(1)) & (torch.rand(40, 16, generator=g) > 0.3)  # with holes
+    mask[torch.arange(40), (extent - 1).clamp(min=0)] = extent > 0            # the extent's last slot real
+    mask[3], mask[5], mask[7] = False, True, torch.arange(16) == 0            # empty, full, one token
     p = Packing(mask)
     assert p.n == int(mask.sum()) and [b.length for b in p.buckets] == [2, 4, 8, 16]
+    assert Packing(torch.zeros(3, 16, dtype=torch.bool)).n == 0 and Packing(mask[:, :2]).sizes == [int(mask[:, :2].sum())]
     assert torch.equal(p.flat.sort().values, mask.reshape(-1).nonzero().squeeze(1))  # each real token once
     assert p.sizes == [int(b.mask.sum()) for b in p.buckets] and sum(p.sizes) == p.n
     for b, flat in zip(p.buckets, p.flat.split(p.sizes)):                    # a group's slice of the packed axis

@@ -80,6 +80,10 @@ def feed_forward(dims: list[int]) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+#: Rows up to this many tokens are attended with elementwise products (see SelfAttention._attend).
+ELEMENTWISE_MAX_L = 2
+
+
 def _bucket_lengths(L: int) -> list[int]:
     """Row lengths a Packing groups rows into: 2, 4, 8, ... below L, then L."""
     out, b = [], 2
@@ -105,7 +109,7 @@ class Packing:
 
     For the attention, rows are grouped by their extent (last real slot + 1) into the lengths
     2, 4, 8, ... up to L (``buckets=False``: one group of length L), and each group is
-    attended as an ``[r, l]`` grid; a row with no real token is in none. The packed tokens are
+    attended as an ``[r, l]`` grid; a row with no real token is in none, and a group with no row is left out. The packed tokens are
     the real tokens group after group, row-major within a group, so a group's tokens are one
     slice of the packed axis: ``x_packed = x_grid.reshape(R * L, D)[packing.flat]``. The
     grouping is computed once per batch (a few index tensors, no loop over samples) and
@@ -129,10 +133,12 @@ class Packing:
             m = mask.index_select(0, rows)[:, :length]                        # [r, l]
             slot = m.reshape(-1).nonzero().squeeze(1)                         # [t] slots in the group's grid
             local = torch.div(slot, length, rounding_mode="floor")            # [t] row within the group
+            lo = length
+            if slot.shape[0] == 0:  # an empty group costs kernel launches per layer: left out
+                continue
             flat.append(rows.index_select(0, local) * L + slot - local * length)  # [t] r * L + l
             self.buckets.append(_Bucket(slot, m, length))
-            lo = length
-        self.flat = torch.cat(flat)                                           # [n] positions in the [R, L] grid
+        self.flat = torch.cat(flat) if flat else mask.new_zeros(0, dtype=torch.long)  # [n] positions in the [R, L] grid
         self.row = torch.div(self.flat, L, rounding_mode="floor")             # [n] row of each token
         self.sizes = [b.slot.shape[0] for b in self.buckets]                  # tokens per group
 
@@ -172,7 +178,7 @@ class SelfAttention(nn.Module):
         R, L, D3 = qkv.shape
         A = self.n_heads
         p = self.drop.p if self.training else 0.0
-        if L <= 2:
+        if L <= ELEMENTWISE_MAX_L:
             # Rows of 1-2 tokens (most map paths: M + L): elementwise products instead of
             # R x A matrix products of 2 x 2, which cost ~10x more in kernel overhead.
             q, k, v = qkv.view(R, L, 3, A, D3 // (3 * A)).unbind(2)          # 3 x [R, L, A, D/A]
@@ -202,7 +208,7 @@ class SelfAttention(nn.Module):
                 grid = part.new_zeros(b.rows * b.length, part.shape[1]).index_put_((b.slot,), part)
             y = self._attend(grid.view(b.rows, b.length, part.shape[1]), b.mask)  # [r, l, D]
             out.append(y.reshape(-1, x.shape[1]) if grid is part else y.reshape(-1, x.shape[1])[b.slot])
-        return self.proj(torch.cat(out))                                      # [n, D]
+        return self.proj(torch.cat(out) if out else x[:0])                    # [n, D]
 
     def readout(self, x: torch.Tensor, packing: Packing, queries: torch.Tensor
                 ) -> tuple[torch.Tensor, torch.Tensor]:
