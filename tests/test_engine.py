@@ -65,3 +65,46 @@ def test_a_non_finite_score_stops_before_saving(tmp_path, value):
     with pytest.raises(loop.TrainingError, match="epoch 2, step 1: the loss is"):
         loop.fit(toy_task([1.0, value]), tmp_path, TrainConfig(epochs=3), log=lambda m: None)
     assert checkpoint.load(tmp_path / "last.pt")["epoch"] == 1
+
+
+class _Stop(Exception):
+    pass
+
+
+@pytest.mark.parametrize("command", ["train", "pretrain", "classify"])
+def test_every_command_passes_a_budget_without_epochs_to_the_engine(command, tmp_path, monkeypatch):
+    """``--max-minutes`` without ``--epochs`` reaches the engine as epochs=None (budget or patience)."""
+    import shutil
+    from pathlib import Path
+
+    from click.testing import CliRunner
+
+    from cli.svgnet import main
+    from test_classify import make_glyphs
+    from test_pretrain import write_icons
+
+    seen = []
+
+    def fake_fit(task, out, tc, **kw):
+        seen.append(tc)
+        raise _Stop
+
+    if command == "train":
+        import svgnet.trajectories.train as mod
+
+        data = tmp_path / "scenes"
+        shutil.copytree(Path(__file__).resolve().parents[1] / "examples" / "scenes", data,
+                        ignore=shutil.ignore_patterns(".svgnet-cache"))
+        args = ["train", str(data), "--preset", "cpu"]
+    elif command == "pretrain":
+        import svgnet.icons.pretrain as mod
+
+        args = ["pretrain", str(write_icons(tmp_path / "icons", n=4))]
+    else:
+        import svgnet.glyphs.classify as mod
+
+        args = ["classify", "train", str(make_glyphs(tmp_path / "glyphs", families=3))]
+    monkeypatch.setattr(mod, "fit", fake_fit)
+    r = CliRunner().invoke(main, [*args, "--out", str(tmp_path / "run"), "--max-minutes", "7", "--device", "cpu"])
+    assert isinstance(r.exception, _Stop), r.output
+    assert seen[0].epochs is None and seen[0].max_minutes == 7.0
