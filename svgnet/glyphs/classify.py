@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+import svgkit
 from svgkit import InputError
 
 from ..config import PRESETS, ModelConfig, SvgConfig, TrainConfig
@@ -137,8 +138,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     n_params = sum(p.numel() for p in net.parameters())
     log(f"{model} classifier: {n_params:,} parameters on {dev}; {len(chars)} classes ({classes})")
     out.mkdir(parents=True, exist_ok=True)
-    (out / "split.json").write_text(json.dumps({"seed": seed, "classes": classes, "split": split,
-                                                 "sizes": sizes}, indent=2))
+    svgkit.write_atomic(out / "split.json", json.dumps({"seed": seed, "classes": classes, "split": split,
+                                                        "sizes": sizes}, indent=2))
     extra = {"task": "classify", "model": model, "classes": classes, "chars": chars, "split": split,
              "split_seed": seed, "split_rule": f"by font family; test >= {TEST_SHARE:.0%}, val >= "
                                                f"{VAL_SHARE:.0%} of the glyphs, seeded shuffle"}
