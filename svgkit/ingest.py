@@ -216,6 +216,27 @@ class FlatDrawing:
                                       size=np.array([self.width, self.height], dtype=_F64), dropped_paths=dropped)
         return self.drawing(idx).to_tensors(max_paths, max_commands)
 
+    def nearest(self, candidates: list[int], radius: float, limit: int) -> list[int]:
+        """Of the paths ``candidates`` (indices), those whose nearest point comes within
+        ``radius`` of the origin (user units), nearest first (ties in the given order), at
+        most ``limit`` of them.
+
+        A point is any of a segment's four points (its control points included); the
+        distance is ``sqrt(min(x*x + y*y))``, the same numbers in the compiled core and here.
+        """
+        if not candidates:
+            return []
+        fast = getattr(accel.core, "nearest_flat", None)
+        if fast is not None and type(limit) is int and limit >= 0:
+            return fast(self.points, self.spans, candidates, float(radius), limit)
+        pts = self.points.reshape(-1, 2)
+        d2 = np.einsum("ij,ij->i", pts, pts)
+        # Every path's segments follow the previous path's: one reduceat over all of them.
+        near = np.sqrt(np.minimum.reduceat(d2, self.spans[:, 0] * 4)[candidates])
+        order = np.argsort(near, kind="stable")
+        order = order[near[order] <= radius][:limit].tolist()
+        return [candidates[k] for k in order]
+
     @property
     def paths(self) -> list[FlatPath]:
         if self._paths is None:

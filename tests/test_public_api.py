@@ -15,13 +15,6 @@ ROOT = Path(__file__).resolve().parents[1]
 PUBLIC = {"svgkit": set(svgkit.__all__) | {"__version__"}, "svgkit.scenes": set(svgkit.scenes.__all__)}
 #: Public subpackages reached as attributes (``svgkit.scenes.read``).
 SUBPACKAGES = {("svgkit", "scenes"): "svgkit.scenes"}
-#: Names svgnet still takes from svgkit's internals until svgkit exports them (asked for in
-#: issue 11): the scan fails for any other, and for one of these once it is exported.
-WAITING_FOR_EXPORT = {
-    "svgkit.scenes.scene.TRACK_NUMBERS",  # svgnet/trajectories/scenes.py: flatten's numeric attributes
-    "svgkit.accel",  # svgnet/trajectories/scenes.py: the compiled nearest_flat
-    "svgkit.scenes.figure.render_scene",  # svgnet/trajectories/predict.py: --png
-}
 
 
 def sources() -> list[Path]:
@@ -95,16 +88,7 @@ def test_svgnet_uses_only_the_public_api():
     for p in sources():
         for line, name in private_uses(p.read_text()):
             found.setdefault(name, []).append(f"{p.relative_to(ROOT)}:{line}")
-    unexpected = {k: v for k, v in found.items() if k not in WAITING_FOR_EXPORT}
-    assert not unexpected, f"svgkit names outside svgkit.__all__ / svgkit.scenes.__all__: {unexpected}"
-
-
-def test_the_waiting_list_is_still_needed():
-    exported = PUBLIC["svgkit"] | PUBLIC["svgkit.scenes"]
-    now = sorted(n for n in WAITING_FOR_EXPORT if n.rsplit(".", 1)[-1] in exported)
-    assert not now, f"now exported by svgkit: import them from the public module and drop them here: {now}"
-    used = {name for p in sources() for _, name in private_uses(p.read_text())}
-    assert WAITING_FOR_EXPORT <= used, f"no longer used: {sorted(WAITING_FOR_EXPORT - used)}"
+    assert not found, f"svgkit names outside svgkit.__all__ / svgkit.scenes.__all__: {found}"
 
 
 def test_the_scan_catches_private_imports_and_attributes():

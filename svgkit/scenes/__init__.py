@@ -5,8 +5,10 @@ The layer above the SVG core: a :class:`Scene` is written as an ordinary SVG doc
 through :func:`svgkit.load` like any other SVG.
 """
 
-from .scene import (FORMAT_VERSION, MAP_KINDS, ROLES, MapElement, Prediction, Scene, Track, from_drawing,
-                    inspect_dict, is_scene, is_scene_file, read, to_svg, write)
+from .scene import (FORMAT_VERSION, MAP_KINDS, ROLES, TRACK_NUMBERS, MapElement, Prediction, Scene, Track,
+                    from_drawing, inspect_dict, is_scene, is_scene_file, read, to_svg, write)
 
-__all__ = ["FORMAT_VERSION", "MAP_KINDS", "ROLES", "MapElement", "Prediction", "Scene", "Track", "from_drawing",
-           "inspect_dict", "is_scene", "is_scene_file", "read", "to_svg", "write"]
+from .figure import render_scene
+
+__all__ = ["FORMAT_VERSION", "MAP_KINDS", "ROLES", "TRACK_NUMBERS", "MapElement", "Prediction", "Scene", "Track",
+           "from_drawing", "inspect_dict", "is_scene", "is_scene_file", "read", "render_scene", "to_svg", "write"]

@@ -74,7 +74,7 @@ def predict(files, checkpoint_path: str | os.PathLike, *, out: str | os.PathLike
         try:
             result = predict_file(p, model, state, dev, out_dir)
             if png:
-                from svgkit.scenes.figure import render_scene  # not in svgkit.scenes.__all__ yet
+                from svgkit.scenes import render_scene
 
                 png_path = Path(result["file"]).with_suffix(".png")
                 render_scene(result["file"], png_path)

@@ -59,7 +59,7 @@ import torch
 import svgkit
 import svgkit.scenes
 from svgkit import FlatDrawing, rasterize
-from svgkit.scenes.scene import TRACK_NUMBERS  # not in svgkit.scenes.__all__ yet (see tests/test_public_api.py)
+from svgkit.scenes import TRACK_NUMBERS
 
 from ..cache import Reader, sample_files
 from ..config import PATH_KINDS, DataConfig
@@ -177,18 +177,7 @@ def _nearest_flat(f: FlatDrawing, cfg: DataConfig) -> list[int]:
     sort)."""
     kinds, classes = _KIND_INDEX, f.classes
     sel = [i for i, dt in enumerate(f.datas) if dt.get("kind") in kinds and "map" in classes[i]]
-    if not sel:
-        return []
-    nearest = getattr(svgkit.accel.core, "nearest_flat", None)
-    if nearest is not None and type(cfg.max_paths) is int and cfg.max_paths >= 0:  # the same numbers in C (x*x + y*y, min, sqrt, stable order)
-        return nearest(f.points, f.spans, sel, float(cfg.path_radius), cfg.max_paths)
-    pts = f.points.reshape(-1, 2)
-    d2 = np.einsum("ij,ij->i", pts, pts)
-    # Every path's segments follow the previous path's: one reduceat over all of them.
-    near = np.sqrt(np.minimum.reduceat(d2, f.spans[:, 0] * 4)[sel])
-    order = np.argsort(near, kind="stable")
-    order = order[near[order] <= cfg.path_radius][: cfg.max_paths].tolist()
-    return [sel[k] for k in order]
+    return f.nearest(sel, cfg.path_radius, cfg.max_paths)
 
 
 #: Raster channel (R, G, B) and stroke width in metres of each map kind: one colour channel per
