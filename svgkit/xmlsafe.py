@@ -134,9 +134,3 @@ def parse_xml(data: bytes, name: str = "<svg>", limits: Limits = DEFAULT_LIMITS)
     if root is None:
         raise ParseError(f"{name}: empty document")
     return root
-
-
-# -- writing ----------------------------------------------------------------------------------
-# What XML can hold and how text is escaped for it is the writer's (svgkit.xmlwrite): these
-# names stay here for the callers that have always found them beside the parser's rules.
-from .xmlwrite import check_xml_chars, escape_attr, escape_text, quote_attr  # noqa: E402,F401

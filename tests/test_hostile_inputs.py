@@ -591,7 +591,7 @@ def test_messages_escape_non_printables():
 
 def test_scene_writer_refuses_what_xml_cannot_hold():
     from svgkit.errors import InputError
-    from svgkit.xmlsafe import escape_attr, quote_attr
+    from svgkit.xmlwrite import escape_attr, quote_attr
 
     assert escape_attr('a\tb\nc\r<&>"') == "a&#9;b&#10;c&#13;&lt;&amp;&gt;&quot;"
     for bad in ("a\x00", "\x1b[31m", "\ud800", "\uffff"):
