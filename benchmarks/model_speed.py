@@ -7,8 +7,8 @@ fills every slot (the worst case, the old benchmark's batches). Training is forw
 + AdamW step at batch 32; each number is the best and the median of ``--repeat`` rounds.
 
 ``--baseline-tree DIR`` times another checkout's model code on the same batches in the same
-run (a subprocess with ``PYTHONPATH=DIR`` per thread count, interleaved with this tree's), e.g.
-the model before packing::
+process, round for round interleaved with this tree's (so a busy machine slows both alike),
+e.g. the model before packing::
 
     git worktree add --detach /tmp/old b20b543~1
     .venv/bin/python benchmarks/model_speed.py --threads 1 2 --baseline-tree /tmp/old
@@ -28,12 +28,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import os
 import statistics
-import subprocess
 import sys
-import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -108,41 +105,85 @@ def rounds(fn, device, repeat: int, calls: int, warmup: int) -> list[float]:
     return out
 
 
-def measure(args, batches: dict[int, dict], threads: int) -> list[dict]:
-    """Time every preset at ``threads`` CPU threads with the svgnet on sys.path."""
-    from svgnet.config import PRESETS, ModelConfig
-    from svgnet.model import build_model
+def import_tree(tree: str | None):
+    """(build_model, ModelConfig, PRESETS, loss) of the svgnet in checkout ``tree`` (None: the
+    one on sys.path), imported beside this one: its modules are moved out of ``sys.modules``
+    under their own references, so two versions of the model run in one process."""
+    if tree is None:
+        from svgnet.config import PRESETS, ModelConfig
+        from svgnet.model import build_model
 
-    torch.set_num_threads(threads)
-    dev = torch.device(args.device or ("cuda" if torch.cuda.is_available() else "cpu"))
-    loss_fn = project_loss()
-    batches = {b: {k: v.to(dev) for k, v in batch.items()} for b, batch in batches.items()}
-    amp = args.amp or dev.type == "cuda"
-    rows = []
-    for preset in args.presets:
+        return build_model, ModelConfig, PRESETS, project_loss()
+    ours = {k: v for k, v in sys.modules.items() if k == "svgnet" or k.startswith("svgnet.")}
+    for k in ours:
+        del sys.modules[k]
+    sys.path.insert(0, os.path.abspath(tree))
+    try:
+        config = importlib.import_module("svgnet.config")
+        build = importlib.import_module("svgnet.model").build_model
+        loss = project_loss()
+    finally:
+        sys.path.remove(os.path.abspath(tree))
+        for k in [k for k in sys.modules if k == "svgnet" or k.startswith("svgnet.")]:
+            del sys.modules[k]
+        sys.modules.update(ours)
+    return build, config.ModelConfig, config.PRESETS, loss
+
+
+class Bench:
+    """One model (a code version and a preset) and its timed calls."""
+
+    def __init__(self, code, preset: str, args, batches: dict[int, dict], dev):
+        build, ModelConfig, PRESETS, self.loss = code
         torch.manual_seed(0)
         mc = replace(ModelConfig(), path_encoder=args.path_encoder, **PRESETS[preset])
-        model = build_model(args.model, mc).to(dev)
-        opt = torch.optim.AdamW(model.parameters(), lr=1e-4)
-        b32 = batches[32]
+        self.model = build(args.model, mc).to(dev)
+        self.params = sum(p.numel() for p in self.model.parameters())
+        self.opt = torch.optim.AdamW(self.model.parameters(), lr=1e-4)  # as svgnet.engine.loop
+        self.batches, self.dev = batches, dev
+        self.amp = args.amp or dev.type == "cuda"
+        self.calls = 2 if preset == "paper" else 6
 
-        def step():
-            with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=amp):
-                total, _ = loss_fn(model(b32), b32)
-            opt.zero_grad()
-            total.backward()
-            opt.step()
+    def step(self) -> None:
+        b = self.batches[32]
+        self.model.train()
+        with torch.autocast(self.dev.type, dtype=torch.bfloat16, enabled=self.amp):
+            total, _ = self.loss(self.model(b), b)
+        self.opt.zero_grad()
+        total.backward()
+        self.opt.step()
 
-        calls = 2 if preset == "paper" else 6
-        train = [32 / t for t in rounds(step, dev, args.repeat, calls, warmup=2)]
-        model.eval()
-        with torch.no_grad(), torch.autocast(dev.type, dtype=torch.bfloat16, enabled=amp):
-            lat = [t * 1e3 for t in rounds(lambda: model(batches[1]), dev, args.repeat, 10, warmup=3)]
-            thr = [64 / t for t in rounds(lambda: model(batches[64]), dev, max(2, args.repeat // 2), 1, warmup=1)]
-        rows.append(dict(preset=preset, threads=threads, params=sum(p.numel() for p in model.parameters()),
-                         train_best=max(train), train_median=statistics.median(train),
-                         latency_best=min(lat), latency_median=statistics.median(lat),
-                         infer_best=max(thr), infer_median=statistics.median(thr)))
+    def infer(self, b: int):
+        self.model.eval()
+        with torch.no_grad(), torch.autocast(self.dev.type, dtype=torch.bfloat16, enabled=self.amp):
+            return self.model(self.batches[b])
+
+    def round(self, warmup: bool) -> tuple[float, float, float]:
+        """One timing round -> (training samples/s, batch-1 latency ms, batch-64 scenes/s)."""
+        train = 32 / rounds(self.step, self.dev, 1, self.calls, warmup=2 if warmup else 0)[0]
+        lat = rounds(lambda: self.infer(1), self.dev, 1, 10, warmup=3 if warmup else 1)[0] * 1e3
+        thr = 64 / rounds(lambda: self.infer(64), self.dev, 1, 1, warmup=1 if warmup else 0)[0]
+        return train, lat, thr
+
+
+def measure(args, batches: dict[int, dict], threads: int, codes: dict) -> list[dict]:
+    """Every preset of every code version at ``threads`` CPU threads, rounds interleaved."""
+    torch.set_num_threads(threads)
+    dev = torch.device(args.device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    batches = {b: {k: v.to(dev) for k, v in batch.items()} for b, batch in batches.items()}
+    rows = []
+    for preset in args.presets:
+        benches = {name: Bench(code, preset, args, batches, dev) for name, code in codes.items()}
+        got = {name: [] for name in benches}
+        for r in range(args.repeat):
+            for name, bench in benches.items():
+                got[name].append(bench.round(warmup=r == 0))
+        for name, values in got.items():
+            train, lat, thr = zip(*values)
+            rows.append(dict(code=name, preset=preset, threads=threads, params=benches[name].params,
+                             train_best=max(train), train_median=statistics.median(train),
+                             latency_best=min(lat), latency_median=statistics.median(lat),
+                             infer_best=max(thr), infer_median=statistics.median(thr)))
     return rows
 
 
@@ -209,18 +250,12 @@ def main() -> None:
     ap.add_argument("--scenes", default=str(ROOT / "examples" / "scenes"), metavar="DIR",
                     help="scene SVGs the batches are made of")
     ap.add_argument("--synthetic", action="store_true", help="batches with every slot real instead")
-    ap.add_argument("--repeat", type=int, default=5, help="timing rounds; best and median are reported")
+    ap.add_argument("--repeat", type=int, default=5, help="timing rounds (interleaved across code versions); best and median are reported")
     ap.add_argument("--amp", action="store_true", help="bfloat16 autocast on the CPU too")
     ap.add_argument("--baseline-tree", metavar="DIR", help="also time the svgnet of this checkout")
     ap.add_argument("--profile", action="store_true", help="print torch.profiler tables instead of timing")
     ap.add_argument("--profile-rows", type=int, default=25)
-    ap.add_argument("--worker", metavar="BATCHES", help=argparse.SUPPRESS)  # a --baseline-tree subprocess
     args = ap.parse_args()
-
-    if args.worker:
-        batches = torch.load(args.worker, weights_only=True)
-        print(json.dumps(measure(args, batches, args.threads[0])))
-        return
     raster = 64 if args.path_encoder == "raster" else 0
     if args.synthetic or raster:
         batches = {b: synthetic_batch(b, raster) for b in (1, 32, 64)}
@@ -237,20 +272,12 @@ def main() -> None:
         for n in args.threads:
             profile(args, batches, n)
         return
+    codes = {"this tree": import_tree(None)}
+    if args.baseline_tree:
+        codes = {"baseline": import_tree(args.baseline_tree), **codes}
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
-        saved = os.path.join(tmp, "batches.pt")
-        torch.save(batches, saved)
-        for n in args.threads:
-            if args.baseline_tree:
-                cmd = [sys.executable, __file__, "--worker", saved, "--threads", str(n), "--presets", *args.presets,
-                       "--model", args.model, "--path-encoder", args.path_encoder, "--repeat", str(args.repeat)]
-                cmd += ["--amp"] if args.amp else []
-                cmd += ["--device", args.device] if args.device else []
-                env = dict(os.environ, PYTHONPATH=os.path.abspath(args.baseline_tree))
-                out = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True).stdout
-                rows += [dict(r, code="baseline") for r in json.loads(out.strip().splitlines()[-1])]
-            rows += [dict(r, code="this tree") for r in measure(args, batches, n)]
+    for n in args.threads:
+        rows += measure(args, batches, n, codes)
     print_rows(rows)
 
 

@@ -154,3 +154,24 @@ def test_packing_covers_every_real_token_once():
     grid = p.unpack(p.pack(x))
     assert torch.equal(grid, torch.where(mask.unsqueeze(-1), x, 0.0))
     torch.testing.assert_close(p.mean(p.pack(x)), masked_mean(x, mask, 1))
+
+
+def test_dropout_trains_and_eval_is_deterministic():
+    torch.manual_seed(0)
+    model, batch = SVGNet(replace(TINY, dropout=0.2)), make_batch()
+    a, b = model(batch).traj, model(batch).traj
+    assert torch.isfinite(a).all() and not torch.equal(a, b)                  # dropout acts in training
+    (a ** 2).mean().backward()
+    model.eval()
+    with torch.no_grad():
+        torch.testing.assert_close(model(batch).traj, full_grid(model, batch)[0], atol=1e-5, rtol=0)
+
+
+@pytest.mark.parametrize("over", [dict(n_layers_dec=0), dict(n_layers_path=0), dict(inputs="history+scene")])
+def test_degenerate_depths_and_inputs(over):
+    torch.manual_seed(0)
+    model, batch = SVGNet(replace(TINY, **over)).eval(), make_batch()
+    with torch.no_grad():
+        pred = model(batch)
+    assert torch.isfinite(pred.traj).all()
+    assert (pred.attention is None) == (over.get("n_layers_dec") == 0)

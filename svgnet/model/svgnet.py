@@ -15,6 +15,13 @@ Table II); the parts that an input choice does not use are not built. With
 ``config.path_encoder == "raster"`` the scene is one token (a ResNet-18 over the raster), so
 P = 1 in the token layout, ``Prediction.n_paths`` is 1 and its attention weight is the whole
 scene's, not a map element's.
+
+Only what is real is computed: the path transformer runs over the real commands of the real
+paths, packed ([n, D], layers.Packing), the agent encoder over the real agents, and the
+decoder over the real tokens, its last layer over the main agent's token alone. Padding
+slots (``path_mask``/``path_cmd_mask``/``agents_valid``/``agents_mask`` False) are never read,
+and the predictions equal those of the full padded grid up to float rounding
+(tests/test_packing.py).
 """
 
 from __future__ import annotations
