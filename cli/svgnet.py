@@ -26,6 +26,11 @@ def _strict(row: dict) -> dict:
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 def main() -> None:
     """SVG-Net: trajectory prediction from scene SVGs."""
+    import importlib.util
+
+    if importlib.util.find_spec("torch") is None:
+        error("svgnet needs torch: install the svgnet extra: pip install 'svgnet[svgnet]'")
+        sys.exit(1)
 
 
 @main.command()

@@ -103,4 +103,8 @@ def test_base_install_is_svgkit_without_torch(tmp_path):
         got = _run([bindir / "svgkit", *command], env, tmp_path, 120)
         assert got.returncode == 1 and f"pip install 'svgnet[{extra}]'" in got.stderr, got.stdout + got.stderr
         assert "internal error" not in got.stderr, got.stderr  # one clear line, not one per input
+    # The svgnet command is installed too; without torch it says which extra brings it.
+    got = _run([bindir / "svgnet", "info"], env, tmp_path, 120)
+    assert got.returncode == 1 and "pip install 'svgnet[svgnet]'" in got.stderr, got.stdout + got.stderr
+    assert "Traceback" not in got.stderr, got.stderr
     print(f"base install into a fresh venv: {install_s:.1f} s")
