@@ -65,17 +65,20 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
 @classify.command("eval")
 @click.argument("glyphs", nargs=-1, required=True, type=_PATH, metavar="GLYPHS...")
 @click.option("--checkpoint", required=True, type=_PATH, metavar="CKPT", help="RUN/best.pt of classify train.")
-@click.option("--split", type=RegistryChoice("svgnet.glyphs.data", "SPLITS"), default="test", show_default=True,
-              help="Which of the checkpoint's stored family splits to evaluate on.")
+@click.option("--split", type=RegistryChoice("svgnet.glyphs.data", "SPLITS"), default=None,
+              help="Evaluate on the glyphs of this stored family split of the checkpoint instead "
+                   "[default: every family in GLYPHS that the checkpoint did not train on].")
 @click.option("--json", "as_json", is_flag=True, help="One JSON object (accuracy 0..1, per-class figures).")
 @click.option("--device", default=None)
 @click.option("--cache-dir", type=click.Path(path_type=str), default=None, metavar="DIR",
               help="Where the tensor cache goes (default: GLYPHS/.svgnet-cache).")
-def evaluate(glyphs: tuple[str, ...], checkpoint: str, split: str, as_json: bool, device: str | None,
+def evaluate(glyphs: tuple[str, ...], checkpoint: str, split: str | None, as_json: bool, device: str | None,
              cache_dir: str | None) -> None:
-    """Accuracy of a classifier on the glyphs of its stored test (or val, train) families.
+    """Accuracy of a classifier on the font families of GLYPHS it did not train on.
 
-    Without --json: a Markdown table of the accuracy, the o/O/0 and l/I/1 confusions,
+    GLYPHS may be any svgkit fonts output: families the checkpoint trained on are left out
+    with a warning naming them (only those: an error). --split test|val|train scores the
+    families of the checkpoint's stored split instead. Without --json: a Markdown table of the accuracy, the o/O/0 and l/I/1 confusions,
     the case pairs and the 10 worst classes.
     """
     from svgnet.glyphs.classify import evaluate_classifier

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import random
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -45,10 +46,12 @@ def _shape(c: str, rng: random.Random) -> str:
             f"C{p(-30, -k)} {p(-k, -30)} {p(0, -30)} C{p(k, -30)} {p(30, -k)} {p(30, 0)} Z")
 
 
-def make_glyphs(root: Path, families: int = 6, chars: str = "ABC", styles=("Regular", "Bold"), seed: int = 0) -> Path:
-    """svgkit-fonts-like files: root/<family-style>/<name>.svg with the root data-* attributes."""
+def make_glyphs(root: Path, families: int = 6, chars: str = "ABC", styles=("Regular", "Bold"), seed: int = 0,
+                first: int = 0) -> Path:
+    """svgkit-fonts-like files: root/<family-style>/<name>.svg with the root data-* attributes
+    (families "Fake Family <first>" .. "Fake Family <first + families - 1>")."""
     rng = random.Random(seed)
-    for f in range(families):
+    for f in range(first, first + families):
         for style in styles:
             fam = f"Fake Family {f}"
             folder = root / f"fake-family-{f}-{style.lower()}"
@@ -170,13 +173,13 @@ def test_tiny_train_then_eval_json(tmp_path, model):
     assert {k: v["families"] for k, v in summary["split"].items()} == {"train": 4, "val": 1, "test": 1}
     assert (out / "best.pt").exists() and (out / "last.pt").exists()
     assert len((out / "log.csv").read_text().splitlines()) == 3
-    r = run("eval", data, "--checkpoint", out / "best.pt", "--json")
+    r = run("eval", data, "--checkpoint", out / "best.pt", "--split", "test", "--json")
     assert r.exit_code == 0, r.stderr
     res = json.loads(r.stdout)
-    assert 0.0 <= res["accuracy"] <= 1.0 and res["n"] == 6 and res["model"] == model
+    assert 0.0 <= res["accuracy"] <= 1.0 and res["n"] == 6 and res["model"] == model and res["split"] == "test"
     assert set(res["per_class"]) == {"A", "B", "C"} and res["per_class"]["A"]["n"] == 2
     assert res["family_names"] == json.loads((out / "split.json").read_text())["split"]["test"]
-    r = run("eval", data, "--checkpoint", out / "best.pt")
+    r = run("eval", data, "--checkpoint", out / "best.pt", "--split", "test")
     assert r.exit_code == 0 and "| accuracy |" in r.stdout and "worst 3 classes" in r.stdout
 
 
@@ -185,7 +188,7 @@ def test_svgnet_classifier_learns_a_separable_set_of_unseen_families(tmp_path):
     out = tmp_path / "run"
     r = run("train", data, "--out", out, "--epochs", 12, "--batch-size", 8, "--lr", 2e-3)
     assert r.exit_code == 0, r.stderr
-    res = json.loads(run("eval", data, "--checkpoint", out / "best.pt", "--json").stdout)
+    res = json.loads(run("eval", data, "--checkpoint", out / "best.pt", "--split", "test", "--json").stdout)
     assert res["accuracy"] == 1.0 and res["n"] == 6
     train_families = set(json.loads((out / "split.json").read_text())["split"]["train"])
     assert not train_families & set(res["family_names"])
@@ -197,7 +200,7 @@ def test_upper_has_26_classes_and_leaves_the_rest_out(tmp_path):
     r = run("train", data, "--out", out, "--classes", "upper", "--epochs", 1)
     assert r.exit_code == 0, r.stderr
     assert "24 glyphs of characters outside the class set 'upper' left out" in r.stderr  # 3 x 2 fonts x "abc1"
-    res = json.loads(run("eval", data, "--checkpoint", out / "best.pt", "--json").stdout)
+    res = json.loads(run("eval", data, "--checkpoint", out / "best.pt", "--split", "test", "--json").stdout)
     assert res["n_classes"] == 26 and set(res["per_class"]) <= set("ABC") and res["n"] == 2 * 3
     assert "o/O/0" not in res["confusions"] and "case pairs" not in res["confusions"]
     from svgnet.glyphs.classify import load_classifier
@@ -261,9 +264,72 @@ def test_eval_on_glyphs_without_a_test_family_is_an_error(tmp_path):
         if f'data-font-family="{test_family}"' not in (d / "upper-A.svg").read_text():
             d.rename(other / d.name)
     assert len(list(other.iterdir())) == 4
-    r = run("eval", other, "--checkpoint", out / "best.pt", "--json")
+    r = run("eval", other, "--checkpoint", out / "best.pt", "--split", "test", "--json")
     assert r.exit_code == 1 and "none of the checkpoint's test families" in r.stderr and test_family in r.stderr
     r = run("eval", other, "--checkpoint", out / "best.pt", "--split", "train", "--json")
     assert r.exit_code == 0
     r = run("eval", data, "--checkpoint", data / "fake-family-0-regular" / "upper-A.svg")
     assert r.exit_code == 1 and "not a readable checkpoint" in r.stderr
+
+
+# -- eval on any glyph folder: the families the checkpoint never saw ---------------------------
+
+def _copy_families(src: Path, dst: Path, families) -> Path:
+    """Copy the font folders of these families from make_glyphs' ``src`` into ``dst``."""
+    for d in sorted(src.glob("fake-family-*")):
+        if any(f'data-font-family="{f}"' in (d / "upper-A.svg").read_text() for f in families):
+            shutil.copytree(d, dst / d.name)
+    return dst
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    """A one-epoch svgnet classifier trained on Fake Family 0-5 (4 train, 1 val, 1 test)."""
+    root = tmp_path_factory.mktemp("tiny")
+    data = make_glyphs(root / "glyphs", families=6)
+    out = root / "run"
+    r = run("train", data, "--out", out, "--epochs", 1, "--batch-size", 8)
+    assert r.exit_code == 0, r.stderr
+    return data, out / "best.pt", json.loads((out / "split.json").read_text())["split"]
+
+
+def test_eval_scores_new_families_and_skips_trained_ones_with_a_warning(tmp_path, tiny_run):
+    data, ckpt, split = tiny_run
+    new = make_glyphs(tmp_path / "new", families=3, first=10, seed=1)  # Fake Family 10-12: never seen
+    trained = split["train"][0]
+    _copy_families(data, new, [trained])
+    r = run("eval", new, "--checkpoint", ckpt, "--json")
+    assert r.exit_code == 0, r.stderr
+    res = json.loads(r.stdout)
+    assert res["split"] == "unseen" and res["family_names"] == [f"Fake Family {i}" for i in (10, 11, 12)]
+    assert res["n"] == 3 * 2 * 3 and res["families"] == 3 and res["fonts"] == 6
+    assert res["skipped_trained"] == [trained]
+    assert f"1 families in GLYPHS were trained on, left out: {trained}" in r.stderr
+    r = run("eval", new, "--checkpoint", ckpt)
+    assert r.exit_code == 0 and "| svgnet | 62 | unseen | 3 | 6 | 18 |" in r.stdout and trained in r.stderr
+    # --split still scores the stored split (and names what the folder lacks).
+    r = run("eval", new, "--checkpoint", ckpt, "--split", "train", "--json")
+    assert r.exit_code == 0 and json.loads(r.stdout)["family_names"] == [trained]
+
+
+def test_eval_of_the_training_folder_scores_its_val_and_test_families(tiny_run):
+    data, ckpt, split = tiny_run
+    r = run("eval", data, "--checkpoint", ckpt, "--json")
+    assert r.exit_code == 0, r.stderr
+    res = json.loads(r.stdout)
+    assert res["family_names"] == sorted(split["val"] + split["test"]) and res["n"] == 2 * 2 * 3
+    assert res["skipped_trained"] == split["train"]
+    assert "validation families" in r.stderr and split["val"][0] in r.stderr
+
+
+def test_eval_of_a_folder_of_trained_families_only_is_an_error(tmp_path, tiny_run):
+    data, ckpt, split = tiny_run
+    only = _copy_families(data, tmp_path / "only", split["train"])
+    for as_json in ([], ["--json"]):
+        r = run("eval", only, "--checkpoint", ckpt, *as_json)
+        assert r.exit_code == 1 and "only families the checkpoint trained on" in r.stderr
+        assert all(f in r.stderr for f in split["train"]) and "--split train" in r.stderr
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    r = run("eval", empty, "--checkpoint", ckpt)
+    assert r.exit_code == 1 and "no SVG files" in r.stderr

@@ -5,7 +5,8 @@ The paper's section V experiment (SVG-Net 72.2 %, ResNet-18 73.0 %)::
     svgkit fonts /usr/share/fonts -o glyphs/
     svgnet classify train glyphs/ --out runs/cls-svgnet --model svgnet --max-minutes 10
     svgnet classify train glyphs/ --out runs/cls-resnet --model resnet18 --max-minutes 10
-    svgnet classify eval glyphs/ --checkpoint runs/cls-svgnet/best.pt [--json]
+    svgnet classify eval other-glyphs/ --checkpoint runs/cls-svgnet/best.pt [--json]   # unseen families
+    svgnet classify eval glyphs/ --checkpoint runs/cls-svgnet/best.pt --split test    # the stored split
 
 The glyphs, the class sets and the split are in :mod:`svgnet.glyphs.data`, the confusion
 figures and the Markdown report in :mod:`svgnet.glyphs.report`.
@@ -188,23 +189,33 @@ def load_classifier(path: str | os.PathLike, device: str | torch.device = "cpu")
     return checkpoint.load_model(path, device, build)
 
 
-def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str = "test", *,
+def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str | None = None, *,
                         device: str | None = None, batch_size: int = 256,
                         cache_dir: str | os.PathLike | None = None, log=print) -> dict:
-    """Accuracy of a classifier checkpoint on the glyphs of its stored ``split``'s families.
+    """Accuracy of a classifier checkpoint on any glyph folder, or on one of its stored splits.
+
+    Parameters
+    ----------
+    split : None (the default): every family in ``glyphs`` that the checkpoint did not train
+        on (fonts it never saw; a warning names the trained families skipped, a note the
+        ones that are its validation families, which picked ``best.pt``). "test", "val" or
+        "train": the families of that split stored in the checkpoint.
 
     Returns
     -------
     dict : ``accuracy`` (0..1), ``n`` (glyphs), ``per_class`` ({char: {"accuracy", "n",
         "top_confusion"}}), ``confusions`` (see :func:`confusions`), ``model``, ``classes``,
-        ``split``, ``families``/``fonts`` (counts) and ``family_names``, ``failures``.
+        ``split`` ("unseen" when None was given), ``families``/``fonts`` (counts) and
+        ``family_names``, ``skipped_trained`` (trained families in ``glyphs`` left out;
+        only for "unseen"), ``failures``.
 
     Raises
     ------
-    InputError : not a classifier checkpoint, an unknown split, or GLYPHS holds none of the
-        split's families (the message names them).
+    InputError : not a classifier checkpoint, an unknown split, GLYPHS holds only families the
+        checkpoint trained on (split None), or none of the split's families (the messages
+        name them).
     """
-    if split not in SPLITS:
+    if split is not None and split not in SPLITS:
         raise InputError(f"unknown split {split!r} (one of {', '.join(SPLITS)})")
     dev = pick_device(device)
     net, state = load_classifier(checkpoint_path, dev)
@@ -213,19 +224,35 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str =
     g = load_glyphs(glyphs, state["data_config"], chars, cache_dir)
     for _, reason in g.failures:
         log(f"warning: {reason} (skipped)")
-    stored = set(x["split"][split])
     present = set(g.families)
-    unknown = sorted(present - {f for k in SPLITS for f in x["split"][k]})
-    if unknown:
-        log(f"warning: {len(unknown)} families in GLYPHS are in no split of the checkpoint, left out: "
-            + ", ".join(unknown))
-    if not stored & present:
-        raise InputError(f"GLYPHS holds none of the checkpoint's {split} families "
-                         f"({', '.join(sorted(stored))}); found {', '.join(sorted(present))}")
-    missing = sorted(stored - present)
-    if missing:
-        log(f"warning: {split} families not in GLYPHS: {', '.join(missing)}")
-    pos = g.select(stored)
+    trained = set(x["split"]["train"])
+    skipped: list[str] = []
+    if split is None:
+        skipped = sorted(present & trained)
+        chosen = present - trained
+        if not chosen:
+            raise InputError(f"GLYPHS holds only families the checkpoint trained on ({', '.join(skipped)}): "
+                             "nothing unseen to evaluate (--split train scores them)")
+        if skipped:
+            log(f"warning: {len(skipped)} families in GLYPHS were trained on, left out: {', '.join(skipped)}")
+        held = sorted(chosen & set(x["split"]["val"]))
+        if held:
+            log(f"note: {len(held)} of the families evaluated are the checkpoint's validation families "
+                f"(they picked best.pt): {', '.join(held)}")
+    else:
+        stored = set(x["split"][split])
+        unknown = sorted(present - {f for k in SPLITS for f in x["split"][k]})
+        if unknown:
+            log(f"warning: {len(unknown)} families in GLYPHS are in no split of the checkpoint, left out: "
+                + ", ".join(unknown))
+        if not stored & present:
+            raise InputError(f"GLYPHS holds none of the checkpoint's {split} families "
+                             f"({', '.join(sorted(stored))}); found {', '.join(sorted(present))}")
+        missing = sorted(stored - present)
+        if missing:
+            log(f"warning: {split} families not in GLYPHS: {', '.join(missing)}")
+        chosen = stored & present
+    pos = g.select(chosen)
     y, p, loss = predict(net, loader(g, pos, model_keys(x["model"]), batch_size, shuffle=False), dev)
     per_class = {}
     for c_idx, c in enumerate(chars):
@@ -235,8 +262,11 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str =
             per_class[c] = {"accuracy": float((p[m] == c_idx).mean()), "n": int(m.sum()),
                             "top_confusion": chars[wrong[0][0]] if wrong else None}
     size = g.describe(pos)
-    return {"model": x["model"], "checkpoint": str(checkpoint_path), "epoch": state["epoch"],
-            "classes": x["classes"], "n_classes": len(chars), "split": split,
-            "accuracy": float((y == p).mean()), "n": int(len(y)), "loss": loss,
-            "families": size["families"], "fonts": size["fonts"], "family_names": sorted(stored & present),
-            "per_class": per_class, "confusions": confusions(y, p, chars), "failures": len(g.failures)}
+    out = {"model": x["model"], "checkpoint": str(checkpoint_path), "epoch": state["epoch"],
+           "classes": x["classes"], "n_classes": len(chars), "split": split or "unseen",
+           "accuracy": float((y == p).mean()), "n": int(len(y)), "loss": loss,
+           "families": size["families"], "fonts": size["fonts"], "family_names": sorted(chosen),
+           "per_class": per_class, "confusions": confusions(y, p, chars), "failures": len(g.failures)}
+    if split is None:
+        out["skipped_trained"] = skipped
+    return out
