@@ -32,7 +32,7 @@ def classify() -> None:
               help="SVG-Net sizes (cpu: narrower and shallower).")
 @click.option("--epochs", type=int, default=None,
               help="[default: 30; with --max-minutes, until the budget runs out or the validation accuracy "
-                   "stops improving for 5 epochs]")
+                   "stops improving for --patience epochs]")
 @click.option("--batch-size", type=int, default=64, show_default=True)
 @click.option("--lr", type=float, default=1e-3, show_default=True)
 @click.option("--max-minutes", type=float, default=None, help="Training time budget (the epoch in progress ends there).")
@@ -40,13 +40,20 @@ def classify() -> None:
 @click.option("--raster", type=int, default=64, show_default=True, help="Raster side in pixels (resnet18).")
 @click.option("--canonical/--no-canonical", default=True, show_default=True,
               help="svgnet: outlines in DeepSVG's canonical order (start point, direction, order).")
+@click.option("--augment/--no-augment", default=False, show_default=True,
+              help="Draw each training glyph through a random slant, aspect, scale and small rotation "
+                   "(outline and raster alike).")
+@click.option("--patience", type=int, default=5, show_default=True,
+              help="With --max-minutes and no --epochs: stop after this many epochs without a better "
+                   "validation accuracy.")
 @click.option("--resume", is_flag=True, help="Continue from RUN/last.pt (with its stored split).")
 @click.option("--device", default=None, help="cpu, cuda, cuda:1, mps (default: automatic).")
 @click.option("--cache-dir", type=click.Path(path_type=str), default=None, metavar="DIR",
               help="Where the tensor cache goes (default: GLYPHS/.svgnet-cache).")
 def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: str, epochs: int | None,
           batch_size: int,
-          lr: float, max_minutes: float | None, seed: int, raster: int, canonical: bool, resume: bool, device: str | None,
+          lr: float, max_minutes: float | None, seed: int, raster: int, canonical: bool, augment: bool, patience: int,
+          resume: bool, device: str | None,
           cache_dir: str | None) -> None:
     """Train a glyph classifier on the train font families of GLYPHS (svgkit fonts output).
 
@@ -58,7 +65,8 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
     with library_errors():
         result = train_classifier(glyphs, out, model=model, classes=classes, preset=preset, epochs=epochs,
                                   batch_size=batch_size, lr=lr, max_minutes=max_minutes, seed=seed, raster=raster,
-                                  canonical=canonical, resume=resume, device=device, cache_dir=cache_dir, log=_warn)
+                                  canonical=canonical, augment=augment, patience=patience, resume=resume,
+                                  device=device, cache_dir=cache_dir, log=_warn)
     click.echo(json.dumps(result))
 
 

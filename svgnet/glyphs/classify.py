@@ -36,7 +36,8 @@ from ..engine import checkpoint
 from ..engine.device import pick_device
 from ..engine.loop import Task, fit, seed_everything, to_device
 from ..model.classifier import CLASSIFIERS, build_classifier
-from .data import CLASS_SETS, SPLITS, TEST_SHARE, VAL_SHARE, Glyphs, load_glyphs, loader, model_keys, split_families
+from .data import (CLASS_SETS, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs, load_glyphs, loader, model_keys,
+                   split_families)
 from .report import confusions
 
 
@@ -59,7 +60,8 @@ def predict(model: torch.nn.Module, loader, device: torch.device) -> tuple[np.nd
 def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", classes: str = "all",
                      preset: str = "cpu", epochs: int | None = None, batch_size: int = 64, lr: float = 1e-3,
                      max_minutes: float | None = None, seed: int = 0, raster: int = 64,
-                     canonical: bool = True, resume: bool = False, device: str | None = None,
+                     canonical: bool = True, augment: bool = False, patience: int = 5,
+                     resume: bool = False, device: str | None = None,
                      cache_dir: str | os.PathLike | None = None, model_overrides: dict | None = None,
                      log=print) -> dict:
     """Train a glyph classifier on the train families; returns the run's summary.
@@ -73,6 +75,10 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     classes : "all" (62) or "upper" (26). preset : ModelConfig preset of the svgnet model.
     canonical : feed the svgnet model the outlines in DeepSVG's canonical order
         (:class:`~svgnet.config.SvgConfig`); fonts disagree on where a contour starts.
+    augment : draw each training glyph through a random slant/aspect/scale/rotation
+        (:class:`~svgnet.glyphs.data.AffineJitter`; outline and raster alike).
+    patience : with ``max_minutes`` and no ``epochs``, stop after this many epochs without a
+        better validation accuracy.
     epochs : None: 30, or with ``max_minutes`` until the budget runs out or the validation
         accuracy stops improving (:class:`~svgnet.config.TrainConfig`).
     max_minutes : stop training after this long (the epoch in progress is validated and
@@ -94,13 +100,15 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         raise InputError(f"unknown class set {classes!r} (one of {', '.join(CLASS_SETS)})")
     if preset not in PRESETS:
         raise InputError(f"unknown preset {preset!r} (one of {', '.join(PRESETS)})")
-    if (epochs is not None and epochs < 1) or batch_size < 1 or lr <= 0:
-        raise InputError("epochs and batch size must be at least 1, lr positive")
+    if (epochs is not None and epochs < 1) or batch_size < 1 or patience < 1 or lr <= 0:
+        raise InputError("epochs, batch size and patience must be at least 1, lr positive")
     chars = CLASS_SETS[classes]
     out = Path(out)
     dc = SvgConfig(fit="viewbox", raster=raster if model == "resnet18" else 0, canonical=canonical and model == "svgnet")
     mc = replace(ModelConfig(max_commands=dc.max_commands), **PRESETS[preset], **(model_overrides or {}))
-    tc = TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed, max_minutes=max_minutes)
+    tc = TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed, max_minutes=max_minutes,
+                     patience=patience)
+    jitter = AffineJitter() if augment else None
     dev = pick_device(device)
     gen = seed_everything(seed)
 
@@ -112,7 +120,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     def fits(state: dict) -> str | None:
         x = state["extra"]
         same = (x.get("task") == "classify" and x.get("model") == model and x.get("classes") == classes
-                and state["data_config"] == dc and (model != "svgnet" or state["model_config"] == mc))
+                and x.get("augment") == (jitter.describe() if jitter else None) and state["data_config"] == dc and (model != "svgnet" or state["model_config"] == mc))
         return None if same else "a run of other settings"
 
     last = out / "last.pt"
@@ -133,7 +141,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         raise InputError("no training glyphs: the stored split's train families are not in GLYPHS")
 
     keys = model_keys(model)
-    train_loader = loader(g, pos["train"], keys, batch_size, shuffle=True, gen=gen)
+    train_loader = loader(g, pos["train"], keys, batch_size, shuffle=True, gen=gen, augment=jitter)
     val_loader = loader(g, pos["val"], keys, max(batch_size, 256), shuffle=False) if len(pos["val"]) else None
     net = build_classifier(model, mc, len(chars)).to(dev)
     n_params = sum(p.numel() for p in net.parameters())
@@ -142,6 +150,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     svgkit.write_atomic(out / "split.json", json.dumps({"seed": seed, "classes": classes, "split": split,
                                                         "sizes": sizes}, indent=2))
     extra = {"task": "classify", "model": model, "classes": classes, "chars": chars, "split": split,
+             "augment": jitter.describe() if jitter else None,
              "split_seed": seed, "split_rule": f"by font family; test >= {TEST_SHARE:.0%}, val >= "
                                                f"{VAL_SHARE:.0%} of the glyphs, seeded shuffle"}
 
@@ -158,7 +167,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                 score="accuracy", higher_is_better=True, fits=fits, default_epochs=30,
                 saved=dict(model_config=mc, data_config=dc, model_kind=f"{model}-classifier", extra=extra))
     run = fit(task, out, tc, resume=resume, log=log)
-    return {"model": model, "classes": classes, "best_val_accuracy": run.best, "epochs": run.epochs,
+    return {"model": model, "classes": classes, "augment": augment, "best_val_accuracy": run.best,
+            "best_epoch": run.best_epoch, "stopped": run.stopped, "epochs": run.epochs,
             "epoch_s": float(np.mean(run.epoch_seconds)) if run.epoch_seconds else None, "parameters": n_params,
             "device": str(dev), "split": sizes, "failures": len(g.failures), "left_out": len(g.left_out),
             "out": str(out)}

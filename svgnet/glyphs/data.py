@@ -19,15 +19,22 @@ holds less than 15 %, and the rest to **train** (each split gets at least one fa
 least 3 are needed). Shares are of glyphs, not of families, because families differ in
 size (one face or eight). The split is stored in the checkpoint and ``eval`` uses it, so a
 test family can never be one the model trained on, whatever folder is evaluated.
+
+**Augmentation** (:class:`AffineJitter`, training only): each training sample is drawn
+through its own random linear map of the 100-unit box about its centre (slant, aspect,
+scale, a small rotation), the things fonts vary while letters stay the same: the
+outline's coordinates (``path_args``) and, for the raster model, the ink image alike.
+Validation and evaluation see the glyphs as they are.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import random
 import string
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 import torch
@@ -179,9 +186,78 @@ class LabelledRows(torch.utils.data.Dataset):
         return out
 
 
-def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: bool, gen=None):
-    """A DataLoader of the glyphs at ``positions`` (into ``g.index``) with the keys a model reads and ``label``."""
+@dataclass(frozen=True)
+class AffineJitter:
+    """A random linear map per sample, about the box centre (the origin of the normalized
+    glyph, :mod:`svgnet.drawings`; user units, SVG y-down: ``x' = x - shear * y`` moves the
+    top of a glyph to the right for a positive ``shear``, as an italic leans).
+
+    ``M = scale * Rot(angle) @ [[1, -shear], [0, 1]] @ diag(aspect, 1 / aspect)`` with, per sample,
+    ``shear ~ U(-shear, shear)``, ``log(aspect) ~ U(-log(1 + aspect), log(1 + aspect))``,
+    ``log(scale) ~ U(-log(1 + scale), log(1 + scale))``, ``angle ~ U(-rotate, rotate)`` degrees.
+    No reflection (the determinant stays positive), so the canonical contour direction is kept.
+
+    shear : largest slant (0.25: about 14 degrees). aspect : largest relative stretch of the
+        width against the height. scale : largest relative size change. rotate : degrees.
+    """
+
+    shear: float = 0.25
+    aspect: float = 0.2
+    scale: float = 0.1
+    rotate: float = 5.0
+
+    def matrix(self, gen: torch.Generator | None = None) -> torch.Tensor:
+        """One random map [2, 2] (acts on column vectors ``(x, y)``)."""
+        u = torch.rand(4, generator=gen) * 2 - 1                              # [4] in [-1, 1)
+        sh = float(u[0]) * self.shear
+        a = math.exp(float(u[1]) * math.log1p(self.aspect))
+        s = math.exp(float(u[2]) * math.log1p(self.scale))
+        t = math.radians(float(u[3]) * self.rotate)
+        rot = torch.tensor([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
+        m = rot @ torch.tensor([[1.0, -sh], [0.0, 1.0]]) @ torch.diag(torch.tensor([a, 1.0 / a]))
+        return s * m
+
+    def __call__(self, item: dict[str, torch.Tensor], m: torch.Tensor) -> dict[str, torch.Tensor]:
+        """``item`` (a sample's tensors, not modified) mapped by ``m`` [2, 2]."""
+        out = dict(item)
+        if "path_args" in item:
+            args = item["path_args"]                                          # [P, S, 4, 2]
+            mapped = args @ m.T.to(args.dtype)                                # [P, S, 4, 2]
+            out["path_args"] = torch.where(item["path_arg_mask"].unsqueeze(-1), mapped, torch.zeros_like(args))
+        if "raster" in item:
+            img = item["raster"].float().unsqueeze(0)                         # [1, 1, R, R]
+            # Output pixel p takes the input at M^-1 p (grid coordinates in [-1, 1], y down
+            # like the box, so the raster moves exactly as the outline does); no ink outside.
+            theta = torch.cat([torch.linalg.inv(m), torch.zeros(2, 1)], 1).unsqueeze(0)  # [1, 2, 3]
+            grid = torch.nn.functional.affine_grid(theta, list(img.shape), align_corners=False)
+            warped = torch.nn.functional.grid_sample(img, grid, align_corners=False)     # [1, 1, R, R]
+            out["raster"] = warped.round().clamp(0, 255).to(torch.uint8)[0]  # [1, R, R]
+        return out
+
+    def describe(self) -> dict:
+        return asdict(self)
+
+
+class Augmented(torch.utils.data.Dataset):
+    """A dataset whose every item goes through ``jitter`` with a fresh random map (training only)."""
+
+    def __init__(self, items: torch.utils.data.Dataset, jitter: AffineJitter):
+        self.items, self.jitter = items, jitter
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        return self.jitter(self.items[i], self.jitter.matrix())
+
+
+def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: bool, gen=None,
+           augment: AffineJitter | None = None):
+    """A DataLoader of the glyphs at ``positions`` (into ``g.index``) with the keys a model reads
+    and ``label``; ``augment``: each item through its own random map (for training)."""
     items = LabelledRows(g.dataset, g.index[positions], g.labels[positions], keys)
+    if augment is not None:
+        items = Augmented(items, augment)
     return torch.utils.data.DataLoader(items, batch_size=batch_size, shuffle=shuffle, generator=gen,
                                        collate_fn=collate, drop_last=shuffle and len(items) > batch_size)
 

@@ -1,0 +1,81 @@
+"""svgnet classify --augment: the random affine map per training glyph (outline and raster alike)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from svgnet.config import SvgConfig
+from svgnet.glyphs.data import CLASS_SETS, AffineJitter, load_glyphs, loader, model_keys
+from test_classify import make_glyphs, run
+
+
+def test_maps_stay_in_their_ranges_and_never_reflect():
+    j = AffineJitter(shear=0.25, aspect=0.2, scale=0.1, rotate=5.0)
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(200):
+        m = j.matrix(gen)
+        assert float(torch.linalg.det(m)) > 0  # no reflection: the canonical contour direction is kept
+        s = math.sqrt(float(torch.linalg.det(m)))  # shear, rotation and aspect keep the area
+        assert 1 / 1.1 - 1e-6 <= s <= 1.1 + 1e-6
+    assert torch.allclose(AffineJitter(0, 0, 0, 0).matrix(gen), torch.eye(2))
+
+
+def test_outline_coordinates_are_mapped_and_padding_stays_zero(tmp_path):
+    g = load_glyphs(make_glyphs(tmp_path, families=1, styles=("Regular",)), SvgConfig(canonical=True), CLASS_SETS["all"])
+    item = g.dataset[int(g.index[0])]
+    m = torch.tensor([[1.1, -0.2], [0.05, 0.9]])
+    out = AffineJitter()(item, m)
+    used = item["path_arg_mask"]
+    assert torch.allclose(out["path_args"][used], item["path_args"][used] @ m.T)
+    assert (out["path_args"][~used] == 0).all()
+    for k in item:  # only the coordinates change, and the input is not modified
+        if k != "path_args":
+            assert torch.equal(out[k], item[k])
+    assert not torch.equal(out["path_args"], item["path_args"])
+
+
+def test_raster_moves_as_the_outline_does():
+    ink = torch.zeros(1, 64, 64, dtype=torch.uint8)
+    ink[0, 10:20, 30:34] = 255  # a bar above the centre: y from -22 to -12 pixels (SVG y-down)
+    slant = torch.tensor([[1.0, -0.5], [0.0, 1.0]])  # x' = x - 0.5 y: the top goes right, as italics lean
+    out = AffineJitter()({"raster": ink}, slant)["raster"]
+    assert out.shape == ink.shape and out.dtype == torch.uint8
+    ys, xs = (out[0] > 127).nonzero(as_tuple=True)
+    # The bar's centre (x 0, y -17 about the image centre) goes to x = +8.5 pixels.
+    assert float(xs.float().mean()) - 31.5 == pytest.approx(8.5, abs=1.0)
+    assert float(ys.float().mean()) == pytest.approx(14.5, abs=0.6)
+
+
+def test_only_the_training_loader_is_augmented(tmp_path):
+    g = load_glyphs(make_glyphs(tmp_path, families=1, styles=("Regular",)), SvgConfig(), CLASS_SETS["all"])
+    pos = np.arange(len(g))
+    plain = next(iter(loader(g, pos, model_keys("svgnet"), 8, shuffle=False)))
+    again = next(iter(loader(g, pos, model_keys("svgnet"), 8, shuffle=False)))
+    assert torch.equal(plain["path_args"], again["path_args"])
+    torch.manual_seed(0)
+    jittered = next(iter(loader(g, pos, model_keys("svgnet"), 8, shuffle=False, augment=AffineJitter())))
+    assert not torch.equal(plain["path_args"], jittered["path_args"])
+    assert torch.equal(plain["label"], jittered["label"])
+
+
+@pytest.mark.parametrize("model", ["svgnet", "resnet18"])
+def test_train_with_augment_records_it_and_a_resume_must_match(tmp_path, model):
+    data = make_glyphs(tmp_path / "glyphs", families=3)
+    out = tmp_path / "run"
+    r = run("train", data, "--out", out, "--model", model, "--augment", "--epochs", 1, "--raster", 32)
+    assert r.exit_code == 0, r.stderr
+    assert json.loads(r.stdout)["augment"] is True
+    from svgnet.glyphs.classify import load_classifier
+
+    _, state = load_classifier(out / "best.pt")
+    assert state["extra"]["augment"] == {"shear": 0.25, "aspect": 0.2, "scale": 0.1, "rotate": 5.0}
+    r = run("train", data, "--out", out, "--model", model, "--no-augment", "--epochs", 2, "--raster", 32, "--resume")
+    assert r.exit_code == 1 and "a run of other settings" in r.stderr
+    r = run("eval", data, "--checkpoint", out / "best.pt", "--json")  # evaluation is never augmented
+    assert r.exit_code == 0 and json.loads(r.stdout) == json.loads(
+        run("eval", data, "--checkpoint", out / "best.pt", "--json").stdout)
