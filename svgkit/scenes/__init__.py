@@ -6,9 +6,9 @@ through :func:`svgkit.load` like any other SVG.
 """
 
 from .scene import (FORMAT_VERSION, MAP_KINDS, ROLES, TRACK_NUMBERS, MapElement, Prediction, Scene, Track,
-                    from_drawing, inspect_dict, is_scene, is_scene_file, read, to_svg, write)
+                    TrackTable, from_drawing, inspect_dict, is_scene, is_scene_file, read, to_svg, track_table, write)
 
 from .figure import render_scene
 
 __all__ = ["FORMAT_VERSION", "MAP_KINDS", "ROLES", "TRACK_NUMBERS", "MapElement", "Prediction", "Scene", "Track",
-           "from_drawing", "inspect_dict", "is_scene", "is_scene_file", "read", "render_scene", "to_svg", "write"]
+           "TrackTable", "track_table", "from_drawing", "inspect_dict", "is_scene", "is_scene_file", "read", "render_scene", "to_svg", "write"]

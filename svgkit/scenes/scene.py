@@ -373,9 +373,10 @@ def _path_items(d):
     return items, d.subpaths, track_numbers
 
 
-def from_drawing(d, future: bool = False, maps: bool = True) -> Scene:
+def from_drawing(d, future: bool = False, maps: bool = True, tracks: bool = True) -> Scene:
     """Build a Scene from a loaded scene drawing; the ground-truth future only if ``future``,
-    the map elements only if ``maps`` (a model reads the map from the drawing's paths).
+    the map elements only if ``maps`` (a model reads the map from the drawing's paths), the
+    tracks only if ``tracks`` (:func:`track_table` reads them as one table).
 
     ``d`` is a :class:`~svgkit.drawing.Drawing` or what :func:`svgkit.ingest.flatten` gives
     for the same file (the same Scene)."""
@@ -393,6 +394,7 @@ def from_drawing(d, future: bool = False, maps: bool = True) -> Scene:
         origin = tuple(float(v) for v in _finite(_floats(meta["origin"]), src, "data-origin"))
         if len(origin) != 2:
             raise InputError(f"{src}: data-origin has {len(origin)} numbers, expected 2")
+        want_tracks = tracks
         tracks: dict[str, Track] = {}
         elements: list[MapElement] = []
         pred_xy, pred_p = [], []
@@ -421,6 +423,8 @@ def from_drawing(d, future: bool = False, maps: bool = True) -> Scene:
                     if att is not None else None,
                 ))
             elif "agent" in cls:
+                if not want_tracks:
+                    continue
                 part = "future" if "future" in cls else "observed"
                 if part == "future" and not future:
                     continue
@@ -470,6 +474,89 @@ def from_drawing(d, future: bool = False, maps: bool = True) -> Scene:
         )
     except (KeyError, ValueError, IndexError, ZeroDivisionError) as e:
         raise InputError(f"{src}: broken scene metadata: {type(e).__name__}: {e}") from None
+
+
+@dataclass
+class TrackTable:
+    """Every track point of a scene in one table: the points of track 0, then of track 1...
+
+    ids, roles : per track, in order of first appearance in the file (``Scene.tracks``' order).
+    track : [n] int64, the track of each point.
+    timestamps : [n] float64 seconds; xy : [n, 2] float64 city frame, metres. Per track, the
+        points in the order :class:`Track` holds them (observed part, then future).
+    """
+
+    ids: list[str]
+    roles: list[str]
+    track: np.ndarray
+    timestamps: np.ndarray
+    xy: np.ndarray
+
+
+def track_table(d, future: bool = False) -> TrackTable:
+    """The tracks of ``from_drawing(d, future, maps=False)`` as one :class:`TrackTable`.
+
+    For a :class:`svgkit.ingest.FlatDrawing` whose track numbers the core parsed, built
+    from its number buffer without a :class:`Track` per track; any other drawing, or a
+    track part out of the ordinary (unparsed or mismatched number lists, an attention
+    value, a non-numeric ``data-observed``), goes through :func:`from_drawing`, which reads
+    it or raises its error.
+    """
+    fast = _flat_track_table(d, future) if getattr(d, "numeric", None) == TRACK_NUMBERS else None
+    if fast is not None:
+        return fast
+    tracks = from_drawing(d, future=future, maps=False).tracks
+    n = [len(t.timestamps) for t in tracks]
+    return TrackTable([t.track_id for t in tracks], [t.role for t in tracks],
+                      np.repeat(np.arange(len(tracks), dtype=np.int64), n),
+                      np.concatenate([t.timestamps for t in tracks]) if tracks else np.zeros(0),
+                      np.concatenate([t.xy for t in tracks]) if tracks else np.zeros((0, 2)))
+
+
+def _flat_track_table(d, future: bool) -> TrackTable | None:
+    index: dict[str, int] = {}
+    roles: list[str] = []
+    parts = []  # (track, order key, ts slice, xy slice)
+    spans, classes, datas = d.numspans, d.classes, d.datas
+    for i in [i for i, cls in enumerate(classes) if "agent" in cls]:  # a comprehension: map paths skipped fast
+        cls, data = classes[i], datas[i]
+        if "map" in cls:
+            continue
+        is_future = "future" in cls
+        if is_future and not future:
+            continue
+        s = spans[i]
+        tid = data.get("track-id")
+        if s is None or tid is None or "attention" in data:
+            return None
+        a, b, c, e = s
+        if a < 0 or c < 0 or 2 * (b - a) != e - c:
+            return None
+        k = index.get(tid)
+        if k is None:
+            if not data.get("observed", "0").isdigit():
+                return None
+            k = index[tid] = len(roles)
+            roles.append(data.get("role", "other"))
+            key = 0
+        else:  # from_drawing prepends a later observed part and appends a later future one
+            key = i if is_future else -i
+        parts.append((k, key, a, b, c, e))
+    if not parts:
+        return TrackTable([], [], np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 2)))
+    parts.sort(key=lambda q: (q[0], q[1]))
+    k, _, a, b, c, e = np.array(parts, dtype=np.int64).T
+    nums = d.numbers
+    n = b - a
+    # The spans' numbers gathered by one index array each (a slice per part costs more).
+    return TrackTable(list(index), roles, np.repeat(k, n), nums[_span_index(a, n)],
+                      nums[_span_index(c, 2 * n)].reshape(-1, 2))
+
+
+def _span_index(start: np.ndarray, length: np.ndarray) -> np.ndarray:
+    """The concatenated ranges start[i] : start[i] + length[i]."""
+    first = np.repeat(np.cumsum(length) - length, length)
+    return np.repeat(start, length) + np.arange(len(first)) - first
 
 
 def read(path: str | os.PathLike, future: bool = False) -> Scene:

@@ -246,8 +246,9 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True,
             d = None
         if d is None:
             d = svgkit.load(path)
-    scene = svgkit.scenes.from_drawing(d, future=future, maps=False)
-    focal = next((t for t in scene.tracks if t.role == "focal"), None)
+    scene = svgkit.scenes.from_drawing(d, future=future, maps=False, tracks=False)
+    table = svgkit.scenes.track_table(d, future)  # every track point at once, no Track objects
+    focal = next((k for k, role in enumerate(table.roles) if role == "focal"), None)
     if focal is None:
         raise svgkit.InputError(f"{name}: no focal track")
     T, H, N = cfg.t_obs, cfg.t_pred, cfg.max_agents
@@ -255,11 +256,11 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True,
     start = F - T  # the history window: frames start .. F - 1
     frames = scene.frame_timestamps
     to_focal = _FLIP @ scene.city_to_svg  # city -> focal frame
+    idx = _frame_index(table.timestamps, frames)
+    xy = to_focal.apply(table.xy) if len(table.xy) else table.xy
 
-    def frame_xy(tr: svgkit.scenes.Track) -> tuple[np.ndarray, np.ndarray]:
-        return _frame_index(tr.timestamps, frames), to_focal.apply(tr.xy) if len(tr.xy) else tr.xy
-
-    f_idx, f_xy = frame_xy(focal)
+    is_focal = table.track == focal
+    f_idx, f_xy = idx[is_focal], xy[is_focal]
     n_obs = int(((f_idx >= max(start, 0)) & (f_idx < F)).sum())
     if start < 0 or n_obs < T:
         raise svgkit.InputError(f"{name}: the focal track has {n_obs} observed frames; "
@@ -271,16 +272,17 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True,
 
     # Other agents seen in the window, by distance at their last observed frame in it: every
     # track's points placed at once ([tracks, T] grids; a later point on the same frame wins).
-    others = [tr for tr in scene.tracks if tr is not focal and len(tr.timestamps)]
+    counts = np.bincount(table.track, minlength=len(table.ids))
+    others = [k for k in range(len(table.ids)) if k != focal and counts[k]]
     agents = np.zeros((N, T, 2), dtype=np.float32)
     agents_mask = np.zeros((N, T), dtype=bool)
     chosen: list[int] = []
     if others:
-        counts = np.array([len(tr.timestamps) for tr in others])
-        row = np.repeat(np.arange(len(others)), counts)
-        k = _frame_index(np.concatenate([tr.timestamps for tr in others]), frames) - start
-        xy = to_focal.apply(np.concatenate([tr.xy for tr in others]))
-        keep = (k >= -start) & (k >= 0) & (k < T)  # -start: frame index >= 0, i.e. the track was matched
+        other_row = np.full(len(table.ids), -1, dtype=np.int64)
+        other_row[others] = np.arange(len(others))
+        row = other_row[table.track]
+        k = idx - start
+        keep = (row >= 0) & (k >= -start) & (k >= 0) & (k < T)  # -start: frame index >= 0, i.e. the track was matched
         grid = np.zeros((len(others), T, 2), dtype=np.float32)
         seen = np.zeros((len(others), T), dtype=bool)
         grid[row[keep], k[keep]] = xy[keep]
@@ -296,7 +298,7 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True,
     out.update(hist=hist, hist_mask=hist_mask, agents=agents, agents_mask=agents_mask,
                agents_valid=agents_valid, future=fut, future_mask=fut_mask)
     meta = SampleMeta(scene.scene_id, name, scene.city, (float(scene.origin[0]), float(scene.origin[1])),
-                      float(scene.heading), path_ids, tuple(others[i].track_id for i in chosen))
+                      float(scene.heading), path_ids, tuple(table.ids[others[i]] for i in chosen))
     arrays = {k: out[k] for k in sample_fields(cfg)}
     check_sample(arrays, name)
     return arrays, meta

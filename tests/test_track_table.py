@@ -1,0 +1,96 @@
+"""svgkit.scenes.track_table: the table built from a FlatDrawing's number buffer is the one
+built from from_drawing's Tracks (the reference), for real scenes and for files whose track
+parts come in unusual orders; what the fast table does not read goes through from_drawing."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import svgkit
+from svgkit import accel, scenes
+from svgkit.datasets import convert
+from conftest import AV1
+
+pytestmark = pytest.mark.skipif(accel.core is None, reason=f"svgkit runs {accel.DESCRIPTION}")
+
+
+@pytest.fixture(scope="module")
+def scene_files(tmp_path_factory) -> list[Path]:
+    out = tmp_path_factory.mktemp("table-scenes")
+    report = convert.run(AV1 / "forecasting_sample" / "data", out, maps=AV1 / "derived_city_centerlines")
+    assert not report.failed and report.done
+    return sorted(out.glob("*.svg"))
+
+
+def _tables(path: Path, future: bool):
+    flat = svgkit.flatten(path, numeric=scenes.TRACK_NUMBERS)
+    assert flat is not None
+    ref = scenes.track_table(svgkit.load(path), future)  # a Drawing: through from_drawing's Tracks
+    return scenes.track_table(flat, future), ref
+
+
+def _same(a: scenes.TrackTable, b: scenes.TrackTable) -> None:
+    assert a.ids == b.ids and a.roles == b.roles
+    for k in ("track", "timestamps", "xy"):
+        x, y = getattr(a, k), getattr(b, k)
+        assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes(), k
+
+
+@pytest.mark.parametrize("future", [True, False])
+def test_real_scenes(scene_files, future):
+    for p in scene_files:
+        _same(*_tables(p, future))
+
+
+def _agent_paths(text: str) -> list[str]:
+    return re.findall(r'<path class="agent [^>]*/>', text)
+
+
+def test_parts_in_unusual_orders(scene_files, tmp_path):
+    text = scene_files[0].read_text()
+    parts = _agent_paths(text)
+    obs = [p for p in parts if "agent observed" in p]
+    fut = [p for p in parts if "agent future" in p]
+    assert obs and fut
+    # Every future part before every observed part, then a track's observed part twice.
+    body = "".join(fut) + "".join(obs) + obs[0]
+    start = text.index(parts[0])
+    end = text.index(parts[-1]) + len(parts[-1])
+    odd = tmp_path / "odd.svg"
+    odd.write_text(text[:start] + body + text[end:])
+    for future in (True, False):
+        _same(*_tables(odd, future))
+
+
+def test_what_the_fast_table_leaves_to_from_drawing(scene_files, tmp_path):
+    text = scene_files[0].read_text()
+    first = _agent_paths(text)[0]
+    cases = {
+        "attention": first.replace("<path ", '<path data-attention="0.5" ', 1),
+        "no-timestamps": re.sub(r' data-timestamps="[^"]*"', "", first),
+        "odd-xy": re.sub(r'(data-city-xy="[^"]*)"', r'\1 7"', first),
+        "no-track-id": re.sub(r' data-track-id="[^"]*"', "", first),
+    }
+    for name, edited in cases.items():
+        p = tmp_path / f"{name}.svg"
+        p.write_text(text.replace(first, edited, 1))
+        flat = svgkit.flatten(p, numeric=scenes.TRACK_NUMBERS)
+        assert flat is not None
+        try:
+            want = scenes.track_table(svgkit.load(p), True)
+        except svgkit.InputError as e:
+            with pytest.raises(svgkit.InputError) as got:
+                scenes.track_table(flat, True)
+            assert str(got.value) == str(e), name
+        else:
+            _same(scenes.track_table(flat, True), want)
+
+
+def test_no_tracks():
+    d = svgkit.flatten(b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 1 1"/>', numeric=scenes.TRACK_NUMBERS)
+    t = scenes.track_table(d, True)
+    assert t.ids == [] and t.timestamps.shape == (0,) and t.xy.shape == (0, 2) and t.track.dtype == np.int64
