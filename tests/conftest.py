@@ -123,3 +123,16 @@ def no_torch(monkeypatch):
     import sys
 
     monkeypatch.setitem(sys.modules, "torch", None)
+
+
+@pytest.fixture(scope="session")
+def converted_av1(tmp_path_factory) -> list[Path]:
+    """The fixture's 5 AV1 sample sequences converted into scene SVGs, once per session.
+    Shared by the tests that only read them: nothing may be written into their folder."""
+    from svgkit.datasets import convert
+
+    out = tmp_path_factory.mktemp("converted-av1")
+    report = convert.run(AV1 / "forecasting_sample" / "data", out, maps=AV1 / "derived_city_centerlines")
+    assert not report.failed and len(report.done) == 5
+    return sorted(out.glob("*.svg"))
+

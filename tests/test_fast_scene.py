@@ -22,7 +22,7 @@ from svgkit.datasets import convert
 from svgnet.trajectories import scenes as sdata
 from svgnet.config import DataConfig
 
-from conftest import AV1, SHARED_DATA
+from conftest import SHARED_DATA
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE_SCENES = sorted((ROOT / "examples" / "scenes").glob("*.svg"))
@@ -87,11 +87,8 @@ def check_read_sample(path, answers: bool, cfg: DataConfig | None = None, **kw) 
 
 
 @pytest.fixture(scope="module")
-def fixture_scenes(tmp_path_factory) -> list[Path]:
-    out = tmp_path_factory.mktemp("flat-scenes")
-    report = convert.run(AV1 / "forecasting_sample" / "data", out, maps=AV1 / "derived_city_centerlines")
-    assert not report.failed and report.done
-    return sorted(out.glob("*.svg"))
+def fixture_scenes(converted_av1) -> list[Path]:
+    return converted_av1
 
 
 def test_fixture_and_example_scenes(fixture_scenes):

@@ -12,18 +12,13 @@ import pytest
 
 import svgkit
 from svgkit import accel, scenes
-from svgkit.datasets import convert
-from conftest import AV1
 
 pytestmark = pytest.mark.skipif(accel.core is None, reason=f"svgkit runs {accel.DESCRIPTION}")
 
 
-@pytest.fixture(scope="module")
-def scene_files(tmp_path_factory) -> list[Path]:
-    out = tmp_path_factory.mktemp("table-scenes")
-    report = convert.run(AV1 / "forecasting_sample" / "data", out, maps=AV1 / "derived_city_centerlines")
-    assert not report.failed and report.done
-    return sorted(out.glob("*.svg"))
+@pytest.fixture
+def scene_files(converted_av1) -> list[Path]:
+    return converted_av1
 
 
 def _tables(path: Path, future: bool):
