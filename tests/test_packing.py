@@ -175,3 +175,26 @@ def test_degenerate_depths_and_inputs(over):
         pred = model(batch)
     assert torch.isfinite(pred.traj).all()
     assert (pred.attention is None) == (over.get("n_layers_dec") == 0)
+
+
+def test_torch_export_keeps_the_packing_data_dependent():
+    """torch.export (the ONNX exporter's front end) traces the packed model once; the program
+    then serves batches with other numbers of real paths, commands and agents."""
+    torch.manual_seed(0)
+    model, batch = SVGNet(TINY).eval(), make_batch()
+
+    class Traj(torch.nn.Module):
+        def __init__(self, m):
+            super().__init__()
+            self.m = m
+
+        def forward(self, batch):
+            return self.m(batch).traj
+
+    program = torch.export.export(Traj(model), (batch,), strict=False).module()
+    other = make_batch(seed=5)
+    other["path_mask"][0, 2:] = False
+    other["agents_valid"][0, 1:] = False
+    with torch.no_grad():
+        for b in (batch, other):
+            torch.testing.assert_close(program(b), model(b).traj, atol=1e-5, rtol=0)

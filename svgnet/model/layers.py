@@ -134,7 +134,9 @@ class Packing:
             slot = m.reshape(-1).nonzero().squeeze(1)                         # [t] slots in the group's grid
             local = torch.div(slot, length, rounding_mode="floor")            # [t] row within the group
             lo = length
-            if slot.shape[0] == 0:  # an empty group costs kernel launches per layer: left out
+            # An empty group costs kernel launches in every layer: left out, except while
+            # torch.export traces (sizes are symbolic there, and an empty group is harmless).
+            if not torch.compiler.is_compiling() and slot.shape[0] == 0:
                 continue
             flat.append(rows.index_select(0, local) * L + slot - local * length)  # [t] r * L + l
             self.buckets.append(_Bucket(slot, m, length))
@@ -202,7 +204,7 @@ class SelfAttention(nn.Module):
         qkv = self.qkv(x)                                                     # [n, 3D]
         out = []
         for b, part in zip(packing.buckets, qkv.split(packing.sizes)):       # [t, 3D] each
-            if part.shape[0] == b.rows * b.length:                            # every slot real: the grid itself
+            if not torch.compiler.is_compiling() and part.shape[0] == b.rows * b.length:  # every slot real: the grid itself
                 grid = part
             else:
                 grid = part.new_zeros(b.rows * b.length, part.shape[1]).index_put_((b.slot,), part)
