@@ -108,3 +108,25 @@ def test_every_command_passes_a_budget_without_epochs_to_the_engine(command, tmp
     r = CliRunner().invoke(main, [*args, "--out", str(tmp_path / "run"), "--max-minutes", "7", "--device", "cpu"])
     assert isinstance(r.exception, _Stop), r.output
     assert seen[0].epochs is None and seen[0].max_minutes == 7.0
+
+
+def test_an_epoch_longer_than_the_budget_is_announced_early_with_the_hint(tmp_path, monkeypatch):
+    """Issue 13: a CPU user whose first epoch will not fit --max-minutes hears it at the start."""
+    clock = itertools.count(0.0, 1.0)  # every clock reading one second later
+    monkeypatch.setattr(loop, "time", types.SimpleNamespace(monotonic=lambda: next(clock)))
+    task = toy_task(itertools.repeat(1.0))
+    task.batches = task.batches * 200
+    task.slow_hint = "pass --preset cpu"
+    lines = []
+    loop.fit(task, tmp_path, TrainConfig(epochs=None, max_minutes=1), log=lines.append)
+    (note,) = [line for line in lines if line.startswith("note: ")]
+    assert "one epoch (200 steps) takes about" in note and "more than the 1-minute budget" in note
+    assert note.endswith("; pass --preset cpu")
+    assert lines.index(note) < next(i for i, line in enumerate(lines) if line.startswith("epoch "))
+
+
+def test_eta_note():
+    assert loop.eta_note(100.0, 10, 1.0, None, None, "hint") is None  # a 10 s epoch, no budget
+    assert "takes about 3.3 min" in loop.eta_note(100.0, 200, 1.0, None, None, "hint")  # long: said, no hint
+    assert loop.eta_note(100.0, 200, 1.0, None, None, "hint").endswith("min")
+    assert loop.eta_note(100.0, 10, 1.0, 5.0, 0.1, "hint").endswith("; hint")  # over the budget: the hint

@@ -137,6 +137,8 @@ class Task:
     fits : a resumed ``last.pt`` state -> None, or why it is another run's (an InputError
         names the file and says so).
     default_epochs : epochs when the config gives neither ``epochs`` nor ``max_minutes``.
+    slow_hint : what to pass instead when the first epoch will not fit the time budget (the
+        ETA note of :func:`fit`), e.g. a smaller preset on a CPU; None: no advice.
     """
 
     model: torch.nn.Module
@@ -148,6 +150,30 @@ class Task:
     higher_is_better: bool = False
     fits: Callable[[dict], str | None] | None = None
     default_epochs: int = 20
+    slow_hint: str | None = None
+
+
+#: The first epoch's pace is measured over this many steps (at least) and seconds before the ETA note.
+ETA_STEPS, ETA_SECONDS = 5, 3.0
+
+
+def eta_note(rate: float, steps_per_epoch: int, step_s: float, left_s: float | None,
+             max_minutes: float | None, hint: str | None) -> str | None:
+    """The note :func:`fit` prints early in its first epoch when an epoch takes long: the ETA of
+    one epoch (``step_s`` seconds per step), and, when it will not end within the ``left_s``
+    seconds the ``max_minutes`` budget leaves, that the run stops inside it and what to pass
+    instead. None when an epoch takes under 2 minutes and fits the budget."""
+    epoch_s = step_s * steps_per_epoch
+    over = left_s is not None and epoch_s > left_s
+    if epoch_s < 120 and not over:
+        return None
+    text = f"note: {rate:,.0f} samples/s: one epoch ({steps_per_epoch:,} steps) takes about {epoch_s / 60:,.1f} min"
+    if over:
+        text += (f", more than the {max_minutes:g}-minute budget: the run will stop inside its first epoch "
+                 "with a barely trained model")
+        if hint:
+            text += f"; {hint}"
+    return text
 
 
 @dataclass
@@ -275,6 +301,7 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, l
     result = Fit(best=best, score=score_key, best_epoch=best_epoch, epochs=start_epoch, parameters=n_params)
     sampler = getattr(task.batches, "sampler", None)
     stale = 0  # epochs since the score last improved (the patience)
+    eta_said = False
     epoch = start_epoch
     try:
         while epochs is None or epoch < epochs:
@@ -314,6 +341,13 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, l
                     sums[k] = sums.get(k, 0.0) + float(v) * n
                 if bar is not None:
                     bar.update(1, loss=running)
+                if epoch == start_epoch and not eta_said and step >= ETA_STEPS and time.monotonic() - t0 >= ETA_SECONDS:
+                    eta_said = True
+                    step_s = (time.monotonic() - t0) / step
+                    note = eta_note(seen * world / (step_s * step), steps_per_epoch, step_s,
+                                    deadline - t0 if deadline is not None else None, tc.max_minutes, task.slow_hint)
+                    if note is not None:
+                        say(note)
                 if past_deadline:
                     break
             if bar is not None:
