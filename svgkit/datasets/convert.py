@@ -210,7 +210,7 @@ def run(src: str | os.PathLike, out: str | os.PathLike, *, maps: str | os.PathLi
     if not (math.isfinite(radius) and radius > 0):
         raise InputError(f"radius {radius!r}: must be a positive number of metres")
     kind = detect(src)
-    require("pyarrow", "datasets")  # once, before any work: not once per failed input
+    require("pyarrow", "datasets", load=False)  # once, before any work: not once per failed input
     map_files: dict[str, Path] = {}
     if kind == "argoverse1":
         from .argoverse1 import find_maps
