@@ -220,23 +220,27 @@ def _map_path(m: MapElement) -> str:
     return m._svg
 
 
-def _track_path(tr: Track, part: str, attention: float | None) -> str | None:
+def _track_attrs(tr: Track) -> tuple[str, str]:
+    """The attributes a track's observed and future paths share, escaped once for both: those
+    before the number lists and those after them (``data-attr-*``)."""
+    head = (attr("data-track-id", tr.track_id) + attr("data-object-type", tr.object_type)
+            + attr("data-role", tr.role) + raw_attr("data-observed", tr.observed))
+    return head, "".join(attr(f"data-attr-{k}", v) for k, v in tr.attrs.items())
+
+
+def _track_path(tr: Track, part: str, shared: tuple[str, str], attention: float | None) -> str | None:
     """A track's observed or future frames; the geometry is the city positions themselves."""
     sl = slice(0, tr.observed) if part == "observed" else slice(tr.observed, None)
     xy, ts = tr.xy[sl], tr.timestamps[sl]
     if len(ts) == 0:
         return None
     city_xy = fixed(xy, META_DECIMALS)
-    a = [attr("class", f"agent {part} {tr.role}"), attr("data-track-id", tr.track_id),
-         attr("data-object-type", tr.object_type), attr("data-role", tr.role),
-         raw_attr("data-observed", tr.observed), raw_attr("data-timestamps", fixed(ts, META_DECIMALS)),
-         raw_attr("data-city-xy", city_xy)]
-    for k, v in tr.attrs.items():
-        a.append(attr(f"data-attr-{k}", v))
-    if attention is not None and part == "observed":
-        a.append(raw_attr("data-attention", exact(attention)))
+    head, tail = shared
+    extra = raw_attr("data-attention", exact(attention)) if attention is not None and part == "observed" else ""
     d = f"M{city_xy} {city_xy}" if len(ts) == 1 else f"M{city_xy}"
-    return f'<path{"".join(a)} d="{d}"/>'
+    return (f'<path{attr("class", f"agent {part} {tr.role}")}{head}'
+            f'{raw_attr("data-timestamps", fixed(ts, META_DECIMALS))}{raw_attr("data-city-xy", city_xy)}'
+            f'{tail}{extra} d="{d}"/>')
 
 
 def to_svg(scene: Scene) -> str:
@@ -267,13 +271,14 @@ def to_svg(scene: Scene) -> str:
     out.append(f'</g>\n<g id="agents"{city}>')
     role_order = {"other": 0, "av": 1, "focal": 2}  # the focal track is drawn last, on top
     tracks = sorted(scene.tracks, key=lambda tr: role_order.get(tr.role, 0))
-    for tr in tracks:
-        p = _track_path(tr, "observed", scene.attention.get(tr.track_id))
+    shared = [_track_attrs(tr) for tr in tracks]
+    for tr, sh in zip(tracks, shared):
+        p = _track_path(tr, "observed", sh, scene.attention.get(tr.track_id))
         if p:
             out.append(p)
     out.append(f'</g>\n<g id="ground-truth" class="ground-truth"{city}>')
-    for tr in tracks:
-        p = _track_path(tr, "future", None)
+    for tr, sh in zip(tracks, shared):
+        p = _track_path(tr, "future", sh, None)
         if p:
             out.append(p)
     out.append("</g>")
