@@ -46,6 +46,12 @@ def classify() -> None:
 @click.option("--patience", type=int, default=5, show_default=True,
               help="With --max-minutes and no --epochs: stop after this many epochs without a better "
                    "validation accuracy.")
+@click.option("--resample", type=int, default=0, show_default=True, metavar="N",
+              help="svgnet: read each outline redrawn as polygons of N evenly spaced points in all (the font's "
+                   "own segments removed; eval does the same); 0: the outline's own commands.")
+@click.option("--init-encoder", type=_PATH, default=None, metavar="CKPT",
+              help="svgnet: start from this checkpoint's scene encoder (svgnet pretrain's RUN/best.pt; same "
+                   "--preset).")
 @click.option("--resume", is_flag=True, help="Continue from RUN/last.pt (with its stored split).")
 @click.option("--device", default=None, help="cpu, cuda, cuda:1, mps (default: automatic).")
 @click.option("--cache-dir", type=click.Path(path_type=str), default=None, metavar="DIR",
@@ -53,7 +59,7 @@ def classify() -> None:
 def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: str, epochs: int | None,
           batch_size: int,
           lr: float, max_minutes: float | None, seed: int, raster: int, canonical: bool, augment: bool, patience: int,
-          resume: bool, device: str | None,
+          resample: int, init_encoder: str | None, resume: bool, device: str | None,
           cache_dir: str | None) -> None:
     """Train a glyph classifier on the train font families of GLYPHS (svgkit fonts output).
 
@@ -65,7 +71,8 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
     with library_errors():
         result = train_classifier(glyphs, out, model=model, classes=classes, preset=preset, epochs=epochs,
                                   batch_size=batch_size, lr=lr, max_minutes=max_minutes, seed=seed, raster=raster,
-                                  canonical=canonical, augment=augment, patience=patience, resume=resume,
+                                  canonical=canonical, augment=augment, patience=patience,
+                                  resample=resample, init_encoder=init_encoder, resume=resume,
                                   device=device, cache_dir=cache_dir, log=_warn)
     click.echo(json.dumps(result))
 

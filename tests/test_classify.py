@@ -303,6 +303,7 @@ def test_eval_scores_new_families_and_skips_trained_ones_with_a_warning(tmp_path
     res = json.loads(r.stdout)
     assert res["split"] == "unseen" and res["family_names"] == [f"Fake Family {i}" for i in (10, 11, 12)]
     assert res["n"] == 3 * 2 * 3 and res["families"] == 3 and res["fonts"] == 6
+    assert {f: v["n"] for f, v in res["per_family"].items()} == {f"Fake Family {i}": 6 for i in (10, 11, 12)}
     assert res["skipped_trained"] == [trained]
     assert f"1 families in GLYPHS were trained on, left out: {trained}" in r.stderr
     r = run("eval", new, "--checkpoint", ckpt)

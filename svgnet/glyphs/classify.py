@@ -36,6 +36,7 @@ from ..engine import checkpoint
 from ..engine.device import pick_device
 from ..engine.loop import Task, fit, seed_everything, to_device
 from ..model.classifier import CLASSIFIERS, build_classifier
+from ..trajectories.train import _load_scene_encoder as load_scene_encoder
 from .data import (CLASS_SETS, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs, load_glyphs, loader, model_keys,
                    split_families)
 from .report import confusions
@@ -61,6 +62,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      preset: str = "cpu", epochs: int | None = None, batch_size: int = 64, lr: float = 1e-3,
                      max_minutes: float | None = None, seed: int = 0, raster: int = 64,
                      canonical: bool = True, augment: bool = False, patience: int = 5,
+                     init_encoder: str | os.PathLike | None = None, resample: int | None = None,
                      resume: bool = False, device: str | None = None,
                      cache_dir: str | os.PathLike | None = None, model_overrides: dict | None = None,
                      log=print) -> dict:
@@ -79,6 +81,11 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         (:class:`~svgnet.glyphs.data.AffineJitter`; outline and raster alike).
     patience : with ``max_minutes`` and no ``epochs``, stop after this many epochs without a
         better validation accuracy.
+    resample : the svgnet model reads the outlines redrawn as polygons of this many evenly
+        spaced points (:mod:`svgnet.glyphs.resample`: the font's own segments removed); None
+        or 0: the outlines' own commands. Stored in the checkpoint; ``eval`` does the same.
+    init_encoder : a checkpoint (``svgnet pretrain``, ``svgnet train``, another classifier)
+        whose scene encoder (``path_encoder.*``) the svgnet model starts from; same preset.
     epochs : None: 30, or with ``max_minutes`` until the budget runs out or the validation
         accuracy stops improving (:class:`~svgnet.config.TrainConfig`).
     max_minutes : stop training after this long (the epoch in progress is validated and
@@ -100,6 +107,9 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         raise InputError(f"unknown class set {classes!r} (one of {', '.join(CLASS_SETS)})")
     if preset not in PRESETS:
         raise InputError(f"unknown preset {preset!r} (one of {', '.join(PRESETS)})")
+    resample = (resample or None) if model == "svgnet" else None
+    if resample is not None and not 8 <= resample <= 256:
+        raise InputError(f"resample {resample}: between 8 and 256 points, or 0 (off)")
     if (epochs is not None and epochs < 1) or batch_size < 1 or patience < 1 or lr <= 0:
         raise InputError("epochs, batch size and patience must be at least 1, lr positive")
     chars = CLASS_SETS[classes]
@@ -120,7 +130,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     def fits(state: dict) -> str | None:
         x = state["extra"]
         same = (x.get("task") == "classify" and x.get("model") == model and x.get("classes") == classes
-                and x.get("augment") == (jitter.describe() if jitter else None) and state["data_config"] == dc and (model != "svgnet" or state["model_config"] == mc))
+                and x.get("augment") == (jitter.describe() if jitter else None)
+                and x.get("resample") == resample and state["data_config"] == dc and (model != "svgnet" or state["model_config"] == mc))
         return None if same else "a run of other settings"
 
     last = out / "last.pt"
@@ -141,16 +152,26 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         raise InputError("no training glyphs: the stored split's train families are not in GLYPHS")
 
     keys = model_keys(model)
-    train_loader = loader(g, pos["train"], keys, batch_size, shuffle=True, gen=gen, augment=jitter)
-    val_loader = loader(g, pos["val"], keys, max(batch_size, 256), shuffle=False) if len(pos["val"]) else None
-    net = build_classifier(model, mc, len(chars)).to(dev)
+    train_loader = loader(g, pos["train"], keys, batch_size, shuffle=True, gen=gen, augment=jitter,
+                          resample=resample, remember=True)
+    val_loader = (loader(g, pos["val"], keys, max(batch_size, 256), shuffle=False, resample=resample, remember=True)
+                  if len(pos["val"]) else None)
+    net = build_classifier(model, mc, len(chars))
+    if init_encoder is not None:
+        if model != "svgnet":
+            raise InputError(f"--init-encoder: the {model} model has no scene encoder")
+        if not resume or not last.exists():  # a resumed run has its own weights
+            load_scene_encoder(net, str(init_encoder), freeze=False)
+            log(f"scene encoder initialized from {init_encoder}")
+    net = net.to(dev)
     n_params = sum(p.numel() for p in net.parameters())
     log(f"{model} classifier: {n_params:,} parameters on {dev}; {len(chars)} classes ({classes})")
     out.mkdir(parents=True, exist_ok=True)
     svgkit.write_atomic(out / "split.json", json.dumps({"seed": seed, "classes": classes, "split": split,
                                                         "sizes": sizes}, indent=2))
     extra = {"task": "classify", "model": model, "classes": classes, "chars": chars, "split": split,
-             "augment": jitter.describe() if jitter else None,
+             "augment": jitter.describe() if jitter else None, "resample": resample,
+             "init_encoder": str(init_encoder) if init_encoder is not None else None,
              "split_seed": seed, "split_rule": f"by font family; test >= {TEST_SHARE:.0%}, val >= "
                                                f"{VAL_SHARE:.0%} of the glyphs, seeded shuffle"}
 
@@ -167,7 +188,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                 score="accuracy", higher_is_better=True, fits=fits, default_epochs=30,
                 saved=dict(model_config=mc, data_config=dc, model_kind=f"{model}-classifier", extra=extra))
     run = fit(task, out, tc, resume=resume, log=log)
-    return {"model": model, "classes": classes, "augment": augment, "best_val_accuracy": run.best,
+    return {"model": model, "classes": classes, "augment": augment, "resample": resample,
+            "best_val_accuracy": run.best,
             "best_epoch": run.best_epoch, "stopped": run.stopped, "epochs": run.epochs,
             "epoch_s": float(np.mean(run.epoch_seconds)) if run.epoch_seconds else None, "parameters": n_params,
             "device": str(dev), "split": sizes, "failures": len(g.failures), "left_out": len(g.left_out),
@@ -214,8 +236,8 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
     Returns
     -------
     dict : ``accuracy`` (0..1), ``n`` (glyphs), ``per_class`` ({char: {"accuracy", "n",
-        "top_confusion"}}), ``confusions`` (see :func:`confusions`), ``model``, ``classes``,
-        ``split`` ("unseen" when None was given), ``families``/``fonts`` (counts) and
+        "top_confusion"}}), ``per_family`` ({family: {"accuracy", "n"}}), ``confusions`` (see
+        :func:`confusions`), ``model``, ``classes``, ``split`` ("unseen" when None was given), ``families``/``fonts`` (counts) and
         ``family_names``, ``skipped_trained`` (trained families in ``glyphs`` left out;
         only for "unseen"), ``failures``.
 
@@ -263,7 +285,8 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
             log(f"warning: {split} families not in GLYPHS: {', '.join(missing)}")
         chosen = stored & present
     pos = g.select(chosen)
-    y, p, loss = predict(net, loader(g, pos, model_keys(x["model"]), batch_size, shuffle=False), dev)
+    y, p, loss = predict(net, loader(g, pos, model_keys(x["model"]), batch_size, shuffle=False,
+                                     resample=x.get("resample")), dev)
     per_class = {}
     for c_idx, c in enumerate(chars):
         m = y == c_idx
@@ -271,12 +294,16 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
             wrong = Counter(p[m & (p != c_idx)].tolist()).most_common(1)
             per_class[c] = {"accuracy": float((p[m] == c_idx).mean()), "n": int(m.sum()),
                             "top_confusion": chars[wrong[0][0]] if wrong else None}
+    fam = np.array([g.families[i] for i in pos])
+    per_family = {f: {"accuracy": float((y[fam == f] == p[fam == f]).mean()), "n": int((fam == f).sum())}
+                  for f in sorted(chosen)}
     size = g.describe(pos)
     out = {"model": x["model"], "checkpoint": str(checkpoint_path), "epoch": state["epoch"],
            "classes": x["classes"], "n_classes": len(chars), "split": split or "unseen",
            "accuracy": float((y == p).mean()), "n": int(len(y)), "loss": loss,
            "families": size["families"], "fonts": size["fonts"], "family_names": sorted(chosen),
-           "per_class": per_class, "confusions": confusions(y, p, chars), "failures": len(g.failures)}
+           "per_class": per_class, "per_family": per_family, "confusions": confusions(y, p, chars),
+           "failures": len(g.failures)}
     if split is None:
         out["skipped_trained"] = skipped
     return out

@@ -252,10 +252,16 @@ class Augmented(torch.utils.data.Dataset):
 
 
 def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: bool, gen=None,
-           augment: AffineJitter | None = None):
+           augment: AffineJitter | None = None, resample: int | None = None, remember: bool = False):
     """A DataLoader of the glyphs at ``positions`` (into ``g.index``) with the keys a model reads
-    and ``label``; ``augment``: each item through its own random map (for training)."""
+    and ``label``; ``resample``: outlines as polygons of that many evenly spaced points
+    (:mod:`svgnet.glyphs.resample`; kept in memory when ``remember``: data read every epoch);
+    ``augment``: then each item through its own random map (for training)."""
     items = LabelledRows(g.dataset, g.index[positions], g.labels[positions], keys)
+    if resample and "path_args" in keys:
+        from .resample import Resampled
+
+        items = Resampled(items, resample, keep=remember)
     if augment is not None:
         items = Augmented(items, augment)
     return torch.utils.data.DataLoader(items, batch_size=batch_size, shuffle=shuffle, generator=gen,
