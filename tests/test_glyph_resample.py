@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import torch
 
-from svgkit import CMD_L, CMD_M, CMD_Z
+from svgkit import CMD_C, CMD_M, CMD_Z
 from svgnet.config import SvgConfig
 from svgnet.drawings import read_svg
-from svgnet.glyphs.resample import even_points, resample
+from svgnet.glyphs.resample import fit_cubics, resample
 from svgnet.icons.geometry import chamfer, icon_geometry, sample_points
 from test_classify import GLYPH, make_glyphs, run
 
@@ -34,34 +34,34 @@ def _points(item, per_segment: int = 64) -> np.ndarray:
                                        item["path_mask"].numpy()), per_segment)
 
 
-def test_even_points_are_evenly_spaced_from_the_start():
-    p = np.array([[0.0, 0], [3, 0], [4, 0], [4, 4], [0, 4]])  # uneven vertices on a 4 x 4 square
-    q = even_points(p, 8, closed=True)
-    assert q[0].tolist() == [0.0, 0.0]
-    gaps = np.linalg.norm(np.diff(np.concatenate([q, q[:1]]), axis=0), axis=1)
-    assert np.allclose(gaps, 2.0)
-    assert even_points(np.array([[0.0, 0], [0, 0]]), 3, closed=False).tolist() == [[0, 0]] * 3
+def test_a_straight_polyline_becomes_straight_cubics_of_equal_length():
+    c = fit_cubics(np.array([[0.0, 0], [2, 0], [3, 0], [9, 0]]), 3, closed=False)  # uneven vertices
+    assert np.allclose(c[:, 0, 0], [0, 3, 6]) and np.allclose(c[:, 3, 0], [3, 6, 9])
+    assert np.allclose(c[..., 1], 0)  # the controls on the line too
+    assert np.allclose(c[:, 1, 0], c[:, 0, 0] + 1) and np.allclose(c[:, 2, 0], c[:, 0, 0] + 2)  # uniform speed
 
 
 def test_rows_follow_the_tensor_schema_and_keep_the_shape(tmp_path):
     item = _item(tmp_path, SQUARE_4, "sq")
-    out = resample(item, 64)
+    out = resample(item, 40)
     cmd, amask = out["path_cmd"], out["path_arg_mask"]
     assert cmd.shape == item["path_cmd"].shape and out["path_args"].shape == item["path_args"].shape
     rows = out["path_mask"].nonzero().flatten().tolist()
-    assert rows == list(range(len(rows))) and len(rows) >= 5  # 64 points in rows of 16 commands
-    assert (cmd[rows, 0] == CMD_M).all() and (cmd[out["path_mask"]] != CMD_L).sum() > 0
+    assert rows == [0, 1]  # one row per contour
+    assert (cmd[rows, 0] == CMD_M).all()
     assert int((cmd == CMD_Z).sum()) == 2  # two closed contours, each closed once
-    assert (cmd == CMD_L).sum() + 2 >= 64 - 2
+    # 40 by length: 32 on the outer square (4 x 80), at most 14 fit its row; 8 on the hole (4 x 20).
+    assert cmd[0].tolist() == [CMD_M] + [CMD_C] * 14 + [CMD_Z] and int((cmd[1] == CMD_C).sum()) == 8
     used = out["path_cmd_mask"]
     assert (amask[..., 3] == used).all()  # every command has its end slot
-    assert (amask[..., 0] == (used & (cmd != CMD_M))).all()  # L and Z their start, M none
-    assert not amask[..., 1:3].any() and (out["path_args"][~amask] == 0).all()
-    # Z closes to the contour's start, also from a continuation row.
-    first_z = (cmd == CMD_Z).nonzero()[0]
-    assert torch.allclose(out["path_args"][first_z[0], first_z[1], 3], out["path_args"][0, 0, 3])
-    assert chamfer(_points(item), _points(out)) < 0.5  # box units (of 100): the corners are cut a little
-    assert resample(item, 64)["path_args"].equal(out["path_args"])  # deterministic
+    assert (amask[..., 0] == (used & (cmd != CMD_M))).all()  # C and Z their start, M none
+    assert (amask[..., 1:3].all(-1) == (cmd == CMD_C)).all() and (out["path_args"][~amask] == 0).all()
+    # Z closes to the contour's start; each C starts where the last ended.
+    assert torch.equal(out["path_args"][0, 15, 3], out["path_args"][0, 0, 3])
+    c = out["path_args"][0, 1:15]                                             # [14, 4, 2]
+    assert torch.allclose(c[1:, 0], c[:-1, 3]) and torch.allclose(c[-1, 3], out["path_args"][0, 0, 3], atol=1e-5)
+    assert chamfer(_points(item), _points(out)) < 0.5  # box units (of 100): the corners are rounded a little
+    assert resample(item, 40)["path_args"].equal(out["path_args"])  # deterministic
     assert item["path_cmd"].equal(_item(tmp_path, SQUARE_4, "sq")["path_cmd"])  # the input is not modified
 
 
@@ -74,16 +74,18 @@ def test_the_same_outline_in_other_segments_gives_the_same_tensors(tmp_path, a, 
     assert torch.allclose(rx["path_args"], ry["path_args"], atol=1e-3)
 
 
-def test_a_circle_of_four_cubics_becomes_a_regular_polygon(tmp_path):
-    out = resample(_item(tmp_path, CIRCLE_4, "c"), 24)
+def test_a_circle_of_four_cubics_becomes_evenly_spaced_cubics_on_it(tmp_path):
+    item = _item(tmp_path, CIRCLE_4, "c")
+    out = resample(item, 12)
     cmd = out["path_cmd"]
-    ends = out["path_args"][..., 3, :][cmd == CMD_L].double().numpy()     # the polygon's points but the first
-    assert len(ends) == 23
+    c = out["path_args"][cmd == CMD_C].double().numpy()                       # [12, 4, 2]
+    assert len(c) == 12
     centre = np.array([0.0, -100 / 120 * 10])  # (50, 50) of the 100 x 120 viewBox, in the box
-    r = np.linalg.norm(ends - centre, axis=1)
-    assert r.std() / r.mean() < 0.01
-    gaps = np.linalg.norm(np.diff(ends, axis=0), axis=1)
-    assert gaps.std() / gaps.mean() < 0.01
+    r = np.linalg.norm(c[:, 3] - centre, axis=1)
+    assert r.std() / r.mean() < 1e-3
+    gaps = np.linalg.norm(c[:, 3] - c[:, 0], axis=1)
+    assert gaps.std() / gaps.mean() < 1e-3
+    assert chamfer(_points(item), _points(out)) < 0.3  # mostly the sampling: 64 points on 4 and on 12 cubics
 
 
 def test_train_with_resample_stores_it_and_eval_applies_it(tmp_path):

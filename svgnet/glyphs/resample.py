@@ -1,4 +1,4 @@
-"""Outlines redrawn as polygons of evenly spaced points: the same letter, whatever the font's segments.
+"""Outlines redrawn in evenly spaced cubic segments: the same letter, whatever the font's segments.
 
 Letters: ``P`` rows, ``S`` commands per row, ``N`` points.
 
@@ -7,13 +7,15 @@ splines, converted exactly to cubics by svgkit) has about 36 segments, the same 
 CFF font 21 cubics with other on-curve points. A model reading the commands learns those
 habits: trained on the three TrueType packages (DejaVu, Liberation, Noto) it read CFF fonts
 (URW, TeX Gyre, Latin Modern) at 13-30 %. :func:`resample` removes the segmentation: each
-contour (its rows joined again where a long subpath was split) is sampled densely, then
-redrawn as a closed polygon of points evenly spaced along its length, from the same start
-point (the canonical order's top-left, when the rows are canonical), in the same direction,
-the contours in the same order. ``points`` is the whole glyph's budget, shared among its
-contours by length (at least ``MIN_POINTS`` each). The rows follow svgkit's tensor schema
-(README "Command tensors"): ``M`` then ``L`` commands, ``Z`` back to the start on the last row
-of a contour, continuation rows starting with an ``M`` at the current point.
+contour (its rows joined again where a long subpath was split) is sampled densely, cut into
+spans of equal length from the same start point (the canonical order's top-left, when the rows
+are canonical), in the same direction, the contours in the same order, and each span is redrawn
+as the cubic through its two ends that fits ``FIT`` points along it best (least squares, the
+points at evenly spaced arc length and ``t``). ``segments`` is the whole glyph's budget, shared
+among its contours by length (at least ``MIN_SEGMENTS``, at most ``S - 2`` each: a contour stays
+in one row, one token). The rows follow svgkit's tensor
+schema (README "Command tensors"): ``M``, ``C`` commands and, for a closed contour, ``Z`` back
+to the start.
 """
 
 from __future__ import annotations
@@ -21,12 +23,14 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from svgkit import CMD_END, CMD_L, CMD_M, CMD_Z
+from svgkit import CMD_C, CMD_END, CMD_M, CMD_Z
 
 from ..icons.geometry import icon_geometry, sample_points
 
-#: The fewest points a contour keeps (a dot or a small counter still has an area).
-MIN_POINTS = 4
+#: The fewest segments a contour keeps (a dot or a small counter still has an area).
+MIN_SEGMENTS = 3
+#: Points inside each span that its cubic is fitted to.
+FIT = 8
 #: Points sampled per source segment before the even redistribution.
 DENSE = 16
 
@@ -56,26 +60,43 @@ def contours(commands: np.ndarray, args: np.ndarray, rows: np.ndarray) -> list[t
     return result
 
 
-def even_points(p: np.ndarray, n: int, closed: bool) -> np.ndarray:
-    """``n`` points [n, 2] evenly spaced along the polyline ``p`` [N, 2] (around it when
-    ``closed``), the first at ``p[0]``.
-
-    >>> even_points(np.array([[0., 0], [4, 0], [4, 4], [0, 4]]), 8, True)[:, 0].tolist()
-    [0.0, 2.0, 4.0, 4.0, 4.0, 2.0, 0.0, 0.0]
-    """
+def _arc(p: np.ndarray, closed: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The polyline (closed back to its start when ``closed``) and its arc length at each point."""
     q = np.concatenate([p, p[:1]]) if closed else p
-    seg = np.linalg.norm(np.diff(q, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])                              # [N+1] arc length
-    if s[-1] <= 0:
-        return np.repeat(p[:1], n, 0)
-    t = np.linspace(0.0, s[-1], n, endpoint=not closed)                       # [n]
-    return np.stack([np.interp(t, s, q[:, 0]), np.interp(t, s, q[:, 1])], 1)
+    return q, np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
 
 
-def resample(item: dict[str, torch.Tensor], points: int) -> dict[str, torch.Tensor]:
-    """A sample's path keys (:mod:`svgnet.drawings`, not modified) -> the same glyph as polygons
-    of ``points`` evenly spaced points in all, in rows of the same shape [P, S]. Contours that
-    do not fit the P rows are dropped (the last ones), as svgkit drops paths beyond P rows."""
+def _at(q: np.ndarray, s: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Points [..., 2] at arc lengths ``t`` [...] along the polyline ``q`` (lengths ``s``)."""
+    return np.stack([np.interp(t, s, q[:, 0]), np.interp(t, s, q[:, 1])], -1)
+
+
+_T = np.arange(1, FIT + 1) / (FIT + 1)                                        # [FIT] inside a span
+_B = np.stack([(1 - _T) ** 3, 3 * (1 - _T) ** 2 * _T, 3 * (1 - _T) * _T ** 2, _T ** 3], 1)  # [FIT, 4]
+_SOLVE = np.linalg.inv(_B[:, 1:3].T @ _B[:, 1:3]) @ _B[:, 1:3].T             # [2, FIT] least squares
+
+
+def fit_cubics(p: np.ndarray, n: int, closed: bool) -> np.ndarray:
+    """The polyline ``p`` [N, 2] as ``n`` cubics [n, 4, 2] (start, control 1, control 2, end) over
+    spans of equal length from ``p[0]`` (around back to it when ``closed``).
+
+    >>> c = fit_cubics(np.array([[0., 0], [9, 0]]), 3, closed=False)
+    >>> c[:, [0, 3], 0].tolist(), np.allclose(c[:, 1:3, 1], 0)
+    ([[0.0, 3.0], [3.0, 6.0], [6.0, 9.0]], True)
+    """
+    q, s = _arc(p, closed)
+    bounds = np.linspace(0.0, s[-1], n + 1)                                   # [n+1]
+    ends = _at(q, s, bounds)                                                  # [n+1, 2]
+    inside = _at(q, s, bounds[:-1, None] + _T[None] * np.diff(bounds)[:, None])  # [n, FIT, 2]
+    r = inside - _B[None, :, :1] * ends[:-1, None] - _B[None, :, 3:] * ends[1:, None]  # [n, FIT, 2]
+    ctrl = np.einsum("kf,nfd->nkd", _SOLVE, r)                                # [n, 2, 2]
+    return np.concatenate([ends[:-1, None], ctrl, ends[1:, None]], 1)         # [n, 4, 2]
+
+
+def resample(item: dict[str, torch.Tensor], segments: int) -> dict[str, torch.Tensor]:
+    """A sample's path keys (:mod:`svgnet.drawings`, not modified) -> the same glyph in about
+    ``segments`` evenly spaced cubics, one row per contour, in the same shape [P, S]. Contours
+    beyond P rows are dropped (the last ones), as svgkit drops paths beyond P rows."""
     cmd = item["path_cmd"].numpy()
     P, S = cmd.shape
     found = contours(cmd, item["path_args"].numpy(), item["path_mask"].numpy())
@@ -83,33 +104,27 @@ def resample(item: dict[str, torch.Tensor], points: int) -> dict[str, torch.Tens
     args = np.zeros((P, S, 4, 2), np.float32)
     amask = np.zeros((P, S, 4), bool)
     if found:
-        lengths = np.array([np.linalg.norm(np.diff(p, axis=0), axis=1).sum() + 1e-9 for p, _ in found])
-        share = np.maximum(MIN_POINTS, np.round(points * lengths / lengths.sum()).astype(int))
+        lengths = np.array([_arc(p, closed)[1][-1] + 1e-9 for p, closed in found])
+        share = np.maximum(MIN_SEGMENTS, np.round(segments * lengths / lengths.sum()).astype(int))
+        # One row per contour (M, the cubics, Z): a contour is one token of the path encoder.
+        # Measured: contours spread over continuation rows learn far slower (32 segments:
+        # cross-entropy 3.46 after 4 epochs against 2.88 for 12).
+        share = np.minimum(share, S - 2)
         row = 0
         for (p, closed), n in zip(found, share):
-            q = even_points(p, int(n), closed)                                # [n, 2]
-            ops = [(CMD_M, q[0], q[0])] + [(CMD_L, a, b) for a, b in zip(q[:-1], q[1:])]
+            cubics = fit_cubics(p, int(n), closed)                            # [n, 4, 2]
+            start = cubics[0, 0]
+            ops = [(CMD_M, np.array([start] * 4))] + [(CMD_C, c) for c in cubics]
             if closed:
-                ops.append((CMD_Z, q[-1], q[0]))
-            # Rows of S commands; a continuation row starts with an M at the current point.
-            chunks, cur = [], ops[:S]
-            rest = ops[S:]
-            while True:
-                chunks.append(cur)
-                if not rest:
-                    break
-                cur, rest = [(CMD_M, cur[-1][2], cur[-1][2])] + rest[:S - 1], rest[S - 1:]
-            if row + len(chunks) > P:
+                ops.append((CMD_Z, np.array([cubics[-1, 3], cubics[-1, 3], start, start])))
+            if row >= P:
                 break
-            for chunk in chunks:
-                for j, (c, start, end) in enumerate(chunk):
-                    new_cmd[row, j] = c
-                    args[row, j, 3] = end
-                    amask[row, j, 3] = True
-                    if c != CMD_M:
-                        args[row, j, 0] = start
-                        amask[row, j, 0] = True
-                row += 1
+            for j, (c, slots) in enumerate(ops):
+                new_cmd[row, j] = c
+                for k in {CMD_M: (3,), CMD_C: (0, 1, 2, 3), CMD_Z: (0, 3)}[c]:
+                    args[row, j, k] = slots[k]
+                    amask[row, j, k] = True
+            row += 1
     out = dict(item)
     out["path_cmd"] = torch.from_numpy(new_cmd)
     out["path_args"] = torch.from_numpy(args)
@@ -123,8 +138,8 @@ class Resampled(torch.utils.data.Dataset):
     """A dataset whose items' outlines go through :func:`resample` (computed once per item, kept
     when ``keep``: the training set is read every epoch)."""
 
-    def __init__(self, items: torch.utils.data.Dataset, points: int, keep: bool = True):
-        self.items, self.points, self.keep = items, points, keep
+    def __init__(self, items: torch.utils.data.Dataset, segments: int, keep: bool = True):
+        self.items, self.segments, self.keep = items, segments, keep
         self.done: dict[int, dict[str, torch.Tensor]] = {}
 
     def __len__(self) -> int:
@@ -133,7 +148,7 @@ class Resampled(torch.utils.data.Dataset):
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
         if i in self.done:
             return self.done[i]
-        out = resample(self.items[i], self.points)
+        out = resample(self.items[i], self.segments)
         if self.keep:
             self.done[i] = out
         return out
