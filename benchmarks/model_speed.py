@@ -250,7 +250,8 @@ def main() -> None:
     ap.add_argument("--scenes", default=str(ROOT / "examples" / "scenes"), metavar="DIR",
                     help="scene SVGs the batches are made of")
     ap.add_argument("--synthetic", action="store_true", help="batches with every slot real instead")
-    ap.add_argument("--repeat", type=int, default=5, help="timing rounds (interleaved across code versions); best and median are reported")
+    ap.add_argument("--repeat", type=int, default=5,
+                    help="timing rounds (interleaved across code versions); best and median are reported")
     ap.add_argument("--amp", action="store_true", help="bfloat16 autocast on the CPU too")
     ap.add_argument("--baseline-tree", metavar="DIR", help="also time the svgnet of this checkout")
     ap.add_argument("--profile", action="store_true", help="print torch.profiler tables instead of timing")

@@ -101,8 +101,8 @@ def test_padding_slots_never_matter():
     noisy["path_cmd_mask"] = batch["path_cmd_mask"] | pad_path.unsqueeze(-1)  # padding paths "with commands"
     noisy["path_kind"] = torch.where(pad_path, -1, batch["path_kind"])
     pad_agent = ~(batch["agents_valid"] & batch["agents_mask"].any(-1))
-    noisy["agents_mask"] = batch["agents_mask"] & ~pad_agent.unsqueeze(-1) | (pad_agent.unsqueeze(-1)
-                                                                                & (torch.rand(pad_agent.shape + (20,), generator=g) > 0.5))
+    fake_frames = pad_agent.unsqueeze(-1) & (torch.rand(pad_agent.shape + (20,), generator=g) > 0.5)
+    noisy["agents_mask"] = batch["agents_mask"] & ~pad_agent.unsqueeze(-1) | fake_frames  # frames, agent invalid
     noisy["agents_valid"] = batch["agents_valid"] & ~pad_agent
     noisy["agents"] = torch.where(batch["agents_mask"].unsqueeze(-1), batch["agents"], junk(batch["agents"]))
     # More padding: 3 path rows, 1 command slot and 2 agents, all empty.

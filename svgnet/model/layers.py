@@ -109,11 +109,11 @@ class Packing:
 
     For the attention, rows are grouped by their extent (last real slot + 1) into the lengths
     2, 4, 8, ... up to L (``buckets=False``: one group of length L), and each group is
-    attended as an ``[r, l]`` grid; a row with no real token is in none, and a group with no row is left out. The packed tokens are
-    the real tokens group after group, row-major within a group, so a group's tokens are one
-    slice of the packed axis: ``x_packed = x_grid.reshape(R * L, D)[packing.flat]``. The
-    grouping is computed once per batch (a few index tensors, no loop over samples) and
-    shared by every layer.
+    attended as an ``[r, l]`` grid; a row with no real token is in none, and a group with no
+    row is left out. The packed tokens are the real tokens group after group, row-major
+    within a group, so a group's tokens are one slice of the packed axis: ``x_packed =
+    x_grid.reshape(R * L, D)[packing.flat]``. The grouping is computed once per batch (a few
+    index tensors, no loop over samples) and shared by every layer.
 
     Parameters
     ----------
@@ -195,7 +195,7 @@ class SelfAttention(nn.Module):
     def forward(self, x: torch.Tensor, key_mask: torch.Tensor) -> torch.Tensor:
         """Dense: x [R, L, D], key_mask [R, L] (True = a real token) -> [R, L, D].
 
-        Padding keys get weight exactly 0; a row with no real key gives 0 before ``proj``.
+        Padding keys get weight exactly 0; a row with no real key gives finite numbers.
         """
         return self.proj(self._attend(self.qkv(x), key_mask))
 
@@ -204,8 +204,8 @@ class SelfAttention(nn.Module):
         qkv = self.qkv(x)                                                     # [n, 3D]
         out = []
         for b, part in zip(packing.buckets, qkv.split(packing.sizes)):       # [t, 3D] each
-            if not torch.compiler.is_compiling() and part.shape[0] == b.rows * b.length:  # every slot real: the grid itself
-                grid = part
+            if not torch.compiler.is_compiling() and part.shape[0] == b.rows * b.length:
+                grid = part                                                   # every slot real: the grid itself
             else:
                 grid = part.new_zeros(b.rows * b.length, part.shape[1]).index_put_((b.slot,), part)
             y = self._attend(grid.view(b.rows, b.length, part.shape[1]), b.mask)  # [r, l, D]
