@@ -37,7 +37,7 @@ from ..engine.device import pick_device
 from ..engine.loop import Task, fit, seed_everything, to_device
 from ..model.classifier import CLASSIFIERS, build_classifier
 from ..trajectories.train import _load_scene_encoder as load_scene_encoder
-from .data import (CLASS_SETS, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs, load_glyphs, loader, model_keys,
+from .data import (CLASS_SETS, FRAMES, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs, load_glyphs, loader, model_keys,
                    split_families)
 from .report import confusions
 
@@ -63,6 +63,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      max_minutes: float | None = None, seed: int = 0, raster: int = 64,
                      canonical: bool = True, augment: bool = False, patience: int = 5,
                      init_encoder: str | os.PathLike | None = None, resample: int | None = None,
+                     frame: str = "viewbox",
                      resume: bool = False, device: str | None = None,
                      cache_dir: str | os.PathLike | None = None, model_overrides: dict | None = None,
                      log=print) -> dict:
@@ -84,6 +85,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     resample : the svgnet model reads the outlines redrawn as polygons of this many evenly
         spaced points (:mod:`svgnet.glyphs.resample`: the font's own segments removed); None
         or 0: the outlines' own commands. Stored in the checkpoint; ``eval`` does the same.
+    frame : "viewbox" or "em", the frame the svgnet model reads the outlines in
+        (:mod:`svgnet.glyphs.data`); stored in the checkpoint, ``eval`` does the same.
     init_encoder : a checkpoint (``svgnet pretrain``, ``svgnet train``, another classifier)
         whose scene encoder (``path_encoder.*``) the svgnet model starts from; same preset.
     epochs : None: 30, or with ``max_minutes`` until the budget runs out or the validation
@@ -108,6 +111,9 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     if preset not in PRESETS:
         raise InputError(f"unknown preset {preset!r} (one of {', '.join(PRESETS)})")
     resample = (resample or None) if model == "svgnet" else None
+    if frame not in FRAMES:
+        raise InputError(f"unknown frame {frame!r} (one of {', '.join(FRAMES)})")
+    frame = frame if model == "svgnet" else "viewbox"
     if resample is not None and not 8 <= resample <= 256:
         raise InputError(f"resample {resample}: between 8 and 256 points, or 0 (off)")
     if (epochs is not None and epochs < 1) or batch_size < 1 or patience < 1 or lr <= 0:
@@ -131,7 +137,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         x = state["extra"]
         same = (x.get("task") == "classify" and x.get("model") == model and x.get("classes") == classes
                 and x.get("augment") == (jitter.describe() if jitter else None)
-                and x.get("resample") == resample and state["data_config"] == dc and (model != "svgnet" or state["model_config"] == mc))
+                and x.get("resample") == resample and x.get("frame", "viewbox") == frame
+                and state["data_config"] == dc and (model != "svgnet" or state["model_config"] == mc))
         return None if same else "a run of other settings"
 
     last = out / "last.pt"
@@ -153,9 +160,9 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
 
     keys = model_keys(model)
     train_loader = loader(g, pos["train"], keys, batch_size, shuffle=True, gen=gen, augment=jitter,
-                          resample=resample, remember=True)
-    val_loader = (loader(g, pos["val"], keys, max(batch_size, 256), shuffle=False, resample=resample, remember=True)
-                  if len(pos["val"]) else None)
+                          resample=resample, remember=True, frame=frame)
+    val_loader = (loader(g, pos["val"], keys, max(batch_size, 256), shuffle=False, resample=resample, remember=True,
+                         frame=frame) if len(pos["val"]) else None)
     net = build_classifier(model, mc, len(chars))
     if init_encoder is not None:
         if model != "svgnet":
@@ -170,7 +177,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     svgkit.write_atomic(out / "split.json", json.dumps({"seed": seed, "classes": classes, "split": split,
                                                         "sizes": sizes}, indent=2))
     extra = {"task": "classify", "model": model, "classes": classes, "chars": chars, "split": split,
-             "augment": jitter.describe() if jitter else None, "resample": resample,
+             "augment": jitter.describe() if jitter else None, "resample": resample, "frame": frame,
              "init_encoder": str(init_encoder) if init_encoder is not None else None,
              "split_seed": seed, "split_rule": f"by font family; test >= {TEST_SHARE:.0%}, val >= "
                                                f"{VAL_SHARE:.0%} of the glyphs, seeded shuffle"}
@@ -188,7 +195,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                 score="accuracy", higher_is_better=True, fits=fits, default_epochs=30,
                 saved=dict(model_config=mc, data_config=dc, model_kind=f"{model}-classifier", extra=extra))
     run = fit(task, out, tc, resume=resume, log=log)
-    return {"model": model, "classes": classes, "augment": augment, "resample": resample,
+    return {"model": model, "classes": classes, "augment": augment, "resample": resample, "frame": frame,
             "best_val_accuracy": run.best,
             "best_epoch": run.best_epoch, "stopped": run.stopped, "epochs": run.epochs,
             "epoch_s": float(np.mean(run.epoch_seconds)) if run.epoch_seconds else None, "parameters": n_params,
@@ -286,7 +293,7 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
         chosen = stored & present
     pos = g.select(chosen)
     y, p, loss = predict(net, loader(g, pos, model_keys(x["model"]), batch_size, shuffle=False,
-                                     resample=x.get("resample")), dev)
+                                     resample=x.get("resample"), frame=x.get("frame", "viewbox")), dev)
     per_class = {}
     for c_idx, c in enumerate(chars):
         m = y == c_idx

@@ -20,6 +20,15 @@ least 3 are needed). Shares are of glyphs, not of families, because families dif
 size (one face or eight). The split is stored in the checkpoint and ``eval`` uses it, so a
 test family can never be one the model trained on, whatever folder is evaluated.
 
+**Frames** (``FRAMES``). ``"viewbox"``: the coordinates as cached, the file's viewBox (the
+advance box ``advance x (ascender - descender)``, grown where an outline overhangs) filling the
+square. Fonts disagree widely on ``ascender - descender`` (1.00 em for URW's Nimbus Roman, 1.34
+em for TeX Gyre Termes, a copy of the same design), so in that frame one letter comes in many
+sizes and heights. ``"em"`` (:func:`em_maps`, outlines only): one em is ``EM_BOX`` units, the
+origin a quarter em above the baseline at the middle of the advance, the same for every font.
+It needs the files' ``data-units-per-em``, ``data-ascender`` and ``data-advance`` (svgkit fonts
+writes them); a glyph without them stays in the viewBox frame.
+
 **Augmentation** (:class:`AffineJitter`, training only): each training sample is drawn
 through its own random linear map of the 100-unit box about its centre (slant, aspect,
 scale, a small rotation), the things fonts vary while letters stay the same: the
@@ -32,6 +41,7 @@ from __future__ import annotations
 import math
 import os
 import random
+import re
 import string
 from collections import Counter
 from dataclasses import asdict, dataclass
@@ -251,13 +261,62 @@ class Augmented(torch.utils.data.Dataset):
         return self.jitter(self.items[i], self.jitter.matrix())
 
 
+#: The frames the outline coordinates can be read in (see the module docstring).
+FRAMES = ("viewbox", "em")
+#: One em in box units in the "em" frame (cap height about 56, the box 100).
+EM_BOX = 80.0
+_VIEWBOX = re.compile(rb'viewBox="([^"]+)"')
+
+
+def em_maps(g: Glyphs, positions: np.ndarray, box: float = 100.0) -> np.ndarray:
+    """(scale, dx, dy) [n, 3] per glyph at ``positions``: ``em = scale * box_xy + (dx, dy)`` maps
+    the cached coordinates (the file's viewBox centred in the square of side ``box``) to the
+    "em" frame; (1, 0, 0) for a glyph whose file lacks the metrics or the viewBox."""
+    out = np.tile(np.array([1.0, 0.0, 0.0]), (len(positions), 1))
+    for k, i in enumerate(g.index[positions]):
+        info = g.dataset.about(int(i))["info"]
+        try:
+            upm, asc, adv = (float(info[a]) for a in ("units-per-em", "ascender", "advance"))
+            with open(g.dataset.index.files[int(i)], "rb") as f:
+                vx, vy, vw, vh = (float(v) for v in _VIEWBOX.search(f.read(4096)).group(1).replace(b",", b" ").split())
+        except (KeyError, ValueError, AttributeError, OSError):
+            continue
+        if upm <= 0 or max(vw, vh) <= 0:
+            continue
+        s = box / max(vw, vh)  # svgkit.Drawing.normalized: box = s * (xy - viewBox centre)
+        e = EM_BOX / upm
+        out[k] = (e / s, e * (vx + vw / 2 - adv / 2), e * (vy + vh / 2 - asc) + EM_BOX / 4)
+    return out
+
+
+class Framed(torch.utils.data.Dataset):
+    """A dataset whose outline coordinates go through one (scale, dx, dy) map per item."""
+
+    def __init__(self, items: torch.utils.data.Dataset, maps: np.ndarray):
+        self.items, self.maps = items, torch.as_tensor(maps, dtype=torch.float32)
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        item = dict(self.items[i])
+        a, dx, dy = self.maps[i]
+        mapped = item["path_args"] * a + torch.stack([dx, dy])                # [P, S, 4, 2]
+        item["path_args"] = torch.where(item["path_arg_mask"].unsqueeze(-1), mapped, torch.zeros_like(mapped))
+        return item
+
+
 def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: bool, gen=None,
-           augment: AffineJitter | None = None, resample: int | None = None, remember: bool = False):
+           augment: AffineJitter | None = None, resample: int | None = None, remember: bool = False,
+           frame: str = "viewbox"):
     """A DataLoader of the glyphs at ``positions`` (into ``g.index``) with the keys a model reads
     and ``label``; ``resample``: outlines as polygons of that many evenly spaced points
     (:mod:`svgnet.glyphs.resample`; kept in memory when ``remember``: data read every epoch);
-    ``augment``: then each item through its own random map (for training)."""
+    ``augment``: then each item through its own random map (for training); ``frame``: the
+    outlines in that frame (``FRAMES``)."""
     items = LabelledRows(g.dataset, g.index[positions], g.labels[positions], keys)
+    if frame == "em" and "path_args" in keys:
+        items = Framed(items, em_maps(g, positions))
     if resample and "path_args" in keys:
         from .resample import Resampled
 

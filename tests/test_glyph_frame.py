@@ -1,0 +1,64 @@
+"""svgnet classify --frame em: one em the same size and the baseline at the same height in every font."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from svgnet.config import SvgConfig
+from svgnet.glyphs.data import CLASS_SETS, EM_BOX, em_maps, load_glyphs, loader, model_keys
+from test_classify import make_glyphs, run
+
+# The same letter (a 500 x 700 unit box on the baseline, 1000 units per em) in two fonts whose
+# vertical metrics differ, as URW's Nimbus Roman (683 / -317) and TeX Gyre Termes (1055 / -281).
+FONT = ('<svg xmlns="http://www.w3.org/2000/svg" viewBox="{vx} 0 {vw} {h}" data-char="H" data-font-family="{fam}" '
+        'data-font-style="Regular" data-units-per-em="1000" data-ascender="{asc}" data-descender="{desc}" '
+        'data-advance="600"><path d="M50 {top} H550 V{base} H50 Z"/></svg>')
+
+
+def _write(folder, fam, asc, desc, vx=0, vw=600):
+    d = folder / fam.lower().replace(" ", "-")
+    d.mkdir(parents=True)
+    (d / "upper-H.svg").write_text(FONT.format(vx=vx, vw=vw, h=asc - desc, fam=fam, asc=asc, desc=desc,
+                                               top=asc - 700, base=asc))
+
+
+def test_the_em_frame_puts_one_letter_of_two_fonts_in_the_same_place(tmp_path):
+    _write(tmp_path, "Tight", 683, -317)
+    _write(tmp_path, "Tall", 1055, -281)
+    _write(tmp_path, "Overhang", 683, -317, vx=-100, vw=800)  # a viewBox grown past the advance
+    g = load_glyphs(tmp_path, SvgConfig(canonical=True), CLASS_SETS["all"])
+    pos = np.arange(len(g))
+    plain = next(iter(loader(g, pos, model_keys("svgnet"), 8, shuffle=False)))
+    em = next(iter(loader(g, pos, model_keys("svgnet"), 8, shuffle=False, frame="em")))
+    used = plain["path_arg_mask"][0]
+    assert not torch.allclose(plain["path_args"][0][used], plain["path_args"][1][used], atol=1.0)
+    for j in (1, 2):
+        assert torch.allclose(em["path_args"][0][used], em["path_args"][j][used], atol=1e-3)
+    pts = em["path_args"][0][used]
+    # 500 x 700 units = 0.5 x 0.7 em, centred on the advance, the baseline a quarter em below the origin.
+    assert pts[:, 0].min() == pytest.approx(-0.25 * EM_BOX, abs=1e-3) and pts[:, 0].max() == pytest.approx(0.25 * EM_BOX, abs=1e-3)
+    assert pts[:, 1].max() == pytest.approx(EM_BOX / 4, abs=1e-3) and pts[:, 1].min() == pytest.approx(-0.45 * EM_BOX, abs=1e-3)
+    assert (em["path_args"][0][~used] == 0).all()
+
+
+def test_glyphs_without_metrics_stay_in_the_viewbox_frame(tmp_path):
+    g = load_glyphs(make_glyphs(tmp_path, families=1, styles=("Regular",)), SvgConfig(), CLASS_SETS["all"])
+    assert np.array_equal(em_maps(g, np.arange(len(g))), np.tile([1.0, 0.0, 0.0], (len(g), 1)))
+
+
+def test_train_with_the_em_frame_stores_it_and_eval_uses_it(tmp_path):
+    data = make_glyphs(tmp_path / "glyphs", families=3)
+    out = tmp_path / "run"
+    r = run("train", data, "--out", out, "--frame", "em", "--epochs", 1)
+    assert r.exit_code == 0, r.stderr
+    assert json.loads(r.stdout)["frame"] == "em"
+    from svgnet.glyphs.classify import load_classifier
+
+    assert load_classifier(out / "best.pt")[1]["extra"]["frame"] == "em"
+    r = run("train", data, "--out", out, "--frame", "viewbox", "--epochs", 2, "--resume")
+    assert r.exit_code == 1 and "a run of other settings" in r.stderr
+    assert run("eval", data, "--checkpoint", out / "best.pt", "--json").exit_code == 0
