@@ -21,7 +21,9 @@ Other runs::
     .venv/bin/python benchmarks/model_speed.py --threads 1 --presets paper --profile   # where the time goes
 
 ``--amp`` runs forward and backward under bfloat16 autocast (on a CPU with AMX, oneDNN's
-bf16 matrix units), as training does on CUDA.
+bf16 matrix units), as training does on CUDA. ``--compile`` times inference through
+``torch.compile(model, dynamic=True)`` (fused elementwise work; the packing's sizes stay
+data-dependent); training is timed eagerly either way.
 """
 
 from __future__ import annotations
@@ -143,6 +145,10 @@ class Bench:
         self.batches, self.dev = batches, dev
         self.amp = args.amp or dev.type == "cuda"
         self.calls = 2 if preset == "paper" else 6
+        self.infer_model = self.model
+        if args.compile:  # inference only: torch.compile with the packing's data-dependent sizes
+            torch._dynamo.config.capture_dynamic_output_shape_ops = True
+            self.infer_model = torch.compile(self.model, dynamic=True)
 
     def step(self) -> None:
         b = self.batches[32]
@@ -156,7 +162,7 @@ class Bench:
     def infer(self, b: int):
         self.model.eval()
         with torch.no_grad(), torch.autocast(self.dev.type, dtype=torch.bfloat16, enabled=self.amp):
-            return self.model(self.batches[b])
+            return self.infer_model(self.batches[b])
 
     def round(self, warmup: bool) -> tuple[float, float, float]:
         """One timing round -> (training samples/s, batch-1 latency ms, batch-64 scenes/s)."""
@@ -253,6 +259,9 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5,
                     help="timing rounds (interleaved across code versions); best and median are reported")
     ap.add_argument("--amp", action="store_true", help="bfloat16 autocast on the CPU too")
+    ap.add_argument("--compile", action="store_true",
+                    help="time inference through torch.compile(dynamic=True) (needs a C++ compiler; "
+                         "the first call compiles for 20-80 s)")
     ap.add_argument("--baseline-tree", metavar="DIR", help="also time the svgnet of this checkout")
     ap.add_argument("--profile", action="store_true", help="print torch.profiler tables instead of timing")
     ap.add_argument("--profile-rows", type=int, default=25)
