@@ -88,8 +88,9 @@ def test_matches_argoverse_loop():
 
 
 def test_metric_names():
-    assert tuple(MetricSum(1).compute()) == ("ADE", "FDE", "MR")
-    assert set(MetricSum(6).compute()) == {"minADE", "minFDE", "MR", "brier-minFDE", "ADE@1", "FDE@1", "MR@1"}
+    assert tuple(MetricSum(1).compute()) == ("ADE", "FDE", "MR", "jerk", "jerk_gt")
+    assert set(MetricSum(6).compute()) == {"minADE", "minFDE", "MR", "brier-minFDE", "ADE@1", "FDE@1", "MR@1",
+                                           "jerk", "jerk_gt"}
     assert metric_names(6)[:3] == ("minADE", "minFDE", "MR")
     assert all(math.isnan(v) for v in MetricSum(1).compute().values())       # nothing counted yet
 
@@ -164,3 +165,24 @@ def test_metric_sum_all_reduce_in_a_process_group(tmp_path):
         assert acc.all_reduce().compute() == pytest.approx(before)            # one rank: unchanged
     finally:
         dist.destroy_process_group()
+
+
+def test_jerk():
+    from svgnet.trajectories.metrics import jerk
+
+    t = torch.arange(30, dtype=torch.float32) * 0.1
+    line = torch.stack([3 * t, 0 * t], -1)[None]              # constant velocity: no jerk
+    cubic = torch.stack([t ** 3, 0 * t], -1)[None]             # x = t^3: jerk 6 m/s^3 everywhere
+    zigzag = line + torch.tensor([0.0, 0.05]) * (-1) ** torch.arange(30)[None, :, None]
+    torch.testing.assert_close(jerk(line), torch.zeros(1), atol=1e-3, rtol=0)
+    torch.testing.assert_close(jerk(cubic), torch.full((1,), 6.0), atol=1e-2, rtol=0)
+    torch.testing.assert_close(jerk(zigzag), torch.full((1,), 400.0), rtol=1e-4, atol=0)  # 8 x 5 cm / 0.1^3 s^3
+    mask = torch.ones(1, 30, dtype=torch.bool)
+    mask[0, 2] = False  # windows that hold step 2 are left out
+    torch.testing.assert_close(jerk(cubic, mask), torch.full((1,), 6.0), atol=1e-2, rtol=0)
+    assert float(jerk(cubic, torch.zeros(1, 30, dtype=torch.bool))) == 0.0
+    m = MetricSum(1)
+    m.update(zigzag[:, None], {"future": line, "future_mask": torch.ones(1, 30, dtype=torch.bool)})
+    out = m.compute()
+    assert out["jerk"] > 100 * out["jerk_gt"] and out["jerk_gt"] < 1e-2
+

@@ -2,7 +2,7 @@
 
 Metrics (metres; :mod:`svgnet.trajectories.metrics`, like the official Argoverse evaluators): ADE, FDE,
 MR (final error > 2.0 m) for K = 1; with K > 1 also minADE, minFDE, MR over K and
-brier-minFDE. Baselines: ``cv`` (constant velocity), ``nn`` (nearest neighbour over the
+brier-minFDE; ``jerk`` and ``jerk_gt`` (m/s^3, the predictions' and the ground truth's). Baselines: ``cv`` (constant velocity), ``nn`` (nearest neighbour over the
 training scenes given with ``train_data``), and ``lstm`` checkpoints like any model.
 """
 
@@ -75,7 +75,8 @@ def evaluate(data: str | os.PathLike, *, checkpoint_path: str | os.PathLike | No
 
 def markdown(rows: list[dict]) -> str:
     """A Markdown table of evaluation results, one row per predictor."""
-    keys = [k for k in ("ADE", "FDE", "MR", "minADE", "minFDE", "brier-minFDE", "FDE@1") if any(k in r for r in rows)]
+    keys = [k for k in ("ADE", "FDE", "MR", "minADE", "minFDE", "brier-minFDE", "FDE@1", "jerk", "jerk_gt")
+            if any(k in r for r in rows)]
     lines = ["| model | scenes | " + " | ".join(keys) + " |", "|---|---:|" + "---:|" * len(keys)]
     for r in rows:
         vals = " | ".join(f"{r[k]:.3f}" if k in r else "" for k in keys)

@@ -18,6 +18,10 @@ smallest FDE gives ``minFDE``, ``minADE`` (the ADE of that same mode, not the sm
 and ``MR`` (its FDE > 2 m); ``brier-minFDE`` = minFDE + (1 - p)^2 with p that mode's softmax
 probability (uniform 1/K when there are no logits); ``ADE@1``, ``FDE@1``, ``MR@1`` of the
 most probable mode (ties and no logits: the first mode).
+Smoothness, for every K: ``jerk``, the mean magnitude of the third difference of the predicted
+positions (the most probable mode's for K > 1) over the future, in m/s^3 at 10 Hz
+(:data:`STEP_S`), and ``jerk_gt``, the same of the ground truth: a model whose futures zigzag
+from step to step has a jerk far above the ground truth's.
 """
 
 from __future__ import annotations
@@ -25,6 +29,8 @@ from __future__ import annotations
 import torch
 
 MISS_THRESHOLD_M = 2.0
+#: Seconds between predicted steps (Argoverse 1 and 2 and the SUMO data are 10 Hz).
+STEP_S = 0.1
 
 
 def _all_valid(target: torch.Tensor) -> torch.Tensor:
@@ -52,6 +58,16 @@ def fde(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor | None = No
     return err * (last >= 0).unsqueeze(1)                                     # 0 where no step is valid
 
 
+def jerk(traj: torch.Tensor, mask: torch.Tensor | None = None, step_s: float = STEP_S) -> torch.Tensor:
+    """Mean jerk magnitude, m/s^3: traj [B, H, 2] metres, mask [B, H] -> [B], over the windows of
+    4 consecutive valid steps (the third difference / step_s^3); 0 for a sample without one."""
+    mask = torch.ones(traj.shape[:2], dtype=torch.bool, device=traj.device) if mask is None else mask
+    d3 = traj[:, 3:] - 3 * traj[:, 2:-1] + 3 * traj[:, 1:-2] - traj[:, :-3]    # [B, H - 3, 2]
+    ok = (mask[:, 3:] & mask[:, 2:-1] & mask[:, 1:-2] & mask[:, :-3]).to(traj.dtype)  # [B, H - 3]
+    mag = torch.linalg.vector_norm(d3, dim=-1) / step_s ** 3
+    return (mag * ok).sum(-1) / ok.sum(-1).clamp(min=1.0)
+
+
 def miss_rate(fde_m: torch.Tensor, threshold_m: float = MISS_THRESHOLD_M) -> torch.Tensor:
     """1.0 where the final displacement error (metres) exceeds ``threshold_m`` or is not a number
     (a NaN prediction is a miss, never a hit), else 0.0 (same shape)."""
@@ -69,9 +85,9 @@ def displacement_metrics(traj: torch.Tensor, logits: torch.Tensor | None, target
     traj, target = traj.float(), target.float()
     B, K = traj.shape[:2]
     ade_k, fde_k = ade(traj, target, mask), fde(traj, target, mask)           # [B, K] each
-    out = {"valid": mask.any(dim=1)}
+    out = {"valid": mask.any(dim=1), "jerk_gt": jerk(target, mask)}
     if K == 1:
-        out.update(ADE=ade_k[:, 0], FDE=fde_k[:, 0], MR=miss_rate(fde_k[:, 0], threshold_m))
+        out.update(ADE=ade_k[:, 0], FDE=fde_k[:, 0], MR=miss_rate(fde_k[:, 0], threshold_m), jerk=jerk(traj[:, 0], mask))
         return out
     probs = (logits.float().softmax(-1) if logits is not None
              else torch.full((B, K), 1.0 / K, device=traj.device))             # [B, K]
@@ -83,7 +99,7 @@ def displacement_metrics(traj: torch.Tensor, logits: torch.Tensor | None, target
         "minADE": ade_k[rows, best], "minFDE": min_fde, "MR": miss_rate(min_fde, threshold_m),
         "brier-minFDE": min_fde + (1.0 - probs[rows, best]) ** 2,
         "ADE@1": ade_k[rows, top], "FDE@1": fde_k[rows, top],
-        "MR@1": miss_rate(fde_k[rows, top], threshold_m),
+        "MR@1": miss_rate(fde_k[rows, top], threshold_m), "jerk": jerk(traj[rows, top], mask),
     })
     return out
 
@@ -91,8 +107,8 @@ def displacement_metrics(traj: torch.Tensor, logits: torch.Tensor | None, target
 def metric_names(modes: int) -> tuple[str, ...]:
     """What ``MetricSum(modes).compute()`` reports."""
     if modes == 1:
-        return ("ADE", "FDE", "MR")
-    return ("minADE", "minFDE", "MR", "brier-minFDE", "ADE@1", "FDE@1", "MR@1")
+        return ("ADE", "FDE", "MR", "jerk", "jerk_gt")
+    return ("minADE", "minFDE", "MR", "brier-minFDE", "ADE@1", "FDE@1", "MR@1", "jerk", "jerk_gt")
 
 
 class MetricSum:
