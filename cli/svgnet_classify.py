@@ -40,16 +40,18 @@ def classify() -> None:
 @click.option("--raster", type=int, default=64, show_default=True, help="Raster side in pixels (resnet18).")
 @click.option("--canonical/--no-canonical", default=True, show_default=True,
               help="svgnet: outlines in DeepSVG's canonical order (start point, direction, order).")
-@click.option("--augment/--no-augment", default=False, show_default=True,
+@click.option("--augment/--no-augment", default=True, show_default=True,
               help="Draw each training glyph through a random slant, aspect, scale and small rotation "
                    "(outline and raster alike).")
-@click.option("--patience", type=int, default=5, show_default=True,
+@click.option("--patience", type=int, default=20, show_default=True,
               help="With --max-minutes and no --epochs: stop after this many epochs without a better "
                    "validation accuracy.")
-@click.option("--resample", type=int, default=0, show_default=True, metavar="N",
-              help="svgnet: read each outline redrawn as polygons of N evenly spaced points in all (the font's "
-                   "own segments removed; eval does the same); 0: the outline's own commands.")
-@click.option("--frame", type=RegistryChoice("svgnet.glyphs.data", "FRAMES"), default="viewbox", show_default=True,
+@click.option("--lr-decay-every", type=float, default=10.0, show_default=True, metavar="EPOCHS",
+              help="lr x 0.9 every this many epochs.")
+@click.option("--resample", type=int, default=32, show_default=True, metavar="N",
+              help="svgnet: read each outline redrawn in about N evenly spaced cubics in all, one row per contour "
+                   "(the font's own segments removed; eval does the same); 0: the outline's own commands.")
+@click.option("--frame", type=RegistryChoice("svgnet.glyphs.data", "FRAMES"), default="em", show_default=True,
               help="svgnet: the frame of the outline coordinates: viewbox (the file's, as cached) or em (one em "
                    "the same size for every font, the baseline at the same height).")
 @click.option("--init-encoder", type=_PATH, default=None, metavar="CKPT",
@@ -61,7 +63,7 @@ def classify() -> None:
               help="Where the tensor cache goes (default: GLYPHS/.svgnet-cache).")
 def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: str, epochs: int | None,
           batch_size: int,
-          lr: float, max_minutes: float | None, seed: int, raster: int, canonical: bool, augment: bool, patience: int,
+          lr: float, max_minutes: float | None, seed: int, raster: int, canonical: bool, augment: bool, patience: int, lr_decay_every: float,
           resample: int, frame: str, init_encoder: str | None, resume: bool, device: str | None,
           cache_dir: str | None) -> None:
     """Train a glyph classifier on the train font families of GLYPHS (svgkit fonts output).
@@ -74,7 +76,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
     with library_errors():
         result = train_classifier(glyphs, out, model=model, classes=classes, preset=preset, epochs=epochs,
                                   batch_size=batch_size, lr=lr, max_minutes=max_minutes, seed=seed, raster=raster,
-                                  canonical=canonical, augment=augment, patience=patience,
+                                  canonical=canonical, augment=augment, patience=patience, lr_decay_every=lr_decay_every,
                                   resample=resample, frame=frame, init_encoder=init_encoder, resume=resume,
                                   device=device, cache_dir=cache_dir, log=_warn)
     click.echo(json.dumps(result))

@@ -186,7 +186,8 @@ def test_tiny_train_then_eval_json(tmp_path, model):
 def test_svgnet_classifier_learns_a_separable_set_of_unseen_families(tmp_path):
     data = make_glyphs(tmp_path / "glyphs", families=6)
     out = tmp_path / "run"
-    r = run("train", data, "--out", out, "--epochs", 12, "--batch-size", 8, "--lr", 2e-3)
+    # The font-independent --resample (default) needs far more than 12 epochs for these toy shapes.
+    r = run("train", data, "--out", out, "--epochs", 12, "--batch-size", 8, "--lr", 2e-3, "--resample", 0)
     assert r.exit_code == 0, r.stderr
     res = json.loads(run("eval", data, "--checkpoint", out / "best.pt", "--split", "test", "--json").stdout)
     assert res["accuracy"] == 1.0 and res["n"] == 6

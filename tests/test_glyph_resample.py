@@ -97,7 +97,7 @@ def test_train_with_resample_stores_it_and_eval_applies_it(tmp_path):
     from svgnet.glyphs.classify import load_classifier
 
     assert load_classifier(out / "best.pt")[1]["extra"]["resample"] == 32
-    r = run("train", data, "--out", out, "--epochs", 2, "--resume")
+    r = run("train", data, "--out", out, "--resample", 0, "--epochs", 2, "--resume")
     assert r.exit_code == 1 and "a run of other settings" in r.stderr
     r = run("eval", data, "--checkpoint", out / "best.pt", "--json")
     assert r.exit_code == 0, r.stderr

@@ -61,9 +61,9 @@ def predict(model: torch.nn.Module, loader, device: torch.device) -> tuple[np.nd
 def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", classes: str = "all",
                      preset: str = "cpu", epochs: int | None = None, batch_size: int = 64, lr: float = 1e-3,
                      max_minutes: float | None = None, seed: int = 0, raster: int = 64,
-                     canonical: bool = True, augment: bool = False, patience: int = 5,
-                     init_encoder: str | os.PathLike | None = None, resample: int | None = None,
-                     frame: str = "viewbox",
+                     canonical: bool = True, augment: bool = True, patience: int = 20, lr_decay_every: float = 10.0,
+                     init_encoder: str | os.PathLike | None = None, resample: int | None = 32,
+                     frame: str = "em",
                      resume: bool = False, device: str | None = None,
                      cache_dir: str | os.PathLike | None = None, model_overrides: dict | None = None,
                      log=print) -> dict:
@@ -82,6 +82,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         (:class:`~svgnet.glyphs.data.AffineJitter`; outline and raster alike).
     patience : with ``max_minutes`` and no ``epochs``, stop after this many epochs without a
         better validation accuracy.
+    lr_decay_every : lr x 0.9 every this many epochs (the paper: 2.5 epochs of a far larger
+        data set; 2,480 glyphs make an epoch of 38 steps).
     resample : the svgnet model reads the outlines redrawn as polygons of this many evenly
         spaced points (:mod:`svgnet.glyphs.resample`: the font's own segments removed); None
         or 0: the outlines' own commands. Stored in the checkpoint; ``eval`` does the same.
@@ -116,14 +118,14 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     frame = frame if model == "svgnet" else "viewbox"
     if resample is not None and not 8 <= resample <= 256:
         raise InputError(f"resample {resample}: between 8 and 256 points, or 0 (off)")
-    if (epochs is not None and epochs < 1) or batch_size < 1 or patience < 1 or lr <= 0:
-        raise InputError("epochs, batch size and patience must be at least 1, lr positive")
+    if (epochs is not None and epochs < 1) or batch_size < 1 or patience < 1 or lr <= 0 or lr_decay_every <= 0:
+        raise InputError("epochs, batch size and patience must be at least 1, lr and lr decay period positive")
     chars = CLASS_SETS[classes]
     out = Path(out)
     dc = SvgConfig(fit="viewbox", raster=raster if model == "resnet18" else 0, canonical=canonical and model == "svgnet")
     mc = replace(ModelConfig(max_commands=dc.max_commands), **PRESETS[preset], **(model_overrides or {}))
     tc = TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed, max_minutes=max_minutes,
-                     patience=patience)
+                     patience=patience, lr_decay_every=lr_decay_every)
     jitter = AffineJitter() if augment else None
     dev = pick_device(device)
     gen = seed_everything(seed)
