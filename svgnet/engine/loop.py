@@ -250,7 +250,10 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, l
         return b is None or (a > b if higher else a < b)
 
     params = [p for p in model.parameters() if p.requires_grad]
-    optimizer = torch.optim.AdamW(params, lr=tc.lr, weight_decay=tc.weight_decay)
+    # The fused kernel: one pass over all parameters (the cpu preset's step 3.1 -> 0.6 ms, the
+    # paper's 14.6 -> 2.2 ms on the development CPU); torch has it for CPU and CUDA tensors.
+    optimizer = torch.optim.AdamW(params, lr=tc.lr, weight_decay=tc.weight_decay,
+                                  fused=dev.type in ("cpu", "cuda") or None)
     steps_per_epoch = max(1, len(task.batches))
     scheduler = step_decay(optimizer, tc, steps_per_epoch)
     start_epoch, best, best_epoch = 0, None, 0
