@@ -51,7 +51,7 @@ def classify() -> None:
 @click.option("--resample", type=int, default=32, show_default=True, metavar="N",
               help="svgnet: read each outline redrawn in about N evenly spaced cubics in all, one row per contour "
                    "(the font's own segments removed; eval does the same); 0: the outline's own commands.")
-@click.option("--frame", type=RegistryChoice("svgnet.glyphs.data", "FRAMES"), default="em", show_default=True,
+@click.option("--frame", type=RegistryChoice("svgnet.glyphs.data", "FRAMES"), default="viewbox", show_default=True,
               help="svgnet: the frame of the outline coordinates: viewbox (the file's, as cached) or em (one em "
                    "the same size for every font, the baseline at the same height).")
 @click.option("--init-encoder", type=_PATH, default=None, metavar="CKPT",

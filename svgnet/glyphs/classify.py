@@ -63,7 +63,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      max_minutes: float | None = None, seed: int = 0, raster: int = 64,
                      canonical: bool = True, augment: bool = True, patience: int = 20, lr_decay_every: float = 10.0,
                      init_encoder: str | os.PathLike | None = None, resample: int | None = 32,
-                     frame: str = "em",
+                     frame: str = "viewbox",
                      resume: bool = False, device: str | None = None,
                      cache_dir: str | os.PathLike | None = None, model_overrides: dict | None = None,
                      log=print) -> dict:
