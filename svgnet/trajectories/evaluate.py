@@ -49,7 +49,7 @@ def evaluate(data: str | os.PathLike, *, checkpoint_path: str | os.PathLike | No
         elif baseline == "nn":
             if train_data is None:
                 raise InputError("the nn baseline needs --train DATA (the scenes to look neighbours up in)")
-            fit_set = CachedSamples(train_data, SCENES, dc, cache_dir=cache_dir)
+            fit_set = CachedSamples(train_data, SCENES, dc, cache_dir=cache_dir, workers=os.cpu_count() or 1)
             lost = fit_set.failures  # training scenes the baseline could not look up: reported too
             fit = DataLoader(fit_set, batch_size=256, collate_fn=collate)
             model, name = NearestNeighbour.fit(fit, modes=modes), f"nearest neighbour (K={modes})"
@@ -59,7 +59,7 @@ def evaluate(data: str | os.PathLike, *, checkpoint_path: str | os.PathLike | No
         raise InputError("give a checkpoint or a baseline")
     if modes < 1:
         raise InputError(f"--modes is {modes}, expected at least 1")
-    ds = CachedSamples(data, SCENES, dc, cache_dir=cache_dir)
+    ds = CachedSamples(data, SCENES, dc, cache_dir=cache_dir, workers=os.cpu_count() or 1)
     if len(ds) == 0:
         raise InputError(f"{data}: no usable scenes" + (f" ({len(ds.failures)} could not be read: "
                                                         f"{ds.failures[0][1]})" if ds.failures else ""))

@@ -142,10 +142,13 @@ def _train(data, out: Path, val, model_kind: str, mc: ModelConfig, dc: DataConfi
     dev = pick_device(device)
     gen = seed_everything(tc.seed + rank)
 
+    # The cache build parses every scene once, up front, on every core (shared by the ranks).
+    build_workers = max(1, (os.cpu_count() or 1) // (dist.get_world_size() if distributed else 1))
+
     def dataset(files):
-        # The cache reads every scene once, up front; without it the DataLoader's workers
-        # parse the SVG files themselves, every epoch (SceneFiles).
-        return CachedSamples(files, SCENES, dc, cache_dir=cache_dir) if cache else SceneFiles(files, dc, warn=log)
+        # Without the cache the DataLoader's workers parse the SVG files themselves, every epoch (SceneFiles).
+        return (CachedSamples(files, SCENES, dc, cache_dir=cache_dir, workers=build_workers) if cache
+                else SceneFiles(files, dc, warn=log))
 
     train_set = dataset(data)
     if is_main:
