@@ -238,24 +238,46 @@ def ablate(data: str, val: str, out: str, rows: str, preset: str, epochs: int | 
               help="Write the predicted scenes here instead of rewriting the inputs.")
 @click.option("--png", is_flag=True, help="Also render each scene with its prediction to a PNG beside it.")
 @click.option("--device", default=None)
+@click.option("--onnx", type=click.Path(dir_okay=False, path_type=str), default=None, metavar="MODEL.onnx",
+              help="Run this `svgnet export` file with onnxruntime instead of a checkpoint (needs the onnx extra).")
 @click.pass_context
 def predict(ctx: click.Context, files: tuple[str, ...], checkpoint: str | None, out: str | None, png: bool,
-            device: str | None) -> None:
+            device: str | None, onnx: str | None) -> None:
     """Predict the focal agent's future in scene SVGs; write it (and attention) into the files."""
     from pathlib import Path
 
     from svgnet.trajectories.predict import predict as run
 
-    if checkpoint is None:
+    if onnx is not None and checkpoint is not None:
+        raise click.UsageError("give --checkpoint or --onnx, not both")
+    if checkpoint is None and onnx is None:
         bundled = Path(__file__).resolve().parent.parent / "examples" / "model" / "svgnet-sim.pt"
         if not bundled.exists():
             error(f"no --checkpoint given and no bundled model at {bundled}")
             sys.exit(2)
         checkpoint = str(bundled)
     with library_errors():
-        report = run(files, checkpoint, out=out, png=png, device=device,
+        report = run(files, checkpoint, out=out, png=png, device=device, onnx=onnx,
                      on_result=lambda r: click.echo(json.dumps(r, separators=(",", ":"))))
     finish(ctx, report)
+
+
+@main.command("export")
+@click.argument("checkpoint", type=_PATH, metavar="CKPT")
+@click.option("-o", "--out", required=True, type=click.Path(dir_okay=False, path_type=str), metavar="MODEL.onnx",
+              help="The ONNX file to write.")
+@click.option("--opset", type=click.IntRange(min=18), default=None, help="ONNX opset [default: the exporter's].")
+def export(checkpoint: str, out: str, opset: int | None) -> None:
+    """Export a trajectory checkpoint to ONNX for `svgnet predict --onnx` (needs the onnx extra).
+
+    The file carries the data config and the model kind (metadata), and the batch size is
+    dynamic. It is checked once with onnxruntime against the checkpoint's model.
+    """
+    from svgnet.trajectories.export import export as run
+
+    with library_errors():
+        result = run(checkpoint, out, opset=opset)
+    click.echo(json.dumps(result))
 
 
 # The SVG tasks beyond trajectories live in their own modules.

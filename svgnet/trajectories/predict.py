@@ -7,6 +7,10 @@ normalized to sum to 1 over the real tokens), so ``svgkit render`` draws the pap
 qualitative figures. A model over the rasterized scene has one scene token, whose weight
 belongs to no map element: only the agents' attention is written then. The file is
 rewritten atomically (or written to ``out``).
+
+With ``onnx=`` (a file of ``svgnet export``) the same scenes go through onnxruntime instead
+of torch: the file carries the data config and the model kind, so no checkpoint is read,
+and the written scenes equal the checkpoint's within 1e-4 m (tests/test_onnx.py).
 """
 
 from __future__ import annotations
@@ -62,11 +66,22 @@ def predict_file(path: Path, model, state: dict, device: torch.device, out: Path
         {"probability": float(p), "xy": c.tolist()} for p, c in zip(probs, city)]}
 
 
-def predict(files, checkpoint_path: str | os.PathLike, *, out: str | os.PathLike | None = None,
-            png: bool = False, device: str | None = None, on_result=None) -> Report:
-    """Predict every scene in ``files`` (files or folders); one bad file never stops the rest."""
-    dev = pick_device(device)
-    model, state = load_model(checkpoint_path, dev)
+def predict(files, checkpoint_path: str | os.PathLike | None, *, out: str | os.PathLike | None = None,
+            png: bool = False, device: str | None = None, on_result=None,
+            onnx: str | os.PathLike | None = None) -> Report:
+    """Predict every scene in ``files`` (files or folders); one bad file never stops the rest.
+
+    ``onnx``: run this ``svgnet export`` file with onnxruntime (on the CPU) instead of
+    ``checkpoint_path``.
+    """
+    if onnx is not None:
+        from .export import load_onnx
+
+        dev = torch.device("cpu")
+        model, state = load_onnx(onnx)
+    else:
+        dev = pick_device(device)
+        model, state = load_model(checkpoint_path, dev)
     paths = find_svgs(files)
     out_dir = Path(out) if out is not None else None
     report = Report(verb="predicted")
