@@ -8,11 +8,14 @@ The paper's section V experiment (SVG-Net 72.2 %, ResNet-18 73.0 %)::
     svgnet classify eval other-glyphs/ --checkpoint runs/cls-svgnet/best.pt [--json]   # unseen families
     svgnet classify eval glyphs/ --checkpoint runs/cls-svgnet/best.pt --split test    # the stored split
 
-The glyphs, the class sets and the split are in :mod:`svgnet.glyphs.data`, the confusion
-figures and the Markdown report in :mod:`svgnet.glyphs.report`.
+The glyphs, the class sets, the split, the frames and the augmentation are in
+:mod:`svgnet.glyphs.data`, the outlines redrawn in evenly spaced cubics in
+:mod:`svgnet.glyphs.resample`, the confusion figures and the Markdown report in
+:mod:`svgnet.glyphs.report`.
 
-**Training** (:mod:`svgnet.engine.loop`): AdamW, cross-entropy, the paper's step decay
-(x0.9 every 2.5 epochs); the validation accuracy every epoch; ``OUT/log.csv``,
+**Training** (:mod:`svgnet.engine.loop`): AdamW, cross-entropy, a step decay (x0.9 every
+``lr_decay_every`` epochs: 10 by default; the paper's 2.5 suits far larger epochs than the
+38 steps of 2,480 glyphs); the validation accuracy every epoch; ``OUT/log.csv``,
 ``OUT/split.json``, ``OUT/last.pt`` after every epoch and ``OUT/best.pt`` when the
 validation accuracy improves.
 """
