@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import io
 import os
-from dataclasses import asdict, fields
+from dataclasses import asdict, fields, replace
 from pathlib import Path
 from typing import Callable
 
@@ -21,7 +21,7 @@ import torch
 
 from svgkit import InputError, write_atomic
 
-from ..config import DataConfig, ModelConfig, SvgConfig, TrainConfig, check_config
+from ..config import PRESETS, DataConfig, ModelConfig, SvgConfig, TrainConfig, check_config
 
 _DATA_KINDS = {"scene": DataConfig, "svg": SvgConfig}
 
@@ -205,3 +205,46 @@ def load_model(path: str | os.PathLike, device: str | torch.device, build: Calla
     except RuntimeError as e:
         raise InputError(f"{path}: weights do not fit its model config: {_first_line(e)}") from None
     return model.to(device).eval(), state
+
+
+def load_scene_encoder(model: torch.nn.Module, path: str, freeze: bool) -> None:
+    """Copy the path (scene) encoder's weights from a pretraining or training checkpoint.
+
+    Raises InputError naming the file when it holds no scene encoder, when this model has
+    none (``--model lstm``, ``--inputs history``), or when the two encoders differ in size or
+    kind (another preset, another max_commands): the message gives both sides.
+    """
+    state = load(path)
+    prefix = "path_encoder."
+    weights = {k[len(prefix):]: v for k, v in state["model"].items() if k.startswith(prefix)}
+    if not weights:
+        raise InputError(f"{path}: has no scene encoder weights to initialize from")
+    encoder = getattr(model, "path_encoder", None)
+    if encoder is None:
+        raise InputError(f"{path}: this model has no scene encoder to initialize "
+                         "(the LSTM baseline and --inputs history have none)")
+    # What the encoder's weights depend on; n_heads changes no shape but does change the model.
+    fields = ("path_encoder", "d_m", "d_z", "n_heads", "n_layers_path", "shared_layers", "max_commands",
+              "n_path_kinds")
+
+    def preset_of(cfg: ModelConfig) -> str:
+        name = next((n for n, over in PRESETS.items()
+                     if all(getattr(replace(ModelConfig(), **over), f) == getattr(cfg, f)
+                            for f in fields if f != "max_commands")), None)
+        return f"the {name} preset" if name else "no preset"
+
+    theirs, ours = state["model_config"], model.config
+    own = encoder.state_dict()
+    misfit = sorted({k for k in own if k not in weights or weights[k].shape != own[k].shape}
+                    | (set(weights) - set(own)))
+    differ = [f"{f} {getattr(theirs, f)} vs {getattr(ours, f)}" for f in fields
+              if getattr(theirs, f) != getattr(ours, f)]
+    if misfit or differ:
+        raise InputError(f"{path}: its scene encoder does not fit this model's: the checkpoint's is "
+                         f"{preset_of(theirs)}, this model's {preset_of(ours)} ("
+                         + (", ".join(differ) if differ else f"{prefix}{misfit[0]} differs")
+                         + "); train with the preset the encoder was trained with")
+    encoder.load_state_dict(weights)
+    if freeze:
+        for p in encoder.parameters():
+            p.requires_grad_(False)

@@ -39,7 +39,6 @@ from ..engine import checkpoint
 from ..engine.device import pick_device
 from ..engine.loop import Task, fit, seed_everything, to_device
 from ..model.classifier import CLASSIFIERS, build_classifier
-from ..trajectories.train import _load_scene_encoder as load_scene_encoder
 from .data import (CLASS_SETS, FRAMES, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs, load_glyphs, loader, model_keys,
                    split_families)
 from .report import confusions
@@ -173,7 +172,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         if model != "svgnet":
             raise InputError(f"--init-encoder: the {model} model has no scene encoder")
         if not resume or not last.exists():  # a resumed run has its own weights
-            load_scene_encoder(net, str(init_encoder), freeze=False)
+            checkpoint.load_scene_encoder(net, str(init_encoder), freeze=False)
             log(f"scene encoder initialized from {init_encoder}")
     net = net.to(dev)
     n_params = sum(p.numel() for p in net.parameters())
