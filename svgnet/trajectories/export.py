@@ -204,9 +204,13 @@ class OnnxModel:
         return Prediction(t["traj"], t.get("logits"), t.get("attention"), self.meta["n_paths"], self.meta["n_agents"])
 
 
-def load_onnx(path: str | os.PathLike, threads: int | None = None) -> tuple[OnnxModel, dict]:
+def load_onnx(path: str | os.PathLike, threads: int | None = None, spin: bool = True) -> tuple[OnnxModel, dict]:
     """An exported file in an onnxruntime session: ``(runner, state)``, where ``state`` has the
     checkpoint's ``model_kind``, ``model_config`` and ``data_config`` (dataclasses).
+
+    threads : the session's intra-op threads (default: onnxruntime's, one per core).
+    spin : let those threads busy-wait between runs (onnxruntime's default); False when the
+        cores are shared with other work (a benchmark timing torch in the same process).
 
     Raises
     ------
@@ -231,6 +235,8 @@ def load_onnx(path: str | os.PathLike, threads: int | None = None) -> tuple[Onnx
     if threads is not None:
         opts.intra_op_num_threads = threads
         opts.inter_op_num_threads = 1
+    if not spin:
+        opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
     try:
         session = ort.InferenceSession(str(p), opts, providers=["CPUExecutionProvider"])
     except Exception as e:  # onnxruntime raises its own types for damaged or foreign files
