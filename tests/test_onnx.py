@@ -186,3 +186,19 @@ def test_without_onnxruntime_the_error_names_the_extra(bundled, monkeypatch, tmp
 def test_checkpoint_and_onnx_together_is_a_usage_error(bundled, tmp_path):
     r = cli("predict", SCENES[0], "--onnx", bundled[0], "--checkpoint", BUNDLED, "--out", tmp_path)
     assert r.exit_code == 2 and "not both" in r.output
+
+
+def test_an_exporter_failure_is_one_line(monkeypatch, tmp_path):
+    """The exporter's pages-long errors become their summary line (the MLP baseline's stable
+    sort, aten.sort.stable, has no ONNX function in torch 2.13: it fails this way)."""
+    def fail(*a, **kw):
+        raise RuntimeError("Failed to convert the exported program to an ONNX model.\n\n## Exception summary\n\n"
+                           "<class 'torch.onnx._internal.exporter._errors.DispatchError'>: No ONNX function "
+                           "found for aten.sort.stable\n(Refer to the full stack trace above.)")
+
+    monkeypatch.setattr(torch.onnx, "export", fail)
+    r = cli("export", BUNDLED, "-o", tmp_path / "m.onnx")
+    assert r.exit_code == 1 and r.output.strip() == (
+        f"error: {BUNDLED}: the ONNX exporter cannot convert this 'svgnet' model: "
+        "No ONNX function found for aten.sort.stable")
+    assert not list(tmp_path.iterdir())                                       # nothing half-written

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from svgkit import InputError
+from svgkit import InputError, UnsupportedError
 
 from ..config import DataConfig, ModelConfig
 from ..engine.checkpoint import _plain, _rebuild
@@ -153,9 +153,13 @@ def export(checkpoint_path: str | os.PathLike, out: str | os.PathLike, *, opset:
         with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()), \
                 contextlib.redirect_stderr(io.StringIO()):  # "Skipping constant folding for op Split"
             warnings.simplefilter("ignore")
-            program = torch.onnx.export(graph, args, dynamo=True, opset_version=opset, input_names=inputs,
-                                        output_names=outputs, dynamic_shapes=(tuple({0: batch_dim} for _ in inputs),),
-                                        verbose=False)
+            try:
+                program = torch.onnx.export(graph, args, dynamo=True, opset_version=opset, input_names=inputs,
+                                            output_names=outputs,
+                                            dynamic_shapes=(tuple({0: batch_dim} for _ in inputs),), verbose=False)
+            except Exception as e:  # the exporter's errors are pages long; their summary line says what failed
+                raise UnsupportedError(f"{checkpoint_path or 'the model'}: the ONNX exporter cannot convert this "
+                                       f"{state['model_kind']!r} model: {_summary(e)}") from None
         meta = {
             "format": FORMAT,
             "model_kind": state["model_kind"],
@@ -187,6 +191,14 @@ def export(checkpoint_path: str | os.PathLike, out: str | os.PathLike, *, opset:
         want = model(full).traj
     result["max_abs_diff_m"] = float((runner(full).traj - want).abs().max())
     return result
+
+
+def _summary(e: BaseException) -> str:
+    """The first cause line of a torch.onnx exporter error ("No ONNX function found for ...")."""
+    lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
+    causes = [ln for ln in lines if ln.startswith("<class '")]
+    line = causes[0].split(">: ", 1)[-1] if causes else (lines[0] if lines else type(e).__name__)
+    return line[:300]
 
 
 class OnnxModel:
