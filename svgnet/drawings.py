@@ -48,11 +48,16 @@ def path_fields(P: int, S: int) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
             "path_cmd_mask": ((P, S), b), "path_mask": ((P,), b), "path_kind": ((P,), i64)}
 
 
-def path_arrays(t: svgkit.CommandTensors, kind: np.ndarray) -> dict[str, np.ndarray]:
-    """svgkit command tensors + each row's path kind [P] -> the path keys (unused slots 0)."""
+def path_arrays(t: svgkit.CommandTensors, kind: np.ndarray, clean: bool = False) -> dict[str, np.ndarray]:
+    """svgkit command tensors + each row's path kind [P] -> the path keys (unused slots 0).
+
+    ``clean``: the caller knows the unused argument slots hold +0.0 (svgkit's contract, kept
+    by an in-place change that skipped them), so they are not zeroed again.
+    """
     return {
         "path_cmd": t.commands.astype(np.int64),
-        "path_args": np.where(t.arg_mask[..., None], t.args, 0).astype(np.float32),
+        "path_args": (t.args.astype(np.float32, copy=False) if clean
+                      else np.where(t.arg_mask[..., None], t.args, 0).astype(np.float32)),
         "path_arg_mask": t.arg_mask,
         "path_cmd_mask": t.command_mask,
         "path_mask": t.path_mask,

@@ -162,13 +162,16 @@ def _map_rows(d, cfg: DataConfig) -> tuple[tuple[str, ...], dict[str, np.ndarray
         nearby = replace(d, paths=maps, warnings=[])
         t = nearby.to_tensors(max_paths=P, max_commands=S)
         datas = [p.data for p in maps]
-    t.args[..., 1] *= -1  # SVG user space -> focal frame, (x, y) -> (x, -y): exact, and cheaper on the tensor
+    # SVG user space -> focal frame, (x, y) -> (x, -y): exact, and cheaper on the tensor; only
+    # the used slots, so the unused ones stay +0.0 (no -0.0 to clean up in path_arrays).
+    y = t.args[..., 1]
+    np.negative(y, out=y, where=t.arg_mask)
     extra = {"raster": _raster(nearby, cfg)} if cfg.raster else {}
     kind = np.zeros(P, dtype=np.int64)
     rows = t.path_mask
     kind[rows] = [_KIND_INDEX[datas[i]["kind"]] for i in t.path_index[rows].tolist()]
     ids = tuple(datas[i].get("id", "") for i in t.path_index[rows].tolist())
-    return ids, {**path_arrays(t, kind), **extra}
+    return ids, {**path_arrays(t, kind, clean=True), **extra}
 
 
 def _nearest_flat(f: FlatDrawing, cfg: DataConfig) -> list[int]:
@@ -314,7 +317,9 @@ def check_sample(arrays: dict[str, np.ndarray], name: str) -> None:
     holds a NaN, an infinity or a coordinate beyond :data:`MAX_ABS_M` (the last line of
     defence: svgkit's scene reader refuses non-finite metadata before this)."""
     for k, a in arrays.items():
-        if not np.issubdtype(a.dtype, np.floating):
+        if a.dtype.kind != "f" or not a.size:
+            continue
+        if np.abs(a).max() <= MAX_ABS_M:  # one pass: False for a NaN and an infinity too
             continue
         bad = ~np.isfinite(a)
         if bad.any():
