@@ -26,12 +26,15 @@ from ..config import PRESETS, DataConfig, ModelConfig, SvgConfig, TrainConfig, c
 _DATA_KINDS = {"scene": DataConfig, "svg": SvgConfig}
 
 
-def _plain(cfg) -> dict:
+def config_dict(cfg) -> dict:
+    """A config dataclass as plain JSON-ready data (tuples as lists): what checkpoints and ONNX
+    files store; :func:`config_from_dict` reads it back, checked."""
     d = asdict(cfg)
     return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
 
 
-def _rebuild(cls, d):
+def config_from_dict(cls, d):
+    """``cls`` from :func:`config_dict`'s data; InputError for a wrong type or an unknown field."""
     if not isinstance(d, dict):
         raise InputError(f"{cls.__name__} is {type(d).__name__}, expected a dict of settings")
     names = {f.name: f for f in fields(cls)}
@@ -96,10 +99,10 @@ def save(path: str | os.PathLike, *, model: torch.nn.Module, model_config: Model
         "format": 1,
         "model_kind": model_kind,
         "model": {k: v.detach().cpu() for k, v in model.state_dict().items()},
-        "model_config": _plain(model_config),
-        "data_config": _plain(data_config),
+        "model_config": config_dict(model_config),
+        "data_config": config_dict(data_config),
         "data_kind": "svg" if isinstance(data_config, SvgConfig) else "scene",
-        "train_config": _plain(train_config) if train_config is not None else None,
+        "train_config": config_dict(train_config) if train_config is not None else None,
         "optimizer": optimizer.state_dict() if optimizer is not None else None,
         "scheduler": scheduler.state_dict() if scheduler is not None else None,
         "epoch": epoch,
@@ -152,13 +155,13 @@ def load(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> d
     if bad is not None:
         raise InputError(f"{p}: damaged checkpoint: model entry {bad!r} is not a tensor")
     try:
-        state["model_config"] = _rebuild(ModelConfig, state["model_config"])
+        state["model_config"] = config_from_dict(ModelConfig, state["model_config"])
         kind = state["data_kind"]
         if kind not in _DATA_KINDS:
             raise InputError(f"unknown data kind {kind!r}")
-        state["data_config"] = _rebuild(_DATA_KINDS[kind], state["data_config"])
+        state["data_config"] = config_from_dict(_DATA_KINDS[kind], state["data_config"])
         if state.get("train_config") is not None:
-            state["train_config"] = _rebuild(TrainConfig, state["train_config"])
+            state["train_config"] = config_from_dict(TrainConfig, state["train_config"])
     except InputError as e:
         raise InputError(f"{p}: {e}") from None
     bad = _nonfinite(state["model"])

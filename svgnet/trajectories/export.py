@@ -32,7 +32,7 @@ import torch
 from svgkit import InputError, UnsupportedError
 
 from ..config import DataConfig, ModelConfig
-from ..engine.checkpoint import _plain, _rebuild
+from ..engine.checkpoint import config_dict, config_from_dict
 from ..model import Prediction
 from .scenes import sample_fields
 
@@ -163,8 +163,8 @@ def export(checkpoint_path: str | os.PathLike, out: str | os.PathLike, *, opset:
         meta = {
             "format": FORMAT,
             "model_kind": state["model_kind"],
-            "model_config": _plain(mc),
-            "data_config": _plain(dc),
+            "model_config": config_dict(mc),
+            "data_config": config_dict(dc),
             "modes": int(pred.traj.shape[1]),
             "n_paths": int(pred.n_paths),
             "n_agents": int(pred.n_agents),
@@ -262,8 +262,8 @@ def load_onnx(path: str | os.PathLike, threads: int | None = None, spin: bool = 
         if meta.get("format") != FORMAT:
             raise InputError(f"metadata format {meta.get('format')!r}, expected {FORMAT}")
         state = {"model_kind": str(meta["model_kind"]),
-                 "model_config": _rebuild(ModelConfig, meta["model_config"]),
-                 "data_config": _rebuild(DataConfig, meta["data_config"])}
+                 "model_config": config_from_dict(ModelConfig, meta["model_config"]),
+                 "data_config": config_from_dict(DataConfig, meta["data_config"])}
         for k in ("n_paths", "n_agents", "modes"):
             int(meta[k])
         inputs, outputs = list(meta["inputs"]), list(meta["outputs"])
