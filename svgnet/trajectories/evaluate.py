@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import os
 
-import torch
 from torch.utils.data import DataLoader
 
 from svgkit import InputError
