@@ -114,6 +114,21 @@ def save(path: str | os.PathLike, *, model: torch.nn.Module, model_config: Model
     write_atomic(target, buf.getvalue())
 
 
+def readable_file(path: str | os.PathLike, what: str) -> Path:
+    """``path`` when it is a file with something in it; else a one-line InputError naming it and
+    ``what`` it should hold ("checkpoint", "ONNX model"): missing, unreadable or empty."""
+    p = Path(path)
+    try:
+        size = p.stat().st_size
+    except FileNotFoundError:
+        raise InputError(f"{p}: no such {what}") from None
+    except OSError as e:
+        raise InputError(f"{p}: cannot read the {what}: {e.strerror or e}") from None
+    if size == 0:
+        raise InputError(f"{p}: not a readable {what}: the file is empty (0 bytes)")
+    return p
+
+
 def load(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> dict:
     """Read a checkpoint safely; configs come back as dataclasses.
 
@@ -123,15 +138,7 @@ def load(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> d
     :func:`svgnet.config.check_config` (types, ranges, sizes that would allocate gigabytes);
     no weight, and no optimizer state, holds a NaN or an infinity (flipped bits, a diverged run).
     """
-    p = Path(path)
-    try:
-        size = p.stat().st_size
-    except FileNotFoundError:
-        raise InputError(f"{p}: no such checkpoint") from None
-    except OSError as e:
-        raise InputError(f"{p}: cannot read the checkpoint: {e.strerror or e}") from None
-    if size == 0:
-        raise InputError(f"{p}: not a readable checkpoint: the file is empty (0 bytes)")
+    p = readable_file(path, "checkpoint")
     try:
         state = torch.load(p, map_location=map_location, weights_only=True)
     except Exception as e:  # torch raises many types for damaged or foreign files

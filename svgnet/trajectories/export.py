@@ -32,7 +32,7 @@ import torch
 from svgkit import InputError, UnsupportedError
 
 from ..config import DataConfig, ModelConfig
-from ..engine.checkpoint import config_dict, config_from_dict
+from ..engine.checkpoint import config_dict, config_from_dict, readable_file
 from ..model import Prediction
 from .scenes import sample_fields
 
@@ -233,15 +233,7 @@ def load_onnx(path: str | os.PathLike, threads: int | None = None, spin: bool = 
         import onnxruntime as ort
     except ImportError:
         raise InputError(INSTALL_HINT) from None
-    p = Path(path)
-    try:
-        size = p.stat().st_size
-    except FileNotFoundError:
-        raise InputError(f"{p}: no such ONNX model") from None
-    except OSError as e:
-        raise InputError(f"{p}: cannot read the ONNX model: {e.strerror or e}") from None
-    if size == 0:
-        raise InputError(f"{p}: not a readable ONNX model: the file is empty (0 bytes)")
+    p = readable_file(path, "ONNX model")
     opts = ort.SessionOptions()
     opts.log_severity_level = 3  # errors only: no warnings about unused initializers on stderr
     if threads is not None:
