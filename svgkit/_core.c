@@ -143,10 +143,19 @@ static const double POW10[23] = {
     1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
 };
 
-/* Clinger's fast path: a decimal whose significant digits make an integer m < 2^53 and
- * whose exponent e has |e| <= 22 is m * 10^e or m / 10^-e, one correctly rounded IEEE
- * operation on two exact doubles: the value strtod (hence float()) gives. 1 = done.
- * s[a:b] is one whole SVG number. */
+#if LDBL_MANT_DIG == 64
+/* 10^0 .. 10^27, each exact in a 64-bit significand (5^27 < 2^64); set on first use. */
+static long double LPOW10[28];
+#endif
+
+/* float() of s[a:b], one whole SVG number, without strtod where that is exact: 1 = done.
+ * Clinger's fast path: significant digits m < 2^53 and |e| <= 22 make m * 10^e (or / 10^-e)
+ * one correctly rounded operation on two exact doubles. With an x87-style 64-bit long double,
+ * up to 19 digits (m < 2^64) and |e| <= 27 are exact operands too: the one division or product
+ * rounds once to 64 bits, and rounding that to a double is the correctly rounded value unless
+ * the 64-bit result sits exactly on a halfway point between two doubles (then 0: strtod).
+ * (Where the x87 precision control is set to 53 bits the result is rounded once, to a double,
+ * and is exact as well.) The 16-19 digit route reads Argoverse's CSV numbers. */
 static int fast_decimal(const char *s, Py_ssize_t a, Py_ssize_t b, double *out) {
     Py_ssize_t i = a;
     int neg = 0;
@@ -156,14 +165,14 @@ static int fast_decimal(const char *s, Py_ssize_t a, Py_ssize_t b, double *out) 
     long exp10 = 0;
     for (; i < b && is_digit(s[i]); i++) {
         if (m == 0 && s[i] == '0') continue;
-        if (++digits > 15) return 0;
+        if (++digits > 19) return 0;
         m = m * 10 + (uint64_t)(s[i] - '0');
     }
     if (i < b && s[i] == '.') {
         for (i++; i < b && is_digit(s[i]); i++) {
             exp10--;
             if (m == 0 && s[i] == '0') continue;
-            if (++digits > 15) return 0;
+            if (++digits > 19) return 0;
             m = m * 10 + (uint64_t)(s[i] - '0');
         }
     }
@@ -180,8 +189,21 @@ static int fast_decimal(const char *s, Py_ssize_t a, Py_ssize_t b, double *out) 
     }
     double v;
     if (m == 0) v = 0.0;
-    else if (exp10 >= 0 && exp10 <= 22) v = (double)m * POW10[exp10];
-    else if (exp10 < 0 && exp10 >= -22) v = (double)m / POW10[-exp10];
+    else if (digits <= 15 && exp10 >= 0 && exp10 <= 22) v = (double)m * POW10[exp10];
+    else if (digits <= 15 && exp10 < 0 && exp10 >= -22) v = (double)m / POW10[-exp10];
+#if LDBL_MANT_DIG == 64
+    else if (exp10 >= -27 && exp10 <= 27) {
+        if (LPOW10[0] == 0.0L) {
+            long double p = 1.0L;
+            for (int k = 0; k < 28; k++) { LPOW10[k] = p; p *= 10.0L; }
+        }
+        long double q = exp10 < 0 ? (long double)m / LPOW10[-exp10] : (long double)m * LPOW10[exp10];
+        uint64_t bits; /* x87 extended: the explicit 64-bit significand comes first */
+        memcpy(&bits, &q, sizeof bits);
+        if ((bits & 0x7FF) == 0x400) return 0; /* on a halfway point of doubles */
+        v = (double)q; /* 1e-27 <= q < 1e46: a normal double either way */
+    }
+#endif
     else return 0;
     *out = neg ? -v : v;
     return 1;

@@ -4,103 +4,14 @@
  * It answers only the plain case, exactly as pyarrow reads it, and None for anything else
  * (quotes, a field that is not a plain decimal, an empty field, rows of other lengths,
  * invalid UTF-8, a missing column): the caller then runs pyarrow, whose reading and error
- * messages stay the definition. Numbers are correctly rounded (what float() gives); string
+ * messages stay the definition. Numbers are read by the core's one decimal parser
+ * (svgk_number_value: correctly rounded, what float() gives); string
  * columns are dictionary-encoded in order of first appearance, as pyarrow's dictionary
  * columns are for one block. */
 
 #include "_core.h"
 
-#include <float.h>
-#include <math.h>
 #include <string.h>
-
-static const double P10[23] = {
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
-    1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
-};
-
-#if LDBL_MANT_DIG == 64
-/* 10^0 .. 10^27, each exact in a 64-bit significand (5^27 < 2^64). */
-static long double LP10[28];
-static void init_lp10(void) {
-    if (LP10[0] != 0.0L) return;
-    long double p = 1.0L;
-    for (int k = 0; k < 28; k++) { LP10[k] = p; p *= 10.0L; }
-}
-#else
-static void init_lp10(void) {}
-#endif
-
-/* float(s[a:b]) for a whole field [-+]?digits[.digits]([eE][-+]?digits)?: 1 done, 0 not a
- * plain decimal, -1 Python error. Three exact routes: Clinger's fast path (<= 15 digits);
- * with an x87-style 64-bit long double, m (< 2^64) and 10^k (k <= 27) are exact, one
- * division or product rounds once to 64 bits, and rounding that to 53 bits is the correct
- * double unless the 64-bit result sits exactly on a 53-bit halfway point (then strtod);
- * otherwise strtod through PyOS_string_to_double. */
-static int field_float(const char *s, Py_ssize_t a, Py_ssize_t b, double *out) {
-    Py_ssize_t i = a;
-    int neg = 0;
-    if (i < b && (s[i] == '-' || s[i] == '+')) { neg = s[i] == '-'; i++; }
-    uint64_t m = 0;
-    int digits = 0, any = 0;
-    long exp10 = 0;
-    for (; i < b && s[i] >= '0' && s[i] <= '9'; i++) {
-        any = 1;
-        if (m == 0 && s[i] == '0') continue;
-        if (++digits <= 19) m = m * 10 + (uint64_t)(s[i] - '0');
-        else exp10++;
-    }
-    if (i < b && s[i] == '.') {
-        for (i++; i < b && s[i] >= '0' && s[i] <= '9'; i++) {
-            any = 1;
-            if (m == 0 && s[i] == '0') { exp10--; continue; }
-            if (++digits <= 19) { m = m * 10 + (uint64_t)(s[i] - '0'); exp10--; }
-        }
-    }
-    if (!any) return 0;
-    if (i < b && (s[i] == 'e' || s[i] == 'E')) {
-        i++;
-        int eneg = 0;
-        if (i < b && (s[i] == '-' || s[i] == '+')) { eneg = s[i] == '-'; i++; }
-        if (i >= b) return 0;
-        long e = 0;
-        for (; i < b && s[i] >= '0' && s[i] <= '9'; i++)
-            if (e < 100000) e = e * 10 + (s[i] - '0');
-        exp10 += eneg ? -e : e;
-    }
-    if (i != b) return 0;
-    double v;
-    if (m == 0) { *out = neg ? -0.0 : 0.0; return 1; }
-    if (digits <= 15 && exp10 >= -22 && exp10 <= 22) {
-        v = exp10 >= 0 ? (double)m * P10[exp10] : (double)m / P10[-exp10];
-        *out = neg ? -v : v;
-        return 1;
-    }
-#if LDBL_MANT_DIG == 64
-    if (digits <= 19 && exp10 >= -27 && exp10 <= 27) {
-        long double p = LP10[exp10 < 0 ? -exp10 : exp10];
-        long double q = exp10 < 0 ? (long double)m / p : (long double)m * p;
-        uint64_t bits;                  /* x87 extended: the explicit 64-bit significand first */
-        memcpy(&bits, &q, sizeof bits);
-        if ((bits & 0x7FF) != 0x400) {  /* not on a halfway point of doubles */
-            v = (double)q;              /* 1e-27 <= q < 1e46: a normal double either way */
-            *out = neg ? -v : v;
-            return 1;
-        }
-    }
-#endif
-    char small[128];
-    Py_ssize_t len = b - a;
-    if (len >= (Py_ssize_t)sizeof(small)) return 0;
-    memcpy(small, s + a, (size_t)len);
-    small[len] = 0;
-    char *end;
-    v = PyOS_string_to_double(small, &end, NULL);
-    if (v == -1.0 && PyErr_Occurred()) { PyErr_Clear(); return 0; }
-    if (end != small + len) return 0;
-    *out = v;
-    return 1;
-}
 
 /* A string column's dictionary: distinct byte spans in order of first appearance. */
 typedef struct {
@@ -181,7 +92,6 @@ PyObject *svgk_csv_columns(PyObject *self, PyObject *args) {
     Py_buffer db;
     PyObject *floats, *strings;
     if (!PyArg_ParseTuple(args, "y*O!O!", &db, &PyTuple_Type, &floats, &PyTuple_Type, &strings)) return NULL;
-    init_lp10();
     const char *s = db.buf;
     Py_ssize_t n = db.len, nf = PyTuple_GET_SIZE(floats), nstr = PyTuple_GET_SIZE(strings);
     PyObject *result = NULL, *fdict = NULL, *sdict = NULL;
@@ -231,9 +141,10 @@ PyObject *svgk_csv_columns(PyObject *self, PyObject *args) {
                 ((int64_t *)scol[r - MAX_COLS].data)[rows] = code;
                 scol[r - MAX_COLS].len += sizeof(int64_t);
             } else if (r >= 0) {
-                double v;
-                int ok = field_float(s, a, i, &v);
-                if (ok <= 0) goto none;
+                double v; /* float() of the field; one not wholly an SVG number goes to pyarrow */
+                Py_ssize_t len = svgk_number_value(s, a, i, &v);
+                if (len < 0) goto fail;
+                if (len != i - a) goto none;
                 if (svgk_buf_reserve(&fcol[r], sizeof(double))) goto fail;
                 ((double *)fcol[r].data)[rows] = v;
                 fcol[r].len += sizeof(double);
