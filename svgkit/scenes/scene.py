@@ -52,6 +52,7 @@ import numpy as np
 
 from ..errors import InputError
 from .frames import city_to_svg
+from .spatial import concat_ranges
 from ..transform import Affine
 from ..xmlwrite import attr, escape_text, exact, fixed, raw_attr
 
@@ -554,14 +555,9 @@ def _flat_track_table(d, future: bool) -> TrackTable | None:
     nums = d.numbers
     n = b - a
     # The spans' numbers gathered by one index array each (a slice per part costs more).
-    return TrackTable(list(index), roles, np.repeat(k, n), nums[_span_index(a, n)],
-                      nums[_span_index(c, 2 * n)].reshape(-1, 2))
+    return TrackTable(list(index), roles, np.repeat(k, n), nums[concat_ranges(a, n)],
+                      nums[concat_ranges(c, 2 * n)].reshape(-1, 2))
 
-
-def _span_index(start: np.ndarray, length: np.ndarray) -> np.ndarray:
-    """The concatenated ranges start[i] : start[i] + length[i]."""
-    first = np.repeat(np.cumsum(length) - length, length)
-    return np.repeat(start, length) + np.arange(len(first)) - first
 
 
 def read(path: str | os.PathLike, future: bool = False) -> Scene:

@@ -17,6 +17,13 @@ from .. import accel
 _SHIFT = np.int64(1 << 32)
 
 
+def concat_ranges(start: np.ndarray, length: np.ndarray) -> np.ndarray:
+    """The ranges ``start[k] : start[k] + length[k]`` one after the other, as one int64 index
+    array, without a Python loop."""
+    first = np.repeat(np.cumsum(length) - length, length)
+    return (np.repeat(start, length) + np.arange(len(first)) - first).astype(np.int64, copy=False)
+
+
 class PolylineIndex:
     """Index over polylines (each [n_i, 2], city frame, metres).
 
@@ -53,12 +60,7 @@ class PolylineIndex:
         cols, j0, j1 = cols[keep], j0[keep], j1[keep]
         lo = np.searchsorted(self._keys, cols * _SHIFT + j0, side="left")
         hi = np.searchsorted(self._keys, cols * _SHIFT + j1, side="right")
-        lens = hi - lo
-        total = int(lens.sum())
-        if total == 0:
-            return np.zeros(0, np.int64)
-        # Concatenated ranges lo[k]:hi[k] without a Python loop.
-        return np.repeat(lo - np.concatenate([[0], np.cumsum(lens)[:-1]]), lens) + np.arange(total)
+        return concat_ranges(lo, hi - lo)
 
     def query(self, center: tuple[float, float], radius: float) -> np.ndarray:
         if len(self._keys) == 0:
