@@ -1,4 +1,4 @@
-"""The compiled core of svgkit (svgkit/_core.c, svgkit/_ingest.c, svgkit/_csv.c, svgkit/_spatial.c); everything else is in pyproject.toml.
+"""The compiled core of svgkit (svgkit/_core.c, svgkit/_ingest.c, svgkit/_csv.c, svgkit/_spatial.c, svgkit/_tracks.c); everything else is in pyproject.toml.
 
 The extension is optional: without a C compiler the install still succeeds and svgkit
 runs its pure-Python reference (see svgkit/accel.py).
@@ -13,7 +13,7 @@ FLAGS = ["/O2", "/fp:precise"] if sys.platform == "win32" else ["-O2", "-ffp-con
 
 setup(ext_modules=[Extension(
     "svgkit._core",
-    ["svgkit/_core.c", "svgkit/_ingest.c", "svgkit/_csv.c", "svgkit/_spatial.c"],
+    ["svgkit/_core.c", "svgkit/_ingest.c", "svgkit/_csv.c", "svgkit/_spatial.c", "svgkit/_tracks.c"],
     depends=["svgkit/_core.h"],
     extra_compile_args=FLAGS,
     optional=True,

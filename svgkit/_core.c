@@ -1123,6 +1123,8 @@ static PyMethodDef methods[] = {
     {"format_fixed", py_format_fixed, METH_VARARGS, format_fixed_doc},
     {"csv_columns", svgk_csv_columns, METH_VARARGS, svgk_csv_columns_doc},
     {"polylines_near", svgk_polylines_near, METH_VARARGS, svgk_polylines_near_doc},
+    {"track_windows", svgk_track_windows, METH_VARARGS, svgk_track_windows_doc},
+    {"track_table_flat", svgk_track_table_flat, METH_VARARGS, svgk_track_table_flat_doc},
     {NULL, NULL, 0, NULL},
 };
 

@@ -95,6 +95,10 @@ int svgk_rows_acquire(Rows *r, Py_buffer views[5], Py_ssize_t P, Py_ssize_t S, P
 void svgk_rows_release(Py_buffer views[5], int have);
 
 /* _spatial.c */
+extern const char svgk_track_windows_doc[];
+PyObject *svgk_track_windows(PyObject *self, PyObject *args);
+extern const char svgk_track_table_flat_doc[];
+PyObject *svgk_track_table_flat(PyObject *self, PyObject *args);
 extern const char svgk_polylines_near_doc[];
 PyObject *svgk_polylines_near(PyObject *self, PyObject *args);
 

@@ -68,10 +68,9 @@ from ..drawings import path_arrays, path_fields
 
 _KIND_INDEX = {k: i for i, k in enumerate(PATH_KINDS)}
 _FLIP = svgkit.Affine(1.0, 0.0, 0.0, -1.0, 0.0, 0.0)  # SVG user space <-> focal frame
-_FRAME_TOLERANCE_S = 5e-3
 #: read_sample tries svgkit.flatten before svgkit.load (False: always load; for
 #: differential tests and benchmarks).
-FLAT = True  # a track's timestamp matches a frame within this (frames are ~0.1 s apart)
+FLAT = True
 
 #: The sample's tensor keys, in order (``raster`` follows when the config asks for it).
 KEYS = PATH_KEYS + ("hist", "hist_mask", "agents", "agents_mask", "agents_valid", "future", "future_mask")
@@ -121,16 +120,6 @@ class SampleMeta:
         c, s = math.cos(self.heading), math.sin(self.heading)
         x, y = xy[..., 0], xy[..., 1]
         return np.stack([self.origin[0] + c * x - s * y, self.origin[1] + s * x + c * y], axis=-1)
-
-
-def _frame_index(ts: np.ndarray, frames: np.ndarray) -> np.ndarray:
-    """Each timestamp's frame index in ``frames`` (sorted seconds); -1 where none is near."""
-    if len(frames) == 0:
-        return np.full(len(ts), -1, dtype=np.int64)
-    i = np.searchsorted(frames, ts)  # in 0 .. len(frames): the clips are one bound each
-    lo, hi = np.maximum(i - 1, 0), np.minimum(i, len(frames) - 1)
-    i = np.where(np.abs(frames[lo] - ts) <= np.abs(frames[hi] - ts), lo, hi)
-    return np.where(np.abs(frames[i] - ts) <= _FRAME_TOLERANCE_S, i, -1)
 
 
 def _map_rows(d, cfg: DataConfig) -> tuple[tuple[str, ...], dict[str, np.ndarray]]:
@@ -209,17 +198,6 @@ def _raster(nearby: svgkit.Drawing, cfg: DataConfig) -> np.ndarray:
     return np.ascontiguousarray(rgb.transpose(2, 0, 1))
 
 
-def _place(xy: np.ndarray, idx: np.ndarray, start: int, length: int) -> tuple[np.ndarray, np.ndarray]:
-    """Points on frames ``idx`` -> ([length, 2] on frames start..start+length-1, mask)."""
-    out = np.zeros((length, 2), dtype=np.float32)
-    mask = np.zeros(length, dtype=bool)
-    k = idx - start
-    keep = (idx >= 0) & (k >= 0) & (k < length)
-    out[k[keep]] = xy[keep]
-    mask[k[keep]] = True
-    return out, mask
-
-
 def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True,
                 drawing: svgkit.Drawing | None = None) -> tuple[dict[str, np.ndarray], SampleMeta]:
     """One scene file -> (sample arrays, metadata); see the module docstring for the arrays.
@@ -257,51 +235,18 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True,
     T, H, N = cfg.t_obs, cfg.t_pred, cfg.max_agents
     F = scene.observed_frames
     start = F - T  # the history window: frames start .. F - 1
-    frames = scene.frame_timestamps
-    to_focal = _FLIP @ scene.city_to_svg  # city -> focal frame
-    idx = _frame_index(table.timestamps, frames)
-    xy = to_focal.apply(table.xy) if len(table.xy) else table.xy
-
-    is_focal = table.track == focal
-    f_idx, f_xy = idx[is_focal], xy[is_focal]
-    n_obs = int(((f_idx >= max(start, 0)) & (f_idx < F)).sum())
-    if start < 0 or n_obs < T:
-        raise svgkit.InputError(f"{name}: the focal track has {n_obs} observed frames; "
+    w = svgkit.scenes.track_windows(table, scene.frame_timestamps, _FLIP @ scene.city_to_svg, focal, F, T, H, N)
+    if start < 0 or w.n_obs < T:
+        raise svgkit.InputError(f"{name}: the focal track has {w.n_obs} observed frames; "
                                 f"the data config needs t_obs = {T}")
-    hist, hist_mask = _place(f_xy, f_idx, start, T)
-    fut, fut_mask = _place(f_xy, f_idx, F, H)
     if not future:
-        fut[:], fut_mask[:] = 0.0, False
-
-    # Other agents seen in the window, by distance at their last observed frame in it: every
-    # track's points placed at once ([tracks, T] grids; a later point on the same frame wins).
-    counts = np.bincount(table.track, minlength=len(table.ids))
-    others = [k for k in range(len(table.ids)) if k != focal and counts[k]]
-    agents = np.zeros((N, T, 2), dtype=np.float32)
-    agents_mask = np.zeros((N, T), dtype=bool)
-    chosen: list[int] = []
-    if others:
-        other_row = np.full(len(table.ids), -1, dtype=np.int64)
-        other_row[others] = np.arange(len(others))
-        row = other_row[table.track]
-        k = idx - start
-        keep = (row >= 0) & (k >= -start) & (k >= 0) & (k < T)  # -start: frame index >= 0, i.e. the track was matched
-        grid = np.zeros((len(others), T, 2), dtype=np.float32)
-        seen = np.zeros((len(others), T), dtype=bool)
-        grid[row[keep], k[keep]] = xy[keep]
-        seen[row[keep], k[keep]] = True
-        cand = np.nonzero(seen.any(axis=1))[0]
-        last = grid[cand, T - 1 - np.argmax(seen[cand, ::-1], axis=1)]
-        dist = np.hypot(last[:, 0], last[:, 1])
-        chosen = cand[np.argsort(dist, kind="stable")][:N].tolist()  # stable: ties keep document order
-        agents[: len(chosen)], agents_mask[: len(chosen)] = grid[chosen], seen[chosen]
-    agents_valid = agents_mask.any(axis=1)
+        w.future[:], w.future_mask[:] = 0.0, False
 
     path_ids, out = _map_rows(d, cfg)
-    out.update(hist=hist, hist_mask=hist_mask, agents=agents, agents_mask=agents_mask,
-               agents_valid=agents_valid, future=fut, future_mask=fut_mask)
+    out.update(hist=w.hist, hist_mask=w.hist_mask, agents=w.agents, agents_mask=w.agents_mask,
+               agents_valid=w.agents_mask.any(axis=1), future=w.future, future_mask=w.future_mask)
     meta = SampleMeta(scene.scene_id, name, scene.city, (float(scene.origin[0]), float(scene.origin[1])),
-                      float(scene.heading), path_ids, tuple(table.ids[others[i]] for i in chosen))
+                      float(scene.heading), path_ids, tuple(table.ids[k] for k in w.agents_track))
     arrays = {k: out[k] for k in sample_fields(cfg)}
     check_sample(arrays, name)
     return arrays, meta
