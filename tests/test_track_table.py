@@ -89,3 +89,56 @@ def test_no_tracks():
     d = svgkit.flatten(b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 1 1"/>', numeric=scenes.TRACK_NUMBERS)
     t = scenes.track_table(d, True)
     assert t.ids == [] and t.timestamps.shape == (0,) and t.xy.shape == (0, 2) and t.track.dtype == np.int64
+
+
+def _compiled_and_reference(flat, future: bool):
+    from svgkit.scenes import scene as scene_module
+
+    return scene_module._flat_track_table(flat, future), scene_module._flat_track_table_reference(flat, future)
+
+
+def test_the_compiled_loop_is_the_python_one(scene_files, tmp_path):
+    """track_table_flat (svgkit/_tracks.c) answers what the Python loop over the flat lists
+    answers, table for table, and None where it is None."""
+    text = scene_files[0].read_text()
+    parts = _agent_paths(text)
+    first = parts[0]
+    start, end = text.index(parts[0]), text.index(parts[-1]) + len(parts[-1])
+    edits = {
+        "as-is": text,
+        "odd-order": text[:start] + "".join(p for p in parts if "agent future" in p)
+        + "".join(p for p in parts if "agent observed" in p) + parts[0] + text[end:],
+        "attention": text.replace(first, first.replace("<path ", '<path data-attention="0.5" ', 1), 1),
+        "odd-xy": text.replace(first, re.sub(r'(data-city-xy="[^"]*)"', r'\1 7"', first), 1),
+        "non-digit-observed": text.replace(first, re.sub(r'data-observed="[^"]*"', 'data-observed="2x"', first), 1),
+        "no-role": text.replace(first, re.sub(r' data-role="[^"]*"', "", first), 1),
+    }
+    for name, edited in edits.items():
+        p = tmp_path / f"{name}.svg"
+        p.write_text(edited)
+        flat = svgkit.flatten(p, numeric=scenes.TRACK_NUMBERS)
+        for future in (True, False):
+            got, want = _compiled_and_reference(flat, future)
+            assert (got is None) == (want is None), name
+            if want is not None:
+                _same(got, want)
+    for p in scene_files[1:]:
+        _same(*_compiled_and_reference(svgkit.flatten(p, numeric=scenes.TRACK_NUMBERS), True))
+
+
+def test_a_non_ascii_digit_goes_to_the_reference(scene_files, tmp_path):
+    """'²'.isdigit() is True in Python: the compiled loop leaves such a value to from_drawing."""
+    text = scene_files[0].read_text()
+    first = _agent_paths(text)[0]
+    p = tmp_path / "sup.svg"
+    p.write_text(text.replace(first, re.sub(r'data-observed="[^"]*"', 'data-observed="2\u00b2"', first), 1),
+                 encoding="utf-8")
+    flat = svgkit.flatten(p, numeric=scenes.TRACK_NUMBERS)
+    if flat is None:  # outside the flat subset: load reads it
+        return
+    got, _ = _compiled_and_reference(flat, True)
+    assert got is None
+    with pytest.raises(Exception) as want:
+        scenes.track_table(svgkit.load(p), True)
+    with pytest.raises(type(want.value)):
+        scenes.track_table(flat, True)

@@ -33,7 +33,9 @@ Layout::
       <g id="ground-truth"> the future, one <path class="agent future ROLE"> per track with
                             future frames, the same attributes: read only on request
       <g id="predictions">  optional: <path class="prediction" data-mode data-probability
-                            data-city-xy>, and data-attention on map/agent paths (0..1)
+                            data-city-xy>, its d the polyline through them or, for a
+                            model of Bézier futures, those cubic curves; and
+                            data-attention on map/agent paths (0..1)
     </svg>
 
 Frames are split into observed and future by frame index over the sequence's sorted
@@ -50,6 +52,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import accel
 from ..errors import InputError
 from .frames import city_to_svg
 from .spatial import concat_ranges
@@ -111,11 +114,28 @@ class MapElement:
 
 @dataclass
 class Prediction:
-    """K predicted futures of the focal agent: xy (K, H, 2) city frame, probabilities (K,)."""
+    """K predicted futures of the focal agent: xy (K, H, 2) city frame, probabilities (K,).
+
+    bezier : (K, 3G + 1, 2) city frame, or None: the same futures as chains of G cubic Bézier
+        segments from the current position (points 3g .. 3g + 3 are segment g's), for a model
+        that predicts them; the file's ``d`` then draws those curves (``data-city-xy`` keeps
+        the sampled points, which is what :func:`read` returns; ``bezier`` is not read back).
+    """
 
     xy: np.ndarray
     probabilities: np.ndarray
     model: str = ""
+    bezier: np.ndarray | None = None
+
+    def path_data(self, k: int) -> str:
+        """Mode k's ``d`` in the scene file (city frame, metres, :data:`META_DECIMALS`): the
+        polyline ``M x0 y0 x1 y1 ...`` through xy[k], or with ``bezier`` the curve
+        ``M p0 C p1 p2 p3 C p4 p5 p6 ...``."""
+        if self.bezier is None:
+            return "M" + fixed(self.xy[k], META_DECIMALS)
+        b = np.asarray(self.bezier[k], dtype=np.float64)
+        return "M" + fixed(b[0], META_DECIMALS) + "".join(
+            " C" + fixed(b[i: i + 3], META_DECIMALS) for i in range(1, len(b) - 2, 3))
 
 
 @dataclass
@@ -288,8 +308,9 @@ def to_svg(scene: Scene) -> str:
         out.append(f'<g id="predictions"{attr("data-model", pr.model)}{city}>')
         for k, (xy, p) in enumerate(zip(pr.xy, pr.probabilities)):
             cxy = fixed(xy, META_DECIMALS)
+            d = f"M{cxy}" if pr.bezier is None else pr.path_data(k)
             out.append(f'<path class="prediction"{raw_attr("data-mode", k)}{raw_attr("data-probability", exact(p))}'
-                       f'{raw_attr("data-city-xy", cxy)} d="M{cxy}"/>')
+                       f'{raw_attr("data-city-xy", cxy)} d="{d}"/>')
         out.append("</g>")
     out.append("</svg>\n")
     return "\n".join(out)
@@ -357,14 +378,18 @@ def _no_numbers(p):
     return None, None
 
 
-def _path_items(d):
+def _path_items(d, only: str | None = None):
     """(classes, data, p) per path with ``subpaths_of(p)`` and ``track_numbers(p)``: ``d`` a
     Drawing, or a :class:`svgkit.ingest.FlatDrawing` whose subpaths are made only when asked
     for and whose track number lists may be parsed already (``(timestamps, xy)``, each
-    finite, or None: parse the text)."""
+    finite, or None: parse the text). ``only``: just the paths of that class."""
     if not hasattr(d, "datas"):
-        return ((p.classes, p.data, p) for p in d.paths), (lambda p: p.subpaths), _no_numbers
-    items = zip(d.classes, d.datas, range(len(d.datas)))
+        return ((p.classes, p.data, p) for p in d.paths if only is None or only in p.classes), \
+            (lambda p: p.subpaths), _no_numbers
+    if only is None:
+        items = zip(d.classes, d.datas, range(len(d.datas)))
+    else:  # one comprehension over the classes: a scene's map and track paths are passed over fast
+        items = [(c, d.datas[i], i) for i, c in enumerate(d.classes) if only in c]
     if d.numeric != TRACK_NUMBERS:
         return items, d.subpaths, _no_numbers
     nums, spans = d.numbers, d.numspans
@@ -405,7 +430,8 @@ def from_drawing(d, future: bool = False, maps: bool = True, tracks: bool = True
         elements: list[MapElement] = []
         pred_xy, pred_p = [], []
         attention: dict[str, float] = {}
-        items, subpaths_of, track_numbers = _path_items(d)
+        # Without maps and tracks only the predictions are left to read.
+        items, subpaths_of, track_numbers = _path_items(d, None if maps or want_tracks else "prediction")
         for cls, data, p in items:
             if "map" in cls:
                 if not maps:
@@ -520,6 +546,21 @@ def track_table(d, future: bool = False) -> TrackTable:
 
 
 def _flat_track_table(d, future: bool) -> TrackTable | None:
+    """The table from a FlatDrawing's number buffer, or None for a track part out of the
+    ordinary; the compiled core's ``track_table_flat`` gives the same (it may also answer
+    None where this would not, for input it leaves to the reference)."""
+    fast = getattr(accel.core, "track_table_flat", None)
+    if fast is not None:
+        got = fast(d.classes, d.datas, d.numspans, d.numbers, future)
+        if got is None:
+            return None
+        ids, roles, track, ts, xy = got
+        return TrackTable(ids, roles, np.frombuffer(track, np.int64), np.frombuffer(ts, np.float64),
+                          np.frombuffer(xy, np.float64).reshape(-1, 2))
+    return _flat_track_table_reference(d, future)
+
+
+def _flat_track_table_reference(d, future: bool) -> TrackTable | None:
     index: dict[str, int] = {}
     roles: list[str] = []
     parts = []  # (track, order key, ts slice, xy slice)
