@@ -418,3 +418,73 @@ def test_find_fonts_leaves_out_links_to_listed_files(tmp_path):
     (tmp_path / "B-link.ttf").symlink_to(font)
     (tmp_path / "C.WOFF2").write_bytes(b"")
     assert [p.name for p in find_fonts([tmp_path, font])] == ["A.ttf", "C.WOFF2"]
+
+
+# --- pictograph fonts: letters that are not letters -------------------------------------------
+
+def _font_with_boxes(path: Path, box_of) -> Path:
+    """A TrueType font whose character c is the rectangle ``box_of(c)`` (x0, y0, x1, y1, y up),
+    with a distinct small notch per character so that no two outlines are the same."""
+    order = [".notdef", *(f"uni{ord(c):04X}" for c in DEFAULT_CHARS)]
+    fb = FontBuilder(UPM, isTTF=True)
+    fb.setupGlyphOrder(order)
+    fb.setupCharacterMap({ord(c): f"uni{ord(c):04X}" for c in DEFAULT_CHARS})
+    glyphs = {".notdef": TTGlyphPen(None).glyph()}
+    for i, c in enumerate(DEFAULT_CHARS):
+        x0, y0, x1, y1 = box_of(c)
+        pen = TTGlyphPen(None)
+        for contour in ([(x0, y0), (x0, y1), (x1, y1), (x1, y0)],
+                        [(x0 + 20, y0 + 20), (x1 - 20, y0 + 20), (x1 - 20, y0 + 30 + 3 * i), (x0 + 20, y0 + 30 + 3 * i)]):
+            pen.moveTo(contour[0])
+            for pt in contour[1:]:
+                pen.lineTo(pt)
+            pen.closePath()
+        glyphs[f"uni{ord(c):04X}"] = pen.glyph()
+    fb.setupGlyf(glyphs)
+    fb.setupHorizontalMetrics({g: (1100, getattr(fb.font["glyf"][g], "xMin", 0)) for g in order})
+    fb.setupHorizontalHeader(ascent=ASCENT, descent=DESCENT)
+    fb.setupNameTable({"familyName": "Boxes", "styleName": "Regular"})
+    fb.setupOS2(sTypoAscender=ASCENT, sTypoDescender=DESCENT, usWinAscent=ASCENT, usWinDescent=-DESCENT)
+    fb.setupPost()
+    fb.save(str(path))
+    return path
+
+
+def test_keycap_font_skips(tmp_path):
+    """Linux Biolinum Keyboard: every character inside the same key (one bounding box)."""
+    font = _font_with_boxes(tmp_path / "keys.ttf", lambda c: (120, -212, 1000, 754))
+    [r] = extract_glyphs(font, tmp_path / "out")
+    assert r.skipped == "keycap, pictograph or block font: 62 of 62 characters have the same bounding box"
+    assert not (tmp_path / "out").exists()
+
+
+def test_pixel_font_with_two_cells_is_kept(tmp_path):
+    """Capitals in one cell, lowercase and digits in another (a pixel font): letters, kept."""
+    font = _font_with_boxes(tmp_path / "pixel.ttf",
+                            lambda c: (100, 0, 900, 700) if c.isupper() else (100, 0, 900, 500))
+    [r] = extract_glyphs(font, tmp_path / "out")
+    assert r.skipped is None and r.written == 62
+
+
+def test_caps_only_font_skips_but_not_for_capitals_alone(tmp_path):
+    """Lowercase letters as tall as the capitals (Bebas Neue, dingbats): 'a' and 'A' one drawing."""
+    def box(c):
+        return (100, 0, 400 + 10 * (ord(c) % 40), 700 if c.isalpha() else 650)
+
+    font = _font_with_boxes(tmp_path / "caps.ttf", box)
+    [r] = extract_glyphs(font, tmp_path / "out")
+    assert r.skipped is not None and r.skipped.startswith("pictograph or caps-only font: the lowercase letters "
+                                                           "are as tall as the capitals (x-height 1.00")
+    [r] = extract_glyphs(font, tmp_path / "upper", chars=string.ascii_uppercase)
+    assert r.skipped is None and r.written == 26
+
+
+def test_zapf_dingbats_names_skip(tmp_path):
+    """URW's D050000L: the letters are drawn by glyphs a1 ... a191 (Adobe's Zapf Dingbats names)."""
+    names = {c: f"a{10 + i}" for i, c in enumerate(DEFAULT_CHARS)}
+    [r] = extract_glyphs(build_font(tmp_path / "dingbats.ttf", names=names), tmp_path / "out")
+    assert r.skipped is not None and r.skipped.startswith("symbol font: 62 of 62 characters are drawn by glyphs "
+                                                           "named for other characters ('0' -> 'a10'")
+    odd = {"a": "a1"}  # one such name is not a dingbat font
+    [r] = extract_glyphs(build_font(tmp_path / "one.ttf", names=odd), tmp_path / "out2")
+    assert r.skipped is None

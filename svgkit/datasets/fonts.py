@@ -33,8 +33,16 @@ is **skipped** (reported with the reason, not an error) when it
 - draws any of them as an empty outline (no contours, or a zero-area box);
 - is a symbol or placeholder font in disguise: most letters are drawn by glyphs whose names
   (``post`` table or CFF charset) belong to other characters (``a`` -> ``alpha``, as in Symbol
-  fonts), or the characters share so few outlines that fewer than half are distinct
-  (a font that draws every letter as the same box);
+  fonts, or Adobe's Zapf Dingbats names ``a1``...``a191``, as in URW's D050000L), or the
+  characters share so few outlines that fewer than half are distinct (a font that draws every
+  letter as the same box);
+- is a pictograph font whose letters are not letters (:func:`pictograph_problem`): at least
+  90 % of the characters have one and the same bounding box (keycap fonts such as Linux
+  Biolinum Keyboard, every letter inside the same key; also block fonts such as Monofett,
+  while pixel fonts, whose capitals share a cell and lowercase another, are kept), or, when both are requested, the lowercase letters
+  without ascenders (``acemnorsuvwxz``) are about as tall as the flat-topped capitals (median
+  top at least 0.9 of theirs above the baseline: dingbats, keycaps, caps-only fonts, where
+  ``a`` and ``A`` are one drawing);
 - has no usable metrics (``hhea`` ascender <= descender, or an advance width <= 0);
 - has the same family and style as a face already extracted in the same run (the first file, in
   sorted order, wins);
@@ -62,6 +70,7 @@ import os
 import re
 import string
 import unicodedata
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable
@@ -73,7 +82,8 @@ from ..xmlwrite import Raw, check_xml_chars, element, number
 
 __all__ = [
     "DEFAULT_CHARS", "FONT_SUFFIXES", "FontError", "Glyph", "Face", "FontResult", "FontReport",
-    "char_file_name", "face_slug", "check_chars", "find_fonts", "read_faces", "glyph_box", "glyph_svg",
+    "char_file_name", "face_slug", "check_chars", "find_fonts", "pictograph_problem", "read_faces", "glyph_box",
+    "glyph_svg",
     "write_face", "extract_glyphs", "extract_fonts",
 ]
 
@@ -282,8 +292,49 @@ def _claimed_char(glyph_name: str) -> str | None:
     base = glyph_name.split(".", 1)[0]
     if not base or "_" in base:
         return None
+    if _DINGBAT_NAME.fullmatch(base):
+        return "\u2701"  # Adobe's Zapf Dingbats names a1..a191 (zapfdingbats.txt): a dingbat
     u = agl.toUnicode(base)
     return u if len(u) == 1 else None
+
+
+_DINGBAT_NAME = re.compile(r"a[1-9][0-9]{0,2}")
+
+#: Lowercase letters without ascender or descender, and flat-topped capitals: the x-height and
+#: cap-height references of :func:`pictograph_problem`.
+_X_HEIGHT, _CAP_HEIGHT = "acemnorsuvwxz", "EFHIKLMNTUVWXYZ"
+
+
+def pictograph_problem(bounds: dict[str, tuple[float, float, float, float]], units_per_em: int) -> str | None:
+    """Why a face's "letters" are pictographs, or None (see the module doc).
+
+    ``bounds``: each character's outline bounds (xMin, yMin, xMax, yMax), font units, y up.
+
+    Examples
+    --------
+    >>> key = (120, -212, 1000, 754)  # every letter inside the same key
+    >>> pictograph_problem({c: key for c in "abcdefgH"}, 1000)
+    'keycap, pictograph or block font: 8 of 8 characters have the same bounding box'
+    >>> text = {"x": (0, 0, 500, 500), "o": (0, -10, 500, 510), "H": (0, 0, 600, 700)}
+    >>> pictograph_problem(text, 1000) is None
+    True
+    >>> pictograph_problem({"x": (0, 0, 500, 690), "H": (0, 0, 600, 700)}, 1000)
+    'pictograph or caps-only font: the lowercase letters are as tall as the capitals (x-height 0.99 of the cap height)'
+    """
+    q = max(units_per_em, 1) / 100  # boxes compared to 1 % of the em
+    boxes = Counter(tuple(round(v / q) for v in b) for b in bounds.values())
+    same = boxes.most_common(1)[0][1] if boxes else 0
+    if len(bounds) >= 4 and same >= 0.9 * len(bounds):
+        return (f"keycap, pictograph or block font: {same} of {len(bounds)} characters have the same "
+                "bounding box")
+    low = sorted(bounds[c][3] for c in _X_HEIGHT if c in bounds)
+    cap = sorted(bounds[c][3] for c in _CAP_HEIGHT if c in bounds)
+    if low and cap:
+        x_height, cap_height = low[len(low) // 2], cap[len(cap) // 2]
+        if cap_height > 0 and x_height >= 0.9 * cap_height:
+            return ("pictograph or caps-only font: the lowercase letters are as tall as the capitals "
+                    f"(x-height {x_height / cap_height:.2f} of the cap height)")
+    return None
 
 
 def _impostor_letters(chars: str, names: dict[str, str]) -> list[tuple[str, str]]:
@@ -377,6 +428,9 @@ def _read_face(font, path: Path, source: str, font_number: int | None, chars: st
     distinct = len({gl.path_data for gl in face.glyphs})
     if 2 * distinct < len(chars):
         face.problem = f"placeholder font: only {distinct} distinct outlines for {len(chars)} characters"
+    else:
+        face.problem = pictograph_problem(bounds, face.units_per_em)
+    if face.problem is not None:
         face.glyphs = []
     return face
 
