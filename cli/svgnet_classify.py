@@ -54,6 +54,9 @@ def classify() -> None:
 @click.option("--frame", type=RegistryChoice("svgnet.glyphs.data", "FRAMES"), default="viewbox", show_default=True,
               help="svgnet: the frame of the outline coordinates: viewbox (the file's, as cached) or em (one em "
                    "the same size for every font, the baseline at the same height).")
+@click.option("--split-by", type=RegistryChoice("svgnet.glyphs.data", "SPLIT_BY"), default="root", show_default=True,
+              help="root: families whose names share the first word (Noto Sans, Noto Serif Display; and the "
+                   "clones in svgnet.glyphs.data.RELATED) go to one split; family: each family on its own.")
 @click.option("--init-encoder", type=_PATH, default=None, metavar="CKPT",
               help="svgnet: start from this checkpoint's scene encoder (svgnet pretrain's RUN/best.pt; same "
                    "--preset).")
@@ -64,7 +67,7 @@ def classify() -> None:
 def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: str, epochs: int | None,
           batch_size: int,
           lr: float, max_minutes: float | None, seed: int, raster: int, canonical: bool, augment: bool, patience: int, lr_decay_every: float,
-          resample: int, frame: str, init_encoder: str | None, resume: bool, device: str | None,
+          resample: int, frame: str, split_by: str, init_encoder: str | None, resume: bool, device: str | None,
           cache_dir: str | None) -> None:
     """Train a glyph classifier on the train font families of GLYPHS (svgkit fonts output).
 
@@ -77,7 +80,8 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
         result = train_classifier(glyphs, out, model=model, classes=classes, preset=preset, epochs=epochs,
                                   batch_size=batch_size, lr=lr, max_minutes=max_minutes, seed=seed, raster=raster,
                                   canonical=canonical, augment=augment, patience=patience, lr_decay_every=lr_decay_every,
-                                  resample=resample, frame=frame, init_encoder=init_encoder, resume=resume,
+                                  resample=resample, frame=frame, split_by=split_by, init_encoder=init_encoder,
+                                  resume=resume,
                                   device=device, cache_dir=cache_dir, log=_warn)
     click.echo(json.dumps(result))
 

@@ -48,12 +48,13 @@ def _shape(c: str, rng: random.Random) -> str:
 
 def make_glyphs(root: Path, families: int = 6, chars: str = "ABC", styles=("Regular", "Bold"), seed: int = 0,
                 first: int = 0) -> Path:
-    """svgkit-fonts-like files: root/<family-style>/<name>.svg with the root data-* attributes
-    (families "Fake Family <first>" .. "Fake Family <first + families - 1>")."""
+    """svgkit-fonts-like files: root/fake-family-<n>-<style>/<name>.svg with the root data-* attributes
+    (families "Fake<first> Sans" .. "Fake<first + families - 1> Sans": one name root each,
+    svgnet.glyphs.data.family_root)."""
     rng = random.Random(seed)
     for f in range(first, first + families):
         for style in styles:
-            fam = f"Fake Family {f}"
+            fam = f"Fake{f} Sans"
             folder = root / f"fake-family-{f}-{style.lower()}"
             folder.mkdir(parents=True, exist_ok=True)
             for c in chars:
@@ -70,7 +71,7 @@ def run(*args):
 # -- the split -------------------------------------------------------------------------------
 
 def test_split_by_family_is_disjoint_deterministic_and_complete():
-    counts = {f"Family {i}": 62 * (1 + i % 4) for i in range(15)}
+    counts = {f"Family{i} Sans": 62 * (1 + i % 4) for i in range(15)}
     a = split_families(counts, seed=3)
     assert a == split_families(counts, seed=3)
     assert a != split_families(counts, seed=4)
@@ -83,6 +84,68 @@ def test_split_by_family_is_disjoint_deterministic_and_complete():
     assert all(a[k] for k in ("train", "val", "test"))
     with pytest.raises(InputError, match="at least 3"):
         split_families({"A": 1, "B": 1})
+
+
+def test_family_root_groups_near_relatives_and_known_clones():
+    from svgnet.glyphs.data import family_root
+
+    groups = [("Noto Sans", "Noto Sans Display", "Noto Serif", "Noto Sans Mono"),
+              ("Roboto", "Roboto Slab", "Roboto Mono", "Roboto Condensed", "Roboto Flex"),
+              ("PT Sans", "PT Serif", "PT Mono"), ("Source Sans 3", "Source Serif 4", "Source Code Pro"),
+              ("Open Sans", "Open Sans Condensed"), ("Piazzolla", "Piazzolla Thin Italic"),  # a fontsource name table
+              ("Nimbus Roman", "TeX Gyre Termes", "FreeSerif", "URW Bookman", "C059"),
+              ("Lato", "Carlito"), ("Liberation Sans", "Arimo", "Tinos"), ("Linux Libertine O", "Linux Biolinum O")]
+    for g in groups:
+        assert len({family_root(f) for f in g}) == 1, g
+    assert len({family_root(g[0]) for g in groups}) == len(groups)  # and the groups stay apart
+    assert family_root("Ébène Sans") == family_root("Ebene Serif") == "ebene"
+
+
+def test_split_by_root_keeps_relatives_on_one_side_and_one_family_from_two_sources_counts_once():
+    counts = {"Noto Sans": 62, "Noto Sans Display": 62, "Noto Serif": 62, "Roboto": 62, "Roboto Slab": 62,
+              "Roboto Mono": 62, "PT Sans": 62, "PT Serif": 62, "Source Sans 3": 62, "Source Serif 4": 62,
+              "Lato": 62, "Carlito": 62, **{f"Solo{i}": 62 for i in range(10)}}
+    for seed in range(20):
+        split = split_families(counts, seed=seed)
+        assert split == split_families(counts, seed=seed)  # deterministic
+        side = {f: k for k, fams in split.items() for f in fams}
+        assert sorted(side) == sorted(counts)
+        for g in (("Noto Sans", "Noto Sans Display", "Noto Serif"), ("Roboto", "Roboto Slab", "Roboto Mono"),
+                  ("PT Sans", "PT Serif"), ("Source Sans 3", "Source Serif 4"), ("Lato", "Carlito")):
+            assert len({side[f] for f in g}) == 1, (seed, g, split)
+    # --split-by family: the names alone (the old rule), so relatives may land apart.
+    apart = [s for s in range(20) if len({k for k, fams in split_families(counts, seed=s, by="family").items()
+                                          for f in fams if f.startswith("Noto")}) > 1]
+    assert apart
+    with pytest.raises(InputError, match="2 groups of related names.*--split-by family"):
+        split_families({"Noto Sans": 1, "Noto Serif": 1, "Lato": 1})
+
+
+def test_same_family_from_a_debian_package_and_fontsource_is_one_family(tmp_path):
+    """Glyph folders of one family from two sources (other styles): one family, one split."""
+    make_glyphs(tmp_path / "debian", families=4, styles=("Regular", "Bold"))
+    make_glyphs(tmp_path / "fontsource", families=4, styles=("Italic",))
+    g = load_glyphs([tmp_path / "debian", tmp_path / "fontsource"], SvgConfig(), CLASS_SETS["all"])
+    assert len(g.family_counts()) == 4
+    split = split_families(g.family_counts(), seed=0)
+    for k in split:
+        styles = {g.styles[i] for i in g.select(split[k])}
+        assert styles == {"Regular", "Bold", "Italic"}
+
+
+def test_eval_of_unseen_families_leaves_out_relatives_of_trained_ones(tmp_path, tiny_run):
+    data, ckpt, split = tiny_run
+    trained = split["train"][0]  # "Fake<n> Sans": a "Fake<n> Serif Display" is its relative
+    relative = trained.replace("Sans", "Serif Display")
+    new = make_glyphs(tmp_path / "new", families=2, first=20, seed=2)
+    for d in sorted(new.glob("fake-family-20-*")):
+        for f in d.iterdir():
+            f.write_text(f.read_text().replace('data-font-family="Fake20 Sans"', f'data-font-family="{relative}"'))
+    r = run("eval", new, "--checkpoint", ckpt, "--json")
+    assert r.exit_code == 0, r.stderr
+    res = json.loads(r.stdout)
+    assert res["family_names"] == ["Fake21 Sans"] and res["skipped_trained"] == [relative]
+    assert "share a name root" in r.stderr
 
 
 def test_split_keeps_every_style_of_a_family_together(tmp_path):
@@ -285,7 +348,7 @@ def _copy_families(src: Path, dst: Path, families) -> Path:
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
-    """A one-epoch svgnet classifier trained on Fake Family 0-5 (4 train, 1 val, 1 test)."""
+    """A one-epoch svgnet classifier trained on Fake0-5 Sans (4 train, 1 val, 1 test)."""
     root = tmp_path_factory.mktemp("tiny")
     data = make_glyphs(root / "glyphs", families=6)
     out = root / "run"
@@ -296,17 +359,17 @@ def tiny_run(tmp_path_factory):
 
 def test_eval_scores_new_families_and_skips_trained_ones_with_a_warning(tmp_path, tiny_run):
     data, ckpt, split = tiny_run
-    new = make_glyphs(tmp_path / "new", families=3, first=10, seed=1)  # Fake Family 10-12: never seen
+    new = make_glyphs(tmp_path / "new", families=3, first=10, seed=1)  # Fake10-12 Sans: never seen
     trained = split["train"][0]
     _copy_families(data, new, [trained])
     r = run("eval", new, "--checkpoint", ckpt, "--json")
     assert r.exit_code == 0, r.stderr
     res = json.loads(r.stdout)
-    assert res["split"] == "unseen" and res["family_names"] == [f"Fake Family {i}" for i in (10, 11, 12)]
+    assert res["split"] == "unseen" and res["family_names"] == [f"Fake{i} Sans" for i in (10, 11, 12)]
     assert res["n"] == 3 * 2 * 3 and res["families"] == 3 and res["fonts"] == 6
-    assert {f: v["n"] for f, v in res["per_family"].items()} == {f"Fake Family {i}": 6 for i in (10, 11, 12)}
+    assert {f: v["n"] for f, v in res["per_family"].items()} == {f"Fake{i} Sans": 6 for i in (10, 11, 12)}
     assert res["skipped_trained"] == [trained]
-    assert f"1 families in GLYPHS were trained on, left out: {trained}" in r.stderr
+    assert f"1 families in GLYPHS were trained on (or share a name root with one), left out: {trained}" in r.stderr
     r = run("eval", new, "--checkpoint", ckpt)
     assert r.exit_code == 0 and "| svgnet | 62 | unseen | 3 | 6 | 18 |" in r.stdout and trained in r.stderr
     # --split still scores the stored split (and names what the folder lacks).

@@ -39,8 +39,8 @@ from ..engine import checkpoint
 from ..engine.device import pick_device
 from ..engine.loop import Task, fit, seed_everything, to_device
 from ..model.classifier import CLASSIFIERS, build_classifier
-from .data import (CLASS_SETS, FRAMES, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs, load_glyphs, loader, model_keys,
-                   split_families)
+from .data import (CLASS_SETS, FRAMES, SPLIT_BY, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs, family_root,
+                   load_glyphs, loader, model_keys, split_families)
 from .report import confusions
 
 
@@ -65,7 +65,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      max_minutes: float | None = None, seed: int = 0, raster: int = 64,
                      canonical: bool = True, augment: bool = True, patience: int = 20, lr_decay_every: float = 10.0,
                      init_encoder: str | os.PathLike | None = None, resample: int | None = 32,
-                     frame: str = "viewbox",
+                     frame: str = "viewbox", split_by: str = "root",
                      resume: bool = False, device: str | None = None,
                      cache_dir: str | os.PathLike | None = None, model_overrides: dict | None = None,
                      log=print) -> dict:
@@ -91,6 +91,9 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         or 0: the outlines' own commands. Stored in the checkpoint; ``eval`` does the same.
     frame : "viewbox" or "em", the frame the svgnet model reads the outlines in
         (:mod:`svgnet.glyphs.data`); stored in the checkpoint, ``eval`` does the same.
+    split_by : "root": a family's near relatives (names with the same
+        :func:`~svgnet.glyphs.data.family_root`) go to its split; "family": the names alone.
+        Stored in the checkpoint; ``eval`` of unseen families leaves out the trained roots too.
     init_encoder : a checkpoint (``svgnet pretrain``, ``svgnet train``, another classifier)
         whose scene encoder (``path_encoder.*``) the svgnet model starts from; same preset.
     epochs : None: 30, or with ``max_minutes`` until the budget runs out or the validation
@@ -118,6 +121,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     if frame not in FRAMES:
         raise InputError(f"unknown frame {frame!r} (one of {', '.join(FRAMES)})")
     frame = frame if model == "svgnet" else "viewbox"
+    if split_by not in SPLIT_BY:
+        raise InputError(f"unknown split rule {split_by!r} (one of {', '.join(SPLIT_BY)})")
     if resample is not None and not 8 <= resample <= 256:
         raise InputError(f"resample {resample}: between 8 and 256 points, or 0 (off)")
     if (epochs is not None and epochs < 1) or batch_size < 1 or patience < 1 or lr <= 0 or lr_decay_every <= 0:
@@ -152,8 +157,9 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         if why is not None:
             raise InputError(f"{last}: {why}; use another --out or no --resume")
         split = state["extra"]["split"]
+        split_by = state["extra"].get("split_by", "family")
     else:
-        split = split_families(g.family_counts(), seed)
+        split = split_families(g.family_counts(), seed, by=split_by)
     pos = {k: g.select(split[k]) for k in SPLITS}
     sizes = {k: g.describe(pos[k]) for k in SPLITS}
     for k in SPLITS:
@@ -183,8 +189,9 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     extra = {"task": "classify", "model": model, "classes": classes, "chars": chars, "split": split,
              "augment": jitter.describe() if jitter else None, "resample": resample, "frame": frame,
              "init_encoder": str(init_encoder) if init_encoder is not None else None,
-             "split_seed": seed, "split_rule": f"by font family; test >= {TEST_SHARE:.0%}, val >= "
-                                               f"{VAL_SHARE:.0%} of the glyphs, seeded shuffle"}
+             "split_seed": seed, "split_by": split_by,
+             "split_rule": f"by font family{' and name root' if split_by == 'root' else ''}; test >= "
+                           f"{TEST_SHARE:.0%}, val >= {VAL_SHARE:.0%} of the glyphs, seeded shuffle"}
 
     def step(m: torch.nn.Module, batch: dict) -> tuple[torch.Tensor, dict]:
         logits = m(batch).float()                                             # [B, C]
@@ -269,6 +276,9 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
         log(f"warning: {reason} (skipped)")
     present = set(g.families)
     trained = set(x["split"]["train"])
+    if x.get("split_by", "family") == "root":  # a near relative of a trained family is not unseen
+        roots = {family_root(f) for f in trained}
+        trained |= {f for f in present if family_root(f) in roots}
     skipped: list[str] = []
     if split is None:
         skipped = sorted(present & trained)
@@ -277,7 +287,8 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
             raise InputError(f"GLYPHS holds only families the checkpoint trained on ({', '.join(skipped)}): "
                              "nothing unseen to evaluate (--split train scores them)")
         if skipped:
-            log(f"warning: {len(skipped)} families in GLYPHS were trained on, left out: {', '.join(skipped)}")
+            log(f"warning: {len(skipped)} families in GLYPHS were trained on (or share a name root with one), "
+                f"left out: {', '.join(skipped)}")
         held = sorted(chosen & set(x["split"]["val"]))
         if held:
             log(f"note: {len(held)} of the families evaluated are the checkpoint's validation families "

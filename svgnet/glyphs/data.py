@@ -12,13 +12,21 @@ or whose character is not in the class set are left out and counted.
 ``A-Z`` (26).
 
 **Split by font family** (:func:`split_families`). Test fonts are never seen in training:
-all styles of a family (Bold, Italic, Condensed...) go to the same split. The families,
-sorted by name, are shuffled with ``random.Random(seed)``; walking that order, a family
-goes to **test** while test holds less than 15 % of the glyphs, then to **val** while val
-holds less than 15 %, and the rest to **train** (each split gets at least one family, so at
-least 3 are needed). Shares are of glyphs, not of families, because families differ in
-size (one face or eight). The split is stored in the checkpoint and ``eval`` uses it, so a
-test family can never be one the model trained on, whatever folder is evaluated.
+all styles of a family (Bold, Italic, Condensed...) go to the same split, and by default
+(``by="root"``) so do its near relatives, the families whose names share a root
+(:func:`family_root`: the first word of the name, so Noto Sans, Noto Sans Display and Noto
+Serif are one group, Roboto, Roboto Slab and Roboto Mono another, PT Sans and PT Serif,
+Source Sans 3 and Source Serif 4; plus :data:`RELATED`, the designs published again under
+other names: TeX Gyre and GNU FreeFont from URW's fonts, Carlito from Lato, Arimo, Tinos and
+Cousine as Liberation). ``by="family"`` groups the names only (the rule before). The groups,
+sorted by key, are shuffled with ``random.Random(seed)``; walking that order, a group goes to
+**test** while test holds less than 15 % of the glyphs, then to **val** while val holds less
+than 15 %, and the rest to **train** (each split gets at least one group, so at least 3 are
+needed). Shares are of glyphs, not of families, because families differ in size (one face or
+eight). The split is stored in the checkpoint and ``eval`` uses it, so a test family can never
+be one the model trained on, whatever folder is evaluated. A family is its name as the font's
+``name`` table gives it, so the same family from two sources (a Debian package and
+``@fontsource``) is one family.
 
 **Frames** (``FRAMES``). ``"viewbox"``: the coordinates as cached, the file's viewBox (the
 advance box ``advance x (ascender - descender)``, grown where an outline overhangs) filling the
@@ -43,6 +51,7 @@ import os
 import random
 import re
 import string
+import unicodedata
 from collections import Counter
 from dataclasses import asdict, dataclass
 
@@ -140,43 +149,95 @@ def load_glyphs(glyphs, cfg: SvgConfig, chars: str, cache_dir: str | os.PathLike
     return g
 
 
+#: How :func:`split_families` groups families: ``root`` (near relatives together), ``family``.
+SPLIT_BY = ("root", "family")
+
+#: Roots of designs published again under other names -> the root they go with. URW's base 35
+#: (Nimbus, C059, P052, Z003, D050000L, URW Bookman/Gothic) were extended as TeX Gyre and as
+#: GNU FreeFont (FreeSans from Nimbus Sans, FreeSerif from Nimbus Roman, FreeMono from Nimbus
+#: Mono); Carlito is Lato, Caladea is Cambo; Arimo, Tinos and Cousine are the Liberation designs;
+#: Libertinus is Linux Libertine. Clones of a design that share no outlines (Liberation Serif and
+#: Nimbus Roman are both Times-metric) are different designs and stay apart.
+RELATED = {"nimbus": "urw", "c059": "urw", "p052": "urw", "z003": "urw", "d050000l": "urw", "standard": "urw",
+           "tex": "urw", "freesans": "urw", "freeserif": "urw", "freemono": "urw",
+           "carlito": "lato", "caladea": "cambo", "arimo": "liberation", "tinos": "liberation",
+           "cousine": "liberation", "libertinus": "linux"}
+
+
+def family_root(family: str) -> str:
+    """The key that keeps a family's near relatives in its split: the first word of its name
+    (lower case, accents and punctuation dropped), mapped through :data:`RELATED`.
+
+    The first word, not the name minus a list of words like Sans, Serif, Display, Mono, Slab,
+    Text, SC, Condensed, Flex and numbers: such a list is never complete (Source Code Pro,
+    Noto Sans Display, Exo 2, Fira Code, IBM Plex Sans Condensed), and a family that shares
+    its first word with an unrelated one (Red Hat and Red Rose) only makes a larger group,
+    while a missed relative would put one design on both sides of the split.
+
+    Examples
+    --------
+    >>> [family_root(f) for f in ("Noto Sans", "Noto Sans Display", "Roboto Slab", "PT Serif", "Source Sans 3")]
+    ['noto', 'noto', 'roboto', 'pt', 'source']
+    >>> family_root("TeX Gyre Termes"), family_root("Nimbus Roman"), family_root("Arimo")
+    ('urw', 'urw', 'liberation')
+    >>> family_root("  "), family_root("Zilla-Slab")
+    ('', 'zilla')
+    """
+    text = unicodedata.normalize("NFKD", family).encode("ascii", "ignore").decode().lower()
+    words = re.findall(r"[a-z0-9]+", text.replace("-", " "))
+    first = words[0] if words else ""
+    return RELATED.get(first, first)
+
+
 def split_families(counts: dict[str, int], seed: int = 0, test_share: float = TEST_SHARE,
-                   val_share: float = VAL_SHARE) -> dict[str, list[str]]:
+                   val_share: float = VAL_SHARE, by: str = "root") -> dict[str, list[str]]:
     """Families -> ``{"train": [...], "val": [...], "test": [...]}`` (each sorted).
 
-    ``counts``: glyphs per family. The rule is the module docstring's: shuffle the sorted
-    names with ``seed``; test takes families while it holds less than ``test_share`` of
+    ``counts``: glyphs per family. The rule is the module docstring's: group the families
+    (``by="root"``: by :func:`family_root`; ``"family"``: each on its own), shuffle the sorted
+    group keys with ``seed``; test takes groups while it holds less than ``test_share`` of
     the glyphs, then val while it holds less than ``val_share``, train the rest; each
-    split keeps at least one family.
+    split keeps at least one group.
 
     >>> s = split_families({"A": 10, "B": 10, "C": 10}, seed=0)
     >>> sorted(len(v) for v in s.values())
     [1, 1, 1]
-    >>> split_families({"A": 10, "B": 10})
+    >>> split_families({"Noto Sans": 10, "Noto Serif": 10, "Lato": 10}, by="family")["train"]
+    ['Noto Sans']
+    >>> split_families({"Noto Sans": 10, "Noto Serif": 10, "Lato": 10})
     Traceback (most recent call last):
     ...
-    svgkit.errors.InputError: 2 font families (A, B): a split by family needs at least 3 (train, val, test)
+    svgkit.errors.InputError: 3 font families in 2 groups of related names (lato: Lato; noto: Noto Sans, Noto Serif): a split by family needs at least 3 (train, val, test); --split-by family splits by the names alone
     """
-    names = sorted(counts)
+    if by not in SPLIT_BY:
+        raise InputError(f"unknown split rule {by!r} (one of {', '.join(SPLIT_BY)})")
+    groups: dict[str, list[str]] = {}
+    for fam in sorted(counts):
+        groups.setdefault(family_root(fam) if by == "root" else fam, []).append(fam)
+    names = sorted(groups)
     if len(names) < 3:
-        raise InputError(f"{len(names)} font families ({', '.join(names)}): a split by family needs "
-                         "at least 3 (train, val, test)")
+        if by == "family":
+            raise InputError(f"{len(names)} font families ({', '.join(names)}): a split by family needs "
+                             "at least 3 (train, val, test)")
+        shown = "; ".join(f"{k}: {', '.join(v)}" for k, v in sorted(groups.items()))
+        raise InputError(f"{len(counts)} font families in {len(names)} groups of related names ({shown}): a split "
+                         "by family needs at least 3 (train, val, test); --split-by family splits by the names alone")
     order = names[:]
     random.Random(seed).shuffle(order)
     total = sum(counts.values())
     out: dict[str, list[str]] = {"train": [], "val": [], "test": []}
     held = {"val": 0, "test": 0}
-    for k, fam in enumerate(order):
-        after = len(order) - k - 1  # families still to place after this one
+    for k, key in enumerate(order):
+        after = len(order) - k - 1  # groups still to place after this one
         if held["test"] < test_share * total and after >= 1 + (not out["val"]):
             split = "test"  # ... leaving at least one for val (unless it has one) and one for train
         elif held["val"] < val_share * total and after >= 1:
             split = "val"
         else:
             split = "train"
-        out[split].append(fam)
+        out[split].extend(groups[key])
         if split in held:
-            held[split] += counts[fam]
+            held[split] += sum(counts[f] for f in groups[key])
     return {k: sorted(v) for k, v in out.items()}
 
 
