@@ -13,6 +13,8 @@ from dataclasses import asdict, dataclass, field
 
 #: Map path kinds, in the order of the ``path_kind`` feature.
 PATH_KINDS = ("centerline", "boundary", "crosswalk", "drivable_area")
+#: ModelConfig.future values (:mod:`svgnet.model.future`).
+FUTURES = ("points", "bezier")
 
 
 @dataclass(frozen=True)
@@ -96,6 +98,12 @@ class ModelConfig:
         (1.9 m per pixel over the default 120 m square).
     history_encoder : "residual" (the paper) or "transformer" (ablation).
     shared_layers : ALBERT-style weight sharing across transformer layers (ablation).
+    future : how the head gives each future (:mod:`svgnet.model.future`): "points" (the paper:
+        t_pred x 2 free coordinates) or "bezier" (a C2 cubic spline of ``future_segments``
+        Bézier segments from the current position, sampled at the t_pred steps). Default:
+        "points". A checkpoint written before this field existed holds a "points" model.
+    future_segments : Bézier segments of a "bezier" future, 1..t_pred. Default: 3 (1 s each
+        for the 3 s of Argoverse 1).
     """
 
     t_obs: int = 20
@@ -119,6 +127,8 @@ class ModelConfig:
     history_encoder: str = "residual"
     shared_layers: bool = False
     raster: int = 64
+    future: str = "points"
+    future_segments: int = 3
 
     @property
     def d_h(self) -> int:
@@ -193,6 +203,7 @@ _ALLOWED = {
     "inputs": ("history", "history+scene", "history+scene+agents"),
     "path_encoder": ("transformer", "mlp", "raster"),
     "history_encoder": ("residual", "transformer"),
+    "future": FUTURES,
     "fit": ("viewbox", "bbox"),
 }
 
@@ -204,6 +215,7 @@ _RANGES: dict[str, tuple[float, float]] = {
     "n_res_history": (0, LIMITS["layers"]), "n_res_dec": (0, LIMITS["layers"]),
     "n_path_kinds": (1, LIMITS["kinds"]), "max_commands": (1, LIMITS["commands"]),
     "modes": (1, LIMITS["modes"]), "max_paths": (1, LIMITS["rows"]), "max_agents": (0, LIMITS["agents"]),
+    "future_segments": (1, LIMITS["steps"]),
     "epochs": (1, 10**7), "batch_size": (1, 2**20), "patience": (1, 10**7),
 }
 
@@ -256,6 +268,8 @@ def config_problems(cfg) -> list[str]:
             out.append(f"{name}.dropout is {cfg.dropout}, expected 0 <= dropout < 1")
         if not 1 <= cfg.raster <= LIMITS["raster"]:
             out.append(f"{name}.raster is {cfg.raster}, expected 1..{LIMITS['raster']}")
+        if cfg.future_segments > cfg.t_pred:
+            out.append(f"{name}.future_segments is {cfg.future_segments}, expected at most t_pred = {cfg.t_pred}")
         for w in ("d_m", "d_z"):
             if getattr(cfg, w) % cfg.n_heads:
                 out.append(f"{name}.{w} = {getattr(cfg, w)} is not divisible by n_heads = {cfg.n_heads}")

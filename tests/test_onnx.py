@@ -86,7 +86,7 @@ def compare(path: Path, model, batches) -> float:
             want, got = model(b), runner(b)
             assert got.traj.shape == want.traj.shape
             worst = max(worst, float((got.traj - want.traj).abs().max()))
-            for name in ("logits", "attention"):
+            for name in ("logits", "attention", "bezier"):
                 w, g = getattr(want, name), getattr(got, name)
                 assert (w is None) == (g is None)
                 if w is not None:

@@ -33,10 +33,17 @@ def config_dict(cfg) -> dict:
     return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
 
 
+#: Fields added after files were written, with what their absence means when that differs from
+#: the dataclass default: a model stored before ``ModelConfig.future`` predicted free points.
+ADDED_LATER: dict[type, dict] = {ModelConfig: {"future": "points"}}
+
+
 def config_from_dict(cls, d):
-    """``cls`` from :func:`config_dict`'s data; InputError for a wrong type or an unknown field."""
+    """``cls`` from :func:`config_dict`'s data; InputError for a wrong type or an unknown field.
+    A field missing from ``d`` takes its :data:`ADDED_LATER` value, else the dataclass default."""
     if not isinstance(d, dict):
         raise InputError(f"{cls.__name__} is {type(d).__name__}, expected a dict of settings")
+    d = {**ADDED_LATER.get(cls, {}), **d}
     names = {f.name: f for f in fields(cls)}
     unknown = set(d) - set(names)
     if unknown:

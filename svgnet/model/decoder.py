@@ -13,8 +13,9 @@ paths and agents are neither queries nor keys), and the last layer computes only
 agent's token, the one read out. The speed profiler is a
 3-layer perceptron (hidden speed_hidden = 64) over the main agent's flattened history
 features (history.history_features). The final MLP has hidden widths head_hidden =
-(128, 128) and outputs K x H x 2 coordinates (in units of COORD_SCALE_M, scaled back to
-metres here) plus K mode logits when K > 1.
+(128, 128) and outputs, per mode, what ``config.future`` asks for (future.FutureHead: H x 2
+coordinates, or the M free control points of a Bézier future), in units of COORD_SCALE_M,
+scaled back to metres there, plus K mode logits when K > 1.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from ..config import ModelConfig
+from .future import FutureHead
 from .history import history_features
 from .layers import COORD_SCALE_M, Packing, Transformer, feed_forward, residual_mlp
 
@@ -38,21 +40,22 @@ class Decoder(nn.Module):
         h = config.speed_hidden
         self.speed_profiler = feed_forward([3 * config.t_obs, h, h, h])
         n_logits = config.modes if config.modes > 1 else 0
-        self.head = feed_forward([config.d_z + h, *config.head_hidden, config.modes * config.d_out + n_logits])
+        self.future = FutureHead(config.future, config.modes, config.t_pred, config.future_segments, COORD_SCALE_M)
+        self.head = feed_forward([config.d_z + h, *config.head_hidden, config.modes * self.future.n_out + n_logits])
 
     def forward(self, tokens: torch.Tensor, key_mask: torch.Tensor, hist: torch.Tensor,
-                hist_mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]:
+                hist_mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor, torch.Tensor | None]:
         """tokens [B, L, Z] (main agent last), key_mask [B, L], hist [B, T, 2], hist_mask [B, T]
         -> traj [B, K, H, 2] metres, logits [B, K] or None, attention of the main token [B, L]
-        (None with no decoder layers). Padding tokens' contents are never read."""
-        B = tokens.shape[0]
+        (None with no decoder layers), Bézier points [B, K, C, 2] metres or None (points).
+        Padding tokens' contents are never read."""
         packing = Packing(key_mask, buckets=False)  # every row ends with the main token: one length
         main = packing.counts.cumsum(0) - 1                                   # [B] packed position of each main token
         r, weights = self.transformer.packed(packing.pack(tokens), packing, readout=main)  # [B, Z], [B, L]
         r_main = self.residual(r)                                             # [B, Z]
         speed = F.relu(self.speed_profiler(history_features(hist, hist_mask)))  # [B, 3T] -> [B, h]
-        out = self.head(torch.cat([r_main, speed], dim=-1))                   # [B, K*H*2 (+ K)]
-        K, H = self.modes, self.t_pred
-        traj = out[:, : K * H * 2].view(B, K, H, 2) * COORD_SCALE_M           # [B, K, H, 2]
-        logits = out[:, K * H * 2:] if K > 1 else None                        # [B, K]
-        return traj, logits, weights                                          # attention: [B, L]
+        out = self.head(torch.cat([r_main, speed], dim=-1))                   # [B, K*n_out (+ K)]
+        n = self.modes * self.future.n_out
+        traj, polygon = self.future(out[:, :n])                               # [B, K, H, 2], [B, K, C, 2] or None
+        logits = out[:, n:] if self.modes > 1 else None                       # [B, K]
+        return traj, logits, weights, polygon                                 # attention: [B, L]

@@ -26,7 +26,9 @@ D = d_m and n = n_res_dec, the config's scene width and decoder depth: 256 wide 
 residual blocks (651,068 parameters at K = 1) at the default ("paper") sizes, the issue's
 "hidden 256, 3 layers"; the ``cpu`` preset makes it 64 wide. The output is, for every
 future step, the offset from the last observed position (in units of COORD_SCALE_M,
-scaled back to metres here), plus K mode logits when K > 1, as SVG-Net's head. Same
+scaled back to metres here), plus K mode logits when K > 1, as SVG-Net's head; with
+``config.future == "bezier"`` the M free control points of a Bézier future instead
+(:mod:`svgnet.model.future`, the same head as SVG-Net's). Same
 ``forward(batch) -> Prediction`` as SVGNet and the LSTM.
 """
 
@@ -37,6 +39,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from ..config import PATH_KINDS, ModelConfig
+from .future import FutureHead
 from .history import history_features
 from .layers import COORD_SCALE_M, residual_mlp
 from .svgnet import Prediction
@@ -97,7 +100,8 @@ class MLPBaseline(nn.Module):
         D, K = config.d_m, config.modes
         self.inp = nn.Linear(n_features(config), D)
         self.blocks = residual_mlp(D, config.n_res_dec, config.dropout)
-        self.out = nn.Linear(D, K * config.d_out + (K if K > 1 else 0))
+        self.future = FutureHead(config.future, K, config.t_pred, config.future_segments, COORD_SCALE_M)
+        self.out = nn.Linear(D, K * self.future.n_out + (K if K > 1 else 0))
 
     def num_parameters(self) -> int:
         return sum(p.numel() for p in self.parameters())
@@ -105,10 +109,13 @@ class MLPBaseline(nn.Module):
     def forward(self, batch: dict[str, torch.Tensor]) -> Prediction:
         """The batch dict (never modified) -> Prediction (traj [B, K, H, 2] metres)."""
         hist = batch["hist"]                                                  # [B, T, 2]
-        B, K, H = hist.shape[0], self.config.modes, self.config.t_pred
+        B, K = hist.shape[0], self.config.modes
         h = self.blocks(F.relu(self.inp(input_features(batch, self.config))))  # [B, F] -> [B, D]
-        out = self.out(F.relu(h))                                             # [B, K*H*2 (+ K)]
-        offset = out[:, : K * H * 2].view(B, K, H, 2) * COORD_SCALE_M         # [B, K, H, 2] metres
+        out = self.out(F.relu(h))                                             # [B, K*n_out (+ K)]
+        n = K * self.future.n_out
+        offset, polygon = self.future(out[:, :n])                             # [B, K, H, 2] metres, [B, K, C, 2]
         last = torch.where(batch["hist_mask"][:, -1:], hist[:, -1], 0.0)      # [B, 2] (0 by construction)
-        logits = out[:, K * H * 2:] if K > 1 else None                        # [B, K]
-        return Prediction(last.view(B, 1, 1, 2) + offset, logits)
+        logits = out[:, n:] if K > 1 else None                                # [B, K]
+        if polygon is not None:
+            polygon = last.view(B, 1, 1, 2) + polygon                         # the Bézier points move with it
+        return Prediction(last.view(B, 1, 1, 2) + offset, logits, bezier=polygon)

@@ -48,6 +48,9 @@ class Prediction:
     attention : [B, P + N + 1] the decoder's attention of the main agent's token over the
         tokens [paths; agents; main] (last layer, mean over heads; 0 on padding), or None.
     n_paths, n_agents : P and N of that token layout (0 for inputs the model did not use).
+    bezier : [B, K, C, 2] the same futures as C = 3G + 1 cubic Bézier points (G segments;
+        bezier[:, :, 0] is the current position, the origin) when the model predicts Bézier
+        futures (``ModelConfig.future``), else None (:mod:`svgnet.model.future`).
     """
 
     traj: torch.Tensor
@@ -55,6 +58,7 @@ class Prediction:
     attention: torch.Tensor | None = None
     n_paths: int = 0
     n_agents: int = 0
+    bezier: torch.Tensor | None = None
 
     @property
     def probs(self) -> torch.Tensor | None:
@@ -114,8 +118,8 @@ class SVGNet(nn.Module):
             masks.append(valid)
         tokens.append(self.main_encoder(hist, hist_mask).unsqueeze(1))        # [B, 1, Z]
         masks.append(torch.ones_like(hist_mask[:, :1]))                       # [B, 1]: always valid
-        traj, logits, attention = self.decoder(torch.cat(tokens, 1), torch.cat(masks, 1),
-                                               hist, hist_mask)               # [B, L, Z] in
+        traj, logits, attention, bezier = self.decoder(torch.cat(tokens, 1), torch.cat(masks, 1),
+                                                       hist, hist_mask)       # [B, L, Z] in
         n_paths = tokens[0].shape[1] if self.path_encoder is not None else 0
         n_agents = tokens[-2].shape[1] if self.agent_encoder is not None else 0
-        return Prediction(traj, logits, attention, n_paths, n_agents)
+        return Prediction(traj, logits, attention, n_paths, n_agents, bezier)

@@ -5,9 +5,9 @@ The graph is the model's forward through ``torch.onnx.export(..., dynamo=True)``
 then onnxscript): its inputs are the sample tensors the model reads, positional, in the
 order of :data:`svgnet.trajectories.scenes.KEYS` (``raster`` last), each ``[B, ...]`` with the
 batch dimension dynamic and the others fixed by the data config; its outputs are ``traj``
-[B, K, H, 2] (focal frame, metres), then ``logits`` [B, K] when K > 1 and ``attention``
-[B, P + N + 1] when the model has a decoder transformer (see
-:class:`svgnet.model.Prediction`). The packing of the real paths, commands and agents stays
+[B, K, H, 2] (focal frame, metres), then ``logits`` [B, K] when K > 1, ``attention``
+[B, P + N + 1] when the model has a decoder transformer and ``bezier`` [B, K, 3G + 1, 2]
+when it predicts Bézier futures (see :class:`svgnet.model.Prediction`). The packing of the real paths, commands and agents stays
 data-dependent in the graph (tests/test_packing.py): one file serves every batch.
 
 What predict needs besides the graph travels in the file's ``metadata_props`` under the key
@@ -58,11 +58,13 @@ class _Reads(dict):
 
 
 class OnnxGraph(torch.nn.Module):
-    """The exported module: positional sample tensors -> (traj, [logits], [attention])."""
+    """The exported module: positional sample tensors -> (traj, [logits], [attention], [bezier])."""
 
-    def __init__(self, model: torch.nn.Module, inputs: list[str], logits: bool, attention: bool):
+    def __init__(self, model: torch.nn.Module, inputs: list[str], logits: bool, attention: bool,
+                 bezier: bool = False):
         super().__init__()
         self.model, self.inputs, self.logits, self.attention = model, inputs, logits, attention
+        self.bezier = bezier
 
     def forward(self, *xs: torch.Tensor) -> tuple[torch.Tensor, ...]:
         pred = self.model(dict(zip(self.inputs, xs)))
@@ -71,6 +73,8 @@ class OnnxGraph(torch.nn.Module):
             out.append(pred.logits)                                           # [B, K]
         if self.attention:
             out.append(pred.attention)                                        # [B, P + N + 1]
+        if self.bezier:
+            out.append(pred.bezier)                                           # [B, K, C, 2]
         return tuple(out)
 
 
@@ -140,8 +144,10 @@ def export(checkpoint_path: str | os.PathLike, out: str | os.PathLike, *, opset:
     with torch.no_grad():
         pred: Prediction = model(probe)
     inputs = [k for k in full if k in probe.read]                            # KEYS order
-    graph = OnnxGraph(model, inputs, pred.logits is not None, pred.attention is not None).eval()
-    outputs = ["traj"] + (["logits"] if graph.logits else []) + (["attention"] if graph.attention else [])
+    graph = OnnxGraph(model, inputs, pred.logits is not None, pred.attention is not None,
+                      pred.bezier is not None).eval()
+    outputs = (["traj"] + (["logits"] if graph.logits else []) + (["attention"] if graph.attention else [])
+               + (["bezier"] if graph.bezier else []))
     args = tuple(full[k] for k in inputs)
     batch_dim = torch.export.Dim("batch", min=1, max=1 << 16)
     target = Path(out)
@@ -213,7 +219,8 @@ class OnnxModel:
         feed = {k: np.ascontiguousarray(batch[k].cpu().numpy()) for k in self.inputs}
         got = dict(zip(self.outputs, self.session.run(self.outputs, feed)))
         t = {k: torch.from_numpy(v) for k, v in got.items()}
-        return Prediction(t["traj"], t.get("logits"), t.get("attention"), self.meta["n_paths"], self.meta["n_agents"])
+        return Prediction(t["traj"], t.get("logits"), t.get("attention"), self.meta["n_paths"], self.meta["n_agents"],
+                          t.get("bezier"))
 
 
 def load_onnx(path: str | os.PathLike, threads: int | None = None, spin: bool = True) -> tuple[OnnxModel, dict]:

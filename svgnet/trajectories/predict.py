@@ -1,7 +1,9 @@
 """``svgnet predict``: run a checkpoint on scene SVGs and write the prediction into them.
 
 For each scene the K predicted futures (city frame, metres) and their probabilities go
-into the file's ``<g id="predictions">`` layer, and the decoder's attention of the focal
+into the file's ``<g id="predictions">`` layer (a model of Bézier futures, ``ModelConfig.future``,
+draws each as its cubic curves there: ``d="M x0 y0 C ..."``; the JSON result carries each
+mode's ``xy`` and that same ``path`` string), and the decoder's attention of the focal
 agent becomes ``data-attention`` on the map elements and agents it attended to (weights
 normalized to sum to 1 over the real tokens), so ``svgkit render`` draws the paper's
 qualitative figures. A model over the rasterized scene has one scene token, whose weight
@@ -41,11 +43,13 @@ def predict_file(path: Path, model, state: dict, device: torch.device, out: Path
     traj = pred.traj[0].float().cpu().numpy()  # [K, H, 2] focal frame
     probs = pred.probs[0].float().cpu().numpy() if pred.probs is not None else np.ones(len(traj)) / len(traj)
     city = meta.to_city(traj)  # [K, H, 2]
-    if not (np.isfinite(city).all() and np.isfinite(probs).all()):
+    bezier = meta.to_city(pred.bezier[0].float().cpu().numpy()) if pred.bezier is not None else None  # [K, C, 2]
+    if not (np.isfinite(city).all() and np.isfinite(probs).all()
+            and (bezier is None or np.isfinite(bezier).all())):
         # Never written into the scene (it would read "Mnan nan..."): the file stays as it was.
         raise InputError(f"{path}: the model predicted NaN or infinite positions; the file was not written")
     scene = svgkit.scenes.from_drawing(drawing, future=True)
-    scene.predictions = svgkit.scenes.Prediction(city, probs, model=f"{state['model_kind']}")
+    scene.predictions = svgkit.scenes.Prediction(city, probs, model=f"{state['model_kind']}", bezier=bezier)
     if pred.attention is not None:
         parts = pred.split_attention()
         per_path = state["model_config"].path_encoder != "raster"  # a raster: one weight, no map element's
@@ -63,7 +67,8 @@ def predict_file(path: Path, model, state: dict, device: torch.device, out: Path
     target = out / path.name if out is not None else path
     svgkit.scenes.write(scene, target)
     return {"scene_id": meta.scene_id, "file": str(target), "modes": [
-        {"probability": float(p), "xy": c.tolist()} for p, c in zip(probs, city)]}
+        {"probability": float(p), "xy": c.tolist(), "path": scene.predictions.path_data(k)}
+        for k, (p, c) in enumerate(zip(probs, city))]}
 
 
 def predict(files, checkpoint_path: str | os.PathLike | None, *, out: str | os.PathLike | None = None,

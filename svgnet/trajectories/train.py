@@ -113,6 +113,8 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
     except TypeError as e:
         raise InputError(f"svgnet train: {e}") from None
     check_config(mc, "svgnet train")
+    if model_kind == "lstm" and mc.future != "points":
+        raise InputError("svgnet train: the lstm baseline predicts its future step by step: --future points")
     if mc.path_encoder == "raster":  # the cache (and the checkpoint, so eval and predict) carry rasters
         dc = replace(dc, raster=mc.raster)
     out = Path(out)
