@@ -164,13 +164,15 @@ def _train(data, out: Path, val, model_kind: str, mc: ModelConfig, dc: DataConfi
         for line in train_set.repairs + (val_set.repairs if val_set is not None else []):
             log(f"warning: {line}")
     sampler = DistributedSampler(train_set, seed=tc.seed) if distributed else None
+    # Persistent workers: a worker's start (fork, imports) costs about a second, every epoch otherwise.
     train_loader = DataLoader(train_set, batch_size=tc.batch_size, shuffle=sampler is None, sampler=sampler,
-                              collate_fn=collate, num_workers=workers, generator=gen, drop_last=len(train_set) > tc.batch_size)
+                              collate_fn=collate, num_workers=workers, generator=gen, persistent_workers=workers > 0,
+                              drop_last=len(train_set) > tc.batch_size)
     val_loader = None
     if val_set is not None and len(val_set):
         vs = DistributedSampler(val_set, shuffle=False) if distributed else None
         val_loader = DataLoader(val_set, batch_size=max(tc.batch_size, 64), sampler=vs, collate_fn=collate,
-                                num_workers=workers)
+                                num_workers=workers, persistent_workers=workers > 0)
 
     model = build_model(model_kind, mc).to(dev)
     if init_scene_encoder:
