@@ -15,7 +15,8 @@ seed of rank r is ``seed + r``.
 
 The loop is the engine's (:mod:`svgnet.engine.loop`: AdamW, the paper's step decay,
 clipping, AMP, DDP, the budget, the files, resume, the integrity checks); this task gives it
-the model, the batches, the loss (MSE for K = 1, winner-takes-all for K > 1:
+the model, the batches, the loss (MSE for K = 1; for K > 1 winner-takes-all, a mean mode and
+logits trained on the expected final error:
 :mod:`svgnet.trajectories.losses`) and the validation metric: ``best.pt`` is the epoch of
 the lowest validation FDE (minFDE for K > 1), without validation data the lowest training loss.
 """
