@@ -111,7 +111,7 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
 @click.option("--future", type=RegistryChoice("svgnet.config", "FUTURES"), default="points", show_default=True,
               help="points: H x 2 free coordinates per mode; bezier: a C2 cubic spline of --future-segments "
                    "Bézier segments from the current position, sampled at 10 Hz.")
-@click.option("--future-segments", type=click.IntRange(min=1), default=3, show_default=True,
+@click.option("--future-segments", type=click.IntRange(min=1), default=2, show_default=True,
               help="Bézier segments of a bezier future.")
 @click.option("--epochs", type=click.IntRange(min=1), default=None,
               help="[default: 20; with --max-minutes, until the budget runs out or the validation score "

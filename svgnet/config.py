@@ -102,8 +102,9 @@ class ModelConfig:
         t_pred x 2 free coordinates) or "bezier" (a C2 cubic spline of ``future_segments``
         Bézier segments from the current position, sampled at the t_pred steps). Default:
         "points". A checkpoint written before this field existed holds a "points" model.
-    future_segments : Bézier segments of a "bezier" future, 1..t_pred. Default: 3 (1 s each
-        for the 3 s of Argoverse 1).
+    future_segments : Bézier segments of a "bezier" future, 1..t_pred. Default: 2 (1.5 s each
+        for the 3 s of Argoverse 1: the predictions' jerk 1.06x the ground truth's on the
+        simulated towns, where 3 segments left 2.5x; README "Smooth futures").
     """
 
     t_obs: int = 20
@@ -128,7 +129,7 @@ class ModelConfig:
     shared_layers: bool = False
     raster: int = 64
     future: str = "points"
-    future_segments: int = 3
+    future_segments: int = 2
 
     @property
     def d_h(self) -> int:
