@@ -93,6 +93,9 @@ typedef struct {
     Buf nums;                      /* float64: the number lists of the numeric data-* keys */
     int nnum;
     Span numkeys[8];
+    int nskip;
+    Span skipkeys[8];              /* classes whose paths keep no geometry (flatten's skip) */
+    Buf fskip;                     /* int64: the indices of those paths */
 } Doc;
 
 /* ---------------------------------------------------------------- characters */
@@ -649,6 +652,45 @@ static int one_sub(Doc *d, int closed) {
     return OK;
 }
 
+static const Attr *find_attr(const Attr *attrs, Py_ssize_t na, const char *name);
+
+/* Does the element being walked have one of flatten's skip classes? (ASCII class lists
+ * only, split as str.split() splits them.) */
+static int skipped_class(Doc *d) {
+    const Attr *cls = find_attr((const Attr *)d->attrs.data, (Py_ssize_t)(d->attrs.len / sizeof(Attr)), "class");
+    if (!cls || cls->nonascii) return 0;
+    const char *v = cls->v;
+    Py_ssize_t n = cls->vn, i = 0;
+    while (i < n) {
+        while (i < n && svgk_is_space((unsigned char)v[i])) i++;
+        Py_ssize_t a = i;
+        while (i < n && !svgk_is_space((unsigned char)v[i])) i++;
+        for (int k = 0; k < d->nskip && i > a; k++)
+            if (d->skipkeys[k].n == i - a && memcmp(d->skipkeys[k].p, v + a, (size_t)(i - a)) == 0) return 1;
+    }
+    return 0;
+}
+
+/* The length of the path data's opening "M x y x y" (M or m, four numbers), 0 when it does
+ * not open that way. */
+static Py_ssize_t first_segment_prefix(const char *s, Py_ssize_t n) {
+    Py_ssize_t i = 0;
+    while (i < n && svgk_is_space((unsigned char)s[i])) i++;
+    if (i >= n || (s[i] != 'M' && s[i] != 'm')) return 0;
+    i++;
+    for (int k = 0; k < 4; k++) {
+        while (i < n && svgk_is_space((unsigned char)s[i])) i++;
+        if (k > 0 && i < n && s[i] == ',') {
+            i++;
+            while (i < n && svgk_is_space((unsigned char)s[i])) i++;
+        }
+        Py_ssize_t len = svgk_number_len(s, i, n);
+        if (len <= 0) return 0;
+        i += len;
+    }
+    return i;
+}
+
 /* tree._Walker.shape for one shape element, with its ctm. */
 static int shape(Doc *d, int kind, const Attr *const *kv, const double *ctm) {
     Segs *g = &d->g;
@@ -664,7 +706,25 @@ static int shape(Doc *d, int kind, const Attr *const *kv, const double *ctm) {
         const char *err;
         char errbuf[64];
         Py_ssize_t off;
-        if (svgk_path_parse(at->v, at->vn, svgk_not_identity(ctm) ? ctm : NULL, g, &d->subs, &err, errbuf, &off))
+        const double *m = svgk_not_identity(ctm) ? ctm : NULL;
+        Py_ssize_t head = d->flat && d->nskip && skipped_class(d) ? first_segment_prefix(at->v, at->vn) : 0;
+        if (head > 0) {
+            /* A path of a skipped class: whether load keeps it depends only on its having a
+             * segment, and the first "M x y x y" gives it one whatever follows. */
+            if (svgk_path_parse(at->v, head, m, g, &d->subs, &err, errbuf, &off)) return ERR;
+            if (g->kinds.len > 0) {
+                g->kinds.len = g->coords.len = 0;
+                d->subs.len = 0;
+                if (svgk_buf_reserve(&d->fskip, sizeof(int64_t))) return ERR;
+                int64_t at_index = (int64_t)PyList_GET_SIZE(d->tags);
+                memcpy(d->fskip.data + d->fskip.len, &at_index, sizeof at_index);
+                d->fskip.len += sizeof at_index;
+                return flat_emit(d);
+            }
+            g->kinds.len = g->coords.len = 0;
+            d->subs.len = 0;
+        }
+        if (svgk_path_parse(at->v, at->vn, m, g, &d->subs, &err, errbuf, &off))
             return ERR;
         return emit(d);
     }
@@ -1543,17 +1603,35 @@ const char svgk_flatten_doc[] =
 "float64 [n*8], spans int64 [paths*4] (seg0, seg1, sub0, sub1) and subs int64 [subpaths*2]\n"
 "(first segment, closed) as bytes, then numbers (float64 bytes) and numspans: per path None\n"
 "or, for each data-* key named in numeric (at most 8, ASCII), (start, end) of its value's\n"
-"numbers in numbers when it is a list of finite SVG numbers, else (-1, -1); None outside\n"
-"the subset.";
+"numbers in numbers when it is a list of finite SVG numbers, else (-1, -1); then skipped:\n"
+"int64 bytes, the paths of a class in skip (at most 8) whose path data opens with\n"
+"\"M x y x y\": kept without geometry (no segments, no subpaths). None outside the subset.";
 
 PyObject *svgk_flatten(PyObject *self, PyObject *args) {
     const char *data;
     Py_ssize_t n, max_depth, max_elements;
-    PyObject *numeric = NULL;
-    if (!PyArg_ParseTuple(args, "y#nn|O!", &data, &n, &max_depth, &max_elements, &PyTuple_Type, &numeric))
+    PyObject *numeric = NULL, *skip = NULL;
+    if (!PyArg_ParseTuple(args, "y#nn|O!O!", &data, &n, &max_depth, &max_elements, &PyTuple_Type, &numeric,
+                          &PyTuple_Type, &skip))
         return NULL;
-    Span keys[8] = {{NULL, 0}};
-    int nnum = 0;
+    Span keys[8] = {{NULL, 0}}, skips[8] = {{NULL, 0}};
+    int nnum = 0, nskip = 0;
+    if (skip) {
+        if (PyTuple_GET_SIZE(skip) > 8) {
+            PyErr_SetString(PyExc_ValueError, "flatten: at most 8 skip classes");
+            return NULL;
+        }
+        for (Py_ssize_t k = 0; k < PyTuple_GET_SIZE(skip); k++) {
+            PyObject *c = PyTuple_GET_ITEM(skip, k);
+            if (!PyUnicode_Check(c) || !PyUnicode_IS_ASCII(c) || PyUnicode_GET_LENGTH(c) == 0) {
+                PyErr_SetString(PyExc_TypeError, "flatten: skip classes are non-empty ASCII str");
+                return NULL;
+            }
+            skips[nskip].p = (const char *)PyUnicode_DATA(c);
+            skips[nskip].n = PyUnicode_GET_LENGTH(c);
+            nskip++;
+        }
+    }
     if (numeric) {
         if (PyTuple_GET_SIZE(numeric) > 8) {
             PyErr_SetString(PyExc_ValueError, "flatten: at most 8 numeric keys");
@@ -1587,6 +1665,9 @@ PyObject *svgk_flatten(PyObject *self, PyObject *args) {
     d->fk.len = d->fc.len = d->fspan.len = d->fsub.len = d->nums.len = 0;
     d->nnum = nnum;
     memcpy(d->numkeys, keys, sizeof keys);
+    d->nskip = nskip;
+    memcpy(d->skipkeys, skips, sizeof skips);
+    d->fskip.len = 0;
     d->nframes = d->elements = d->npaths = 0;
     d->max_depth = max_depth;
     d->max_elements = max_elements;
@@ -1602,18 +1683,20 @@ PyObject *svgk_flatten(PyObject *self, PyObject *args) {
         int rc = document(d);
         if (rc == OK) {
             result = Py_BuildValue(
-                "((dddd)ddOOOOOOy#y#y#y#y#O)", d->vb[0], d->vb[1], d->vb[2], d->vb[3], d->width, d->height,
+                "((dddd)ddOOOOOOy#y#y#y#y#Oy#)", d->vb[0], d->vb[1], d->vb[2], d->vb[3], d->width, d->height,
                 d->rootdata, d->styles, d->tags, d->ids, d->classes, d->datas,
                 d->fk.data ? d->fk.data : "", (Py_ssize_t)d->fk.len, d->fc.data ? d->fc.data : "", (Py_ssize_t)d->fc.len,
                 d->fspan.data ? d->fspan.data : "", (Py_ssize_t)d->fspan.len,
                 d->fsub.data ? d->fsub.data : "", (Py_ssize_t)d->fsub.len,
-                d->nums.data ? d->nums.data : "", (Py_ssize_t)d->nums.len, d->numspans);
+                d->nums.data ? d->nums.data : "", (Py_ssize_t)d->nums.len, d->numspans,
+                d->fskip.data ? d->fskip.data : "", (Py_ssize_t)d->fskip.len);
         } else if (rc == BAIL) {
             Py_INCREF(Py_None);
             result = Py_None;
         }
     }
     d->flat = 0;
+    d->nskip = 0;
     Py_CLEAR(d->tags);
     Py_CLEAR(d->ids);
     Py_CLEAR(d->classes);

@@ -154,16 +154,18 @@ class FlatDrawing:
     :meth:`subpaths` of path i. With ``numeric`` keys (flatten's argument): ``numspans``,
     per path None or, per key, (start, end) into ``numbers`` (float64) of the value's
     numbers when it is a list of finite SVG numbers (``np.array(value.split(), float)``
-    gives them), else (-1, -1).
+    gives them), else (-1, -1). ``skipped``: [k] int64, the paths that flatten's ``skip``
+    left without geometry (their ``subpaths`` are empty; everything else as load gives it).
     """
 
     __slots__ = ("viewbox", "width", "height", "source", "data", "tags", "ids", "classes", "datas",
-                 "kinds", "points", "spans", "subs", "numeric", "numbers", "numspans", "_paths")
+                 "kinds", "points", "spans", "subs", "numeric", "numbers", "numspans", "skipped", "_paths")
 
     def __init__(self, raw: tuple, source: str, numeric: tuple[str, ...] = ()) -> None:
         (vb, self.width, self.height, self.data, _styles, self.tags, self.ids, self.classes, self.datas,
-         kinds, points, spans, subs, numbers, self.numspans) = raw
+         kinds, points, spans, subs, numbers, self.numspans, skipped) = raw
         self.numeric = numeric
+        self.skipped = np.frombuffer(skipped, np.int64)
         self.numbers = np.frombuffer(numbers, np.float64)
         self.viewbox = vb
         self.source = source
@@ -246,7 +248,7 @@ class FlatDrawing:
 
 
 def flatten(source: bytes | str | os.PathLike, limits: Limits = DEFAULT_LIMITS,
-            numeric: tuple[str, ...] = ()) -> FlatDrawing | None:
+            numeric: tuple[str, ...] = (), skip: tuple[str, ...] = ()) -> FlatDrawing | None:
     """The geometry and identifying attributes ``load(source, limits)`` would give, or None.
 
     For every document it answers, path for path: the same ``tag``, ``id``, ``classes``
@@ -257,7 +259,10 @@ def flatten(source: bytes | str | os.PathLike, limits: Limits = DEFAULT_LIMITS,
     ``display``, ``visibility``, ``transform`` or ``transform-origin``; plain ASCII text
     without references); then the caller runs :func:`svgkit.load`. :data:`stats` counts
     "flat" and "flat-fallback". ``numeric``: data-* keys (without the prefix, at most 8)
-    whose number lists the core parses too (see :class:`FlatDrawing`).
+    whose number lists the core parses too (see :class:`FlatDrawing`). ``skip``: classes (at
+    most 8) whose paths the caller reads for their attributes only: a path of such a class
+    whose data opens with ``M x y x y`` is kept (load keeps it: it has a segment) without its
+    geometry, the rest of its data unread, and listed in ``FlatDrawing.skipped``.
     """
     if type(source) is bytes:
         data, name = source, "<svg>"
@@ -266,7 +271,8 @@ def flatten(source: bytes | str | os.PathLike, limits: Limits = DEFAULT_LIMITS,
     fast = getattr(accel.core, "flatten", None)
     raw = None
     if fast is not None and len(data) <= limits.max_bytes:
-        raw = fast(data, min(limits.max_depth, 1 << 30), min(limits.max_elements, 1 << 60), tuple(numeric))
+        raw = fast(data, min(limits.max_depth, 1 << 30), min(limits.max_elements, 1 << 60), tuple(numeric),
+                   tuple(skip))
     if raw is not None:
         sheets = raw[4]
         if sheets and any(s.strip() for s in sheets) and not css.sheets_neutral(tuple(sheets)):

@@ -69,7 +69,7 @@ def check_read_sample(path, answers: bool, cfg: DataConfig | None = None, **kw) 
     cfg = cfg or DataConfig()
     ingest.stats.clear()
     a = _sample(path, cfg, **kw)
-    assert (ingest.stats["flat"] == 1) == answers, dict(ingest.stats)
+    assert (ingest.stats["flat"] >= 1) == answers, dict(ingest.stats)  # 2: read again without flatten's skip
     saved = sdata.FLAT
     sdata.FLAT = False
     try:
@@ -358,3 +358,54 @@ def test_tensorize_falls_back_for_a_rounded_rect_too_small_for_any_piece():
     ingest.stats.clear()
     assert_same(ingest.tensorize(data, 4, 8), svgkit.loads(data).to_tensors(4, 8), "tiny rounded rect")
     assert ingest.stats["fallback"] == 1
+
+
+# -- flatten(skip=...): the track paths' path data left unparsed ------------------------------
+
+def test_skipped_paths_keep_everything_but_their_geometry(fixture_scenes):
+    for p in fixture_scenes:
+        f = ingest.flatten(p, numeric=sdata.TRACK_NUMBERS, skip=("agent",))
+        d = svgkit.load(p)
+        assert len(f) == len(d.paths)
+        agents = [i for i, c in enumerate(f.classes) if "agent" in c]
+        assert f.skipped.tolist() == agents and agents
+        for i, (a, b) in enumerate(zip(f.paths, d.paths)):
+            assert (a.tag, a.id, a.classes, a.data) == (b.tag, b.id, b.classes, b.data), i
+            if i in agents:
+                assert a.subpaths == []
+            else:
+                assert [s.points.tobytes() for s in a.subpaths] == [s.points.tobytes() for s in b.subpaths], i
+        assert ingest.flatten(p).skipped.tolist() == []
+
+
+def _edit_first_agent(text: str, edit) -> str:
+    m = re.search(r'<path class="agent[^>]*/>', text)
+    return text[:m.start()] + edit(m.group(0)) + text[m.end():]
+
+
+def _set_d(d: str):
+    return lambda el: re.sub(r' d="[^"]*"', f' d="{d}"', el)
+
+
+@pytest.mark.parametrize("name, edit", [
+    # load drops a track path without a segment: so must read_sample's flat path
+    ("a lone moveto", _set_d("M 1 2")),
+    ("nothing after M", _set_d("M")),
+    ("an arc first", _set_d("M 0 0 A 1 1 0 0 0 0 0 L 3 4")),
+    ("garbage after the first segment", _set_d("M 1 2 3 4 garbage")),
+    ("an infinity after the first segment", _set_d("M 1 2 3 4 5 1e999")),
+    ("an infinity in the first segment", _set_d("M 1 2 3 1e999 5 6")),
+    ("commas and a relative moveto", _set_d("m1,2,3,4 5,6")),
+    ("tabs in the class list", lambda el: el.replace('class="agent ', 'class="agent\t', 1)),
+    ("a map path of the agent class", lambda el: el.replace('class="agent ', 'class="map agent ', 1)),
+])
+def test_read_sample_with_odd_track_paths(tmp_path, scene_text, name, edit):
+    p = _variant(tmp_path, _edit_first_agent(scene_text, edit))
+    check_read_sample(p, True)
+
+
+def test_skip_arguments_are_checked():
+    with pytest.raises(TypeError):
+        ingest.flatten(b"<svg xmlns='http://www.w3.org/2000/svg'/>", skip=("",))
+    with pytest.raises(ValueError):
+        ingest.flatten(b"<svg xmlns='http://www.w3.org/2000/svg'/>", skip=tuple("abcdefghi"))

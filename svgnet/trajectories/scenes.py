@@ -71,6 +71,9 @@ _FLIP = svgkit.Affine(1.0, 0.0, 0.0, -1.0, 0.0, 0.0)  # SVG user space <-> focal
 #: read_sample tries svgkit.flatten before svgkit.load (False: always load; for
 #: differential tests and benchmarks).
 FLAT = True
+#: Paths whose geometry read_sample never reads (the tracks: their numbers are metadata), so
+#: svgkit.flatten leaves their path data unparsed.
+_NO_GEOMETRY = ("agent",)
 
 #: The sample's tensor keys, in order (``raster`` follows when the config asks for it).
 KEYS = PATH_KEYS + ("hist", "hist_mask", "agents", "agents_mask", "agents_valid", "future", "future_mask")
@@ -222,7 +225,9 @@ def read_sample(path: str | os.PathLike, cfg: DataConfig, future: bool = True,
         # styles, Paths only for the map rows kept (svgkit.flatten); a document
         # outside its subset (or one it cannot read) goes through svgkit.load.
         try:
-            d = svgkit.flatten(path, numeric=TRACK_NUMBERS) if FLAT else None
+            d = svgkit.flatten(path, numeric=TRACK_NUMBERS, skip=_NO_GEOMETRY) if FLAT else None
+            if d is not None and len(d.skipped) and any("map" in d.classes[i] for i in d.skipped.tolist()):
+                d = svgkit.flatten(path, numeric=TRACK_NUMBERS)  # a map path of that class: its geometry counts
         except svgkit.SvgkitError:
             d = None
         if d is None:
