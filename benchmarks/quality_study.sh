@@ -38,6 +38,9 @@ fi
 
 TRAIN=(--val "$S/val" --lr 1e-3 --batch-size 32)
 has svgnet && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet" --preset cpu --epochs 16 --max-minutes 55
+# Issue 13: K = 6 with the mean-mode loss and Bézier futures, 40 minutes on both cores (no thread cap).
+has k6-bezier && env -u OMP_NUM_THREADS $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/k6-bezier-40" --preset cpu --modes 6 \
+    --future bezier --future-segments 2 --max-minutes 40
 has k6 && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet-k6" --preset cpu --modes 6 --epochs 8 --max-minutes 20
 if has references; then
     $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/lstm" --model lstm --epochs 50 --max-minutes 10
