@@ -18,7 +18,7 @@ best-of-``--repeat`` pass over every scene, in one process, round-robin:
 Files are read from disk in every pass but stay in the page cache after the first.
 The goal of issue 9 is >= 1,000 scenes/s per core for read_sample.
 
-    .venv/bin/python benchmarks/scene_speed.py [--repeat 3] [--profile]
+    .venv/bin/python benchmarks/scene_speed.py [--repeat 3] [--stages] [--profile]
 """
 
 from __future__ import annotations
@@ -75,10 +75,42 @@ def rows(cfg: DataConfig) -> dict:
     out["svgkit.load, core"] = lambda p: svgkit.load(p)
     out["svgkit.load, reference"] = ("reference", lambda p: svgkit.load(p))
     out["svgkit.ingest.flatten"] = lambda p: ingest.flatten(p, numeric=scene.TRACK_NUMBERS)
+    out["flatten, tracks skipped"] = lambda p: ingest.flatten(p, numeric=scene.TRACK_NUMBERS, skip=sdata._NO_GEOMETRY)
     out["read_sample, core"] = lambda p: read_sample(p, cfg)
     out["read_sample, load"] = ("load", lambda p: read_sample(p, cfg))
     out["read_sample, reference"] = ("reference", lambda p: read_sample(p, cfg))
     return out
+
+
+def stages(files: list[Path], cfg: DataConfig, repeat: int) -> dict[str, float]:
+    """read_sample's steps one at a time, as it runs them: microseconds per scene, best of ``repeat``."""
+    import svgkit.scenes
+
+    flip = sdata._FLIP
+    steps = {
+        "read the file + flatten (C walk)": lambda p, st: st.update(
+            d=ingest.flatten(p, numeric=scene.TRACK_NUMBERS, skip=sdata._NO_GEOMETRY)),
+        "scene metadata (from_drawing)": lambda p, st: st.update(
+            sc=svgkit.scenes.from_drawing(st["d"], future=True, maps=False, tracks=False)),
+        "track table": lambda p, st: st.update(t=svgkit.scenes.track_table(st["d"], True)),
+        "track windows (history, future, agents)": lambda p, st: svgkit.scenes.track_windows(
+            st["t"], st["sc"].frame_timestamps, flip @ st["sc"].city_to_svg, st["t"].roles.index("focal"),
+            st["sc"].observed_frames, cfg.t_obs, cfg.t_pred, cfg.max_agents),
+        "nearest map rows -> tensors": lambda p, st: sdata._map_rows(st["d"], cfg),
+    }
+    best = {k: float("inf") for k in steps}
+    for _ in range(repeat):
+        spent = dict.fromkeys(steps, 0.0)
+        gc.collect()
+        for f in files:
+            st: dict = {}
+            for name, step in steps.items():
+                t = time.perf_counter()
+                step(f, st)
+                spent[name] += time.perf_counter() - t
+        for k in steps:
+            best[k] = min(best[k], 1e6 * spent[k] / len(files))
+    return best
 
 
 def one_pass(work, files: list[Path], mode: str | None) -> float:
@@ -106,6 +138,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--profile", action="store_true", help="cProfile one read_sample pass (core)")
+    ap.add_argument("--stages", action="store_true", help="time read_sample's steps one by one")
     args = ap.parse_args()
     torch.set_num_threads(1)
     if not accel.ACCELERATED:
@@ -132,6 +165,13 @@ def main() -> None:
               f"core / load: {best['read_sample, load'] / best['read_sample, core']:.2f}x, "
               f"core / reference: {best['read_sample, reference'] / best['read_sample, core']:.2f}x; "
               f"goal >= 1,000 scenes/s: {'met' if rs >= 1000 else 'NOT met'} ({rs:,.0f})")
+        if args.stages:
+            parts = stages(files, cfg, args.repeat)
+            total = 1e6 * best["read_sample, core"] / len(files)
+            print(f"\nwhere read_sample's {total:.0f} us go (each step timed alone, best of {args.repeat}):")
+            for name, us in parts.items():
+                print(f"  {name:<42} {us:6.0f} us")
+            print(f"  {'the rest (sample assembly, checks, metadata)':<42} {total - sum(parts.values()):6.0f} us")
         if args.profile:
             prof = cProfile.Profile()
             prof.enable()
