@@ -174,18 +174,18 @@ def test_config_checks_the_future_fields():
             check_config(ModelConfig(**bad))
 
 
-def test_a_checkpoint_without_the_future_field_loads_as_points(tmp_path):
-    """Files written before ModelConfig.future existed (the bundled model among them) hold
-    point models, whatever the dataclass's default: they load as points and predict the same."""
-    raw = torch.load(BUNDLED, weights_only=True)
-    assert "future" not in raw["model_config"]
+def test_the_bundled_model_predicts_bezier_futures():
     model, state = load_model(BUNDLED)
-    assert state["model_config"].future == "points"
+    assert state["model_config"].future == "bezier"
     batch = example_batch(state["data_config"], state["model_config"].n_path_kinds, batch=2)
     with torch.no_grad():
         pred = model(batch)
-    assert pred.traj.shape == (2, 1, H, 2) and pred.bezier is None
+    assert pred.traj.shape == (2, 1, H, 2) and pred.bezier is not None
 
+
+def test_a_checkpoint_without_the_future_field_loads_as_points(tmp_path):
+    """Files written before ModelConfig.future existed hold point models, whatever the
+    dataclass's default: they load as points and predict the same."""
     # A fresh points model saved, its future fields then removed: the same predictions, bit for bit.
     torch.manual_seed(0)
     mc = ModelConfig(**PRESETS["cpu"], modes=6)

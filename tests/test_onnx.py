@@ -43,7 +43,7 @@ def bundled(tmp_path_factory):
     r = cli("export", BUNDLED, "-o", out)
     assert r.exit_code == 0, r.output
     result = json.loads(r.output.strip().splitlines()[-1])
-    assert result["outputs"] == ["traj", "attention"] and result["max_abs_diff_m"] < TOL_M
+    assert result["outputs"] == ["traj", "attention", "bezier"] and result["max_abs_diff_m"] < TOL_M
     return out, load_model(BUNDLED)[0]
 
 
@@ -89,8 +89,8 @@ def compare(path: Path, model, batches) -> float:
             for name in ("logits", "attention", "bezier"):
                 w, g = getattr(want, name), getattr(got, name)
                 assert (w is None) == (g is None)
-                if w is not None:
-                    torch.testing.assert_close(g, w, atol=1e-5, rtol=0)
+                if w is not None:  # control points are metres, as the trajectory: the 1e-4 m
+                    torch.testing.assert_close(g, w, atol=TOL_M if name == "bezier" else 1e-5, rtol=0)
             assert (got.n_paths, got.n_agents) == (want.n_paths, want.n_agents)
     assert worst < TOL_M
     return worst
