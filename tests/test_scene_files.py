@@ -70,3 +70,41 @@ def test_svgnet_train_reads_the_svg_files_without_a_cache(scenes, tmp_path):
     assert (run / "best.pt").is_file() and (run / "last.pt").is_file()
     assert json.loads(r.stdout.strip().splitlines()[-1])["score"] == "FDE"
     assert not [p for p in data.rglob("*") if p.is_dir()]  # no cache folder beside the data
+
+
+def _same_batch(a, b) -> None:
+    assert list(a) == list(b)
+    for k in a:
+        assert a[k].dtype == b[k].dtype and a[k].shape == b[k].shape and torch.equal(a[k], b[k]), k
+
+
+def test_a_batch_crosses_processes_as_one_block(scenes):
+    """collate's Batch: one buffer, its tensors views of it; a DataLoader worker's batches
+    equal the in-process ones, and a batch pickles as one shared block (or, once a key is
+    replaced, as a plain dict)."""
+    import io
+    import pickle
+    from multiprocessing.reduction import ForkingPickler
+
+    from svgnet.engine.loop import Batch
+
+    ds = SceneFiles(scenes, DataConfig())
+    here = collate([ds[i] for i in range(len(ds))])
+    assert isinstance(here, Batch)
+    assert len({v.untyped_storage().data_ptr() for v in here.values()}) == 1
+    loader = torch.utils.data.DataLoader(ds, batch_size=len(ds), collate_fn=collate, num_workers=1)
+    (there,) = list(loader)
+    assert isinstance(there, Batch) and there["hist"].is_shared()
+    _same_batch(here, there)
+
+    def round_trip(b):
+        buf = io.BytesIO()
+        ForkingPickler(buf, pickle.HIGHEST_PROTOCOL).dump(b)
+        return pickle.loads(buf.getvalue())
+
+    _same_batch(round_trip(here), here)
+    edited = collate([ds[i] for i in range(2)])
+    edited["hist"] = edited["hist"] * 2  # no longer a view of the buffer
+    back = round_trip(edited)
+    assert type(back) is dict
+    _same_batch(back, edited)

@@ -87,18 +87,57 @@ def to_device(batch: dict, device: torch.device) -> dict:
     return {k: v.to(device, non_blocking=True) if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
 
 
-def collate(batch: list[dict[str, torch.Tensor] | None]) -> dict[str, torch.Tensor]:
-    """Stack samples into a batch: every key gets a leading ``B``. ``None`` items (scenes
-    that :class:`svgnet.trajectories.scenes.SceneFiles` could not read) are left out.
+class Batch(dict):
+    """A collated batch, key -> tensor ``[B, ...]``: every tensor a view of one byte buffer.
+
+    A DataLoader worker hands a batch to the main process by pickling it: a dict of tensors
+    goes as one shared-memory block and one file descriptor per key, which cost the main
+    process ~10 ms for a batch of 64 scenes (13 keys), a fifth of a core beside two
+    workers; a Batch goes as one block (its buffer, in shared memory from the start in a
+    worker) and comes back as views of it. A Batch whose tensors are no longer all views of
+    its buffer (a key replaced or added) pickles as a plain dict.
+    """
+
+    def __reduce__(self):
+        buf, layout = getattr(self, "_buffer", None), getattr(self, "_layout", ())
+        ptr = buf.untyped_storage().data_ptr() if buf is not None else None
+        if {k for k, *_ in layout} != set(self) or any(self[k].untyped_storage().data_ptr() != ptr for k in self):
+            return dict, (dict(self),)
+        return _batch_from, (buf, layout)
+
+
+def _batch_from(buf: torch.Tensor, layout) -> Batch:
+    out = Batch()
+    for k, dtype, shape, offset, n in layout:
+        out[k] = buf[offset:offset + n].view(dtype).view(shape)
+    out._buffer, out._layout = buf, layout
+    return out
+
+
+def collate(batch: list[dict[str, torch.Tensor] | None]) -> Batch:
+    """Stack samples into a :class:`Batch`: every key gets a leading ``B``. ``None`` items
+    (scenes that :class:`svgnet.trajectories.scenes.SceneFiles` could not read) are left out.
 
     >>> b = collate([{"hist": torch.zeros(20, 2)}, None, {"hist": torch.ones(20, 2)}])
-    >>> tuple(b["hist"].shape)
-    (2, 20, 2)
+    >>> tuple(b["hist"].shape), b["hist"].dtype
+    ((2, 20, 2), torch.float32)
     """
     batch = [s for s in batch if s is not None]
     if not batch:
         raise svgkit.InputError("a batch in which no scene could be read (see the warnings above)")
-    return {k: torch.stack([s[k] for s in batch]) for k in batch[0]}
+    B, layout, size = len(batch), [], 0
+    for k, v in batch[0].items():
+        n = B * v.numel() * v.element_size()
+        layout.append((k, v.dtype, (B, *v.shape), size, n))
+        size += -(-n // 64) * 64  # 64-byte aligned: a view of any dtype
+    if torch.utils.data.get_worker_info() is not None:  # in a DataLoader worker: shared memory from the start
+        buf = torch.empty(0, dtype=torch.uint8).set_(torch.UntypedStorage._new_shared(size))
+    else:
+        buf = torch.empty(size, dtype=torch.uint8)
+    out = _batch_from(buf, layout)
+    for k in out:
+        torch.stack([s[k] for s in batch], out=out[k])
+    return out
 
 
 def _finite_params(model: torch.nn.Module) -> str | None:
