@@ -83,7 +83,7 @@ def test_mlp_shapes_loss_and_purity(modes):
     assert pred.attention is None and pred.n_paths == 0
     total, parts = loss(pred, batch)
     total.backward()
-    assert set(parts) == ({"mse"} if modes == 1 else {"mse", "cls"})
+    assert set(parts) == ({"mse"} if modes == 1 else {"mse", "mse0", "cls", "risk"})
     assert all(p.grad is not None and torch.isfinite(p.grad).all() for p in model.parameters())
     assert all(torch.equal(v, before[k]) for k, v in batch.items()), "forward modified the batch"
 

@@ -10,7 +10,7 @@ import pytest
 
 import torch  # a dependency of svgnet, not an extra: without it these fail, never skip
 
-from svgnet.trajectories.losses import loss  # noqa: E402
+from svgnet.trajectories.losses import RISK_WEIGHT, loss  # noqa: E402
 from svgnet.trajectories.metrics import MetricSum, ade, displacement_metrics, fde, metric_names, miss_rate  # noqa: E402
 
 
@@ -138,17 +138,27 @@ def test_loss_k1_is_masked_mse():
 
 
 def test_loss_winner_takes_all():
+    """K > 1 (losses.py): the winner's MSE, mode 0's MSE on every sample, the cross-entropy
+    towards softmax(-FDE / 2 m) and the expected final error, by hand."""
     traj, logits, target = two_mode_example()
     traj.requires_grad_(True)
     mask = torch.ones(2, 2, dtype=torch.bool)
     total, parts = loss(SimpleNamespace(traj=traj, logits=logits), {"future": target, "future_mask": mask})
     # sample 0: the min-ADE mode is 0 (squared errors 0, 2.25); sample 1: mode 1 (9 + 9)
     assert parts["mse"].item() == pytest.approx((2.25 + 18) / 8)
-    ce = -(math.log(0.75) + math.log(0.5)) / 2
+    assert parts["mse0"].item() == pytest.approx((2.25 + 32) / 8)             # mode 0 on both samples
+    # soft targets from the FDEs (1.5, 1.0) and (4, 3) at 2 m; p = (.75, .25) and (.5, .5)
+    q0 = [1 / (1 + math.exp(0.25)), 1 / (1 + math.exp(0.5))]
+    ce0 = -(q0[0] * math.log(0.75) + (1 - q0[0]) * math.log(0.25))
+    ce = (ce0 + math.log(2)) / 2
     assert parts["cls"].item() == pytest.approx(ce, rel=1e-5)
-    assert total.item() == pytest.approx(parts["mse"].item() + ce, rel=1e-5)
+    risk = (0.75 * 1.5 + 0.25 * 1.0 + 0.5 * 4 + 0.5 * 3) / 2                   # metres
+    assert parts["risk"].item() == pytest.approx(risk, rel=1e-6)
+    want = parts["mse"].item() + parts["mse0"].item() + ce + RISK_WEIGHT * risk
+    assert total.item() == pytest.approx(want, rel=1e-5)
     total.backward()
-    assert traj.grad[0, 1].abs().sum() == 0 and traj.grad[1, 0].abs().sum() == 0  # losers get no gradient
+    assert traj.grad[0, 1].abs().sum() == 0   # a loser other than mode 0 gets no gradient
+    assert traj.grad[1, 0].abs().sum() > 0    # mode 0, the mean mode, always learns
 
 
 def test_metric_sum_all_reduce_in_a_process_group(tmp_path):

@@ -91,7 +91,7 @@ def test_shapes_no_nan_pure(options, modes):
     assert torch.isfinite(pred.traj).all() and torch.isfinite(pred.attention).all()
     total, parts = loss(pred, batch)
     total.backward()
-    assert torch.isfinite(total) and set(parts) == ({"mse"} if modes == 1 else {"mse", "cls"})
+    assert torch.isfinite(total) and set(parts) == ({"mse"} if modes == 1 else {"mse", "mse0", "cls", "risk"})
     assert all(torch.isfinite(p.grad).all() for p in model.parameters() if p.grad is not None)
     for k, v in batch.items():
         assert torch.equal(v, before[k]), f"forward modified batch[{k!r}]"

@@ -47,7 +47,7 @@ def mode_targets(fde_k: torch.Tensor, temperature_m: float = MODE_TEMPERATURE_M)
     """Soft classification targets from each mode's final error: fde_k [B, K] metres -> [B, K]
     probabilities (rows sum to 1), the smaller the error the larger; no gradient.
 
-    >>> mode_targets(torch.tensor([[0.0, 0.0, 100.0]])).tolist()
+    >>> mode_targets(torch.tensor([[0.0, 0.0, 100.0]])).round(decimals=6).tolist()
     [[0.5, 0.5, 0.0]]
     """
     return (-fde_k.detach().float() / temperature_m).softmax(dim=-1)
