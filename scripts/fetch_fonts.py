@@ -55,7 +55,8 @@ import tarfile
 import tempfile
 import time
 from pathlib import Path
-from typing import Iterable
+from contextlib import contextmanager
+from typing import Iterable, Iterator
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -100,6 +101,27 @@ def font_files(folder: Path) -> list[Path]:
     return sorted(p for p in folder.rglob("*") if p.suffix.lower() in FONT_SUFFIXES and p.is_file())
 
 
+@contextmanager
+def staged(dest: Path, name: str, stamp: str) -> Iterator[Path]:
+    """A staging folder in ``dest`` for the block to fill; then stamped with ``stamp`` (what
+    :func:`installed_version` reads) and renamed to ``dest/name`` in place of what was there.
+    A failing or interrupted block leaves nothing: the staging folder is removed, an
+    earlier ``dest/name`` stays."""
+    dest.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=dest))
+    try:
+        staging.chmod(0o755)  # mkdtemp's 0700 would stay on the renamed folder
+        yield staging
+        (staging / ".version").write_text(stamp + "\n")
+        target = dest / name
+        if target.exists():
+            shutil.rmtree(target)
+        staging.rename(target)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+
+
 def fetch(package: str, dest: Path) -> str:
     """Download and unpack one package into ``dest/package``; returns its version."""
     with tempfile.TemporaryDirectory(prefix="fetch-fonts-") as tmp:
@@ -109,18 +131,8 @@ def fetch(package: str, dest: Path) -> str:
         if not debs:
             raise FetchError(f"{package}: apt-get download gave no .deb file")
         version = _run(["dpkg-deb", "-f", str(debs[0]), "Version"]).strip()
-        dest.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=f".{package}.", dir=dest))
-        try:
+        with staged(dest, package, version) as staging:
             _run(["dpkg-deb", "-x", str(debs[0]), str(staging)])
-            (staging / ".version").write_text(version + "\n")
-            target = dest / package
-            if target.exists():
-                shutil.rmtree(target)
-            staging.rename(target)
-        except BaseException:
-            shutil.rmtree(staging, ignore_errors=True)
-            raise
     return version
 
 
@@ -265,21 +277,13 @@ def write_lock(entries: Iterable[dict], path: Path = FONTSOURCE_LOCK) -> None:
     os.replace(tmp, path)
 
 
-def fontsource_stamp(dest: Path, family_id: str) -> str | None:
-    stamp = dest / family_id / ".version"
-    return stamp.read_text().strip() if stamp.is_file() else None
-
-
 def fetch_fontsource(entry: dict, dest: Path) -> int:
     """Download ``@fontsource/<id>@<version>``, check its integrity, unpack the wanted WOFF2
     files and the license into ``dest/<id>/`` (a staging folder renamed into place); returns
     the tarball's size in bytes."""
     what = f"@fontsource/{entry['id']}@{entry['version']}"
     data = _tarball({"dist": {"tarball": entry["tarball"], "integrity": entry["integrity"]}}, what)
-    dest.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{entry['id']}.", dir=dest))
-    try:
-        staging.chmod(0o755)  # mkdtemp's 0700 would stay on the renamed folder
+    with staged(dest, entry["id"], f"{entry['version']} {entry['integrity']}") as staging:
         wanted = {f"package/files/{f}": f for f in entry["files"]}
         wanted.update({"package/LICENSE": "LICENSE", "package/metadata.json": "metadata.json"})
         found = set()
@@ -291,14 +295,6 @@ def fetch_fontsource(entry: dict, dest: Path) -> int:
         missing = [wanted[m] for m in wanted if m not in found and m.endswith(".woff2")]
         if missing:
             raise FetchError(f"{what}: the tarball lacks {', '.join(missing)}")
-        (staging / ".version").write_text(f"{entry['version']} {entry['integrity']}\n")
-        target = dest / entry["id"]
-        if target.exists():
-            shutil.rmtree(target)
-        staging.rename(target)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
     return len(data)
 
 
@@ -335,7 +331,7 @@ def run_fontsource(n: int, dest: Path, categories: Iterable[str] = TEXT_CATEGORI
     def one(fid: str) -> tuple[str, dict | None, str, int]:
         try:
             entry = resolve(fid, families[fid], lock.get(fid))
-            if not force and fontsource_stamp(dest, fid) == f"{entry['version']} {entry['integrity']}":
+            if not force and installed_version(dest, fid) == f"{entry['version']} {entry['integrity']}":
                 return fid, entry, "present", 0
             return fid, entry, "fetched", fetch_fontsource(entry, dest)
         except (FetchError, OSError, tarfile.TarError, KeyError) as e:
