@@ -1607,6 +1607,28 @@ const char svgk_flatten_doc[] =
 "int64 bytes, the paths of a class in skip (at most 8) whose path data opens with\n"
 "\"M x y x y\": kept without geometry (no segments, no subpaths). None outside the subset.";
 
+/* flatten's tuples of names (numeric keys, skip classes; NULL: none) as spans into their
+ * str objects (the tuple holds them for the call): their count, or -1 with TypeError for
+ * a name that is not ASCII str (or empty, with nonempty), ValueError for more than 8. */
+static int names(PyObject *tuple, Span out[8], const char *what, int nonempty) {
+    if (!tuple) return 0;
+    Py_ssize_t m = PyTuple_GET_SIZE(tuple);
+    if (m > 8) {
+        PyErr_Format(PyExc_ValueError, "flatten: at most 8 %s", what);
+        return -1;
+    }
+    for (Py_ssize_t k = 0; k < m; k++) {
+        PyObject *name = PyTuple_GET_ITEM(tuple, k);
+        if (!PyUnicode_Check(name) || !PyUnicode_IS_ASCII(name) || (nonempty && PyUnicode_GET_LENGTH(name) == 0)) {
+            PyErr_Format(PyExc_TypeError, "flatten: %s are %sASCII str", what, nonempty ? "non-empty " : "");
+            return -1;
+        }
+        out[k].p = (const char *)PyUnicode_DATA(name);
+        out[k].n = PyUnicode_GET_LENGTH(name);
+    }
+    return (int)m;
+}
+
 PyObject *svgk_flatten(PyObject *self, PyObject *args) {
     const char *data;
     Py_ssize_t n, max_depth, max_elements;
@@ -1615,39 +1637,9 @@ PyObject *svgk_flatten(PyObject *self, PyObject *args) {
                           &PyTuple_Type, &skip))
         return NULL;
     Span keys[8] = {{NULL, 0}}, skips[8] = {{NULL, 0}};
-    int nnum = 0, nskip = 0;
-    if (skip) {
-        if (PyTuple_GET_SIZE(skip) > 8) {
-            PyErr_SetString(PyExc_ValueError, "flatten: at most 8 skip classes");
-            return NULL;
-        }
-        for (Py_ssize_t k = 0; k < PyTuple_GET_SIZE(skip); k++) {
-            PyObject *c = PyTuple_GET_ITEM(skip, k);
-            if (!PyUnicode_Check(c) || !PyUnicode_IS_ASCII(c) || PyUnicode_GET_LENGTH(c) == 0) {
-                PyErr_SetString(PyExc_TypeError, "flatten: skip classes are non-empty ASCII str");
-                return NULL;
-            }
-            skips[nskip].p = (const char *)PyUnicode_DATA(c);
-            skips[nskip].n = PyUnicode_GET_LENGTH(c);
-            nskip++;
-        }
-    }
-    if (numeric) {
-        if (PyTuple_GET_SIZE(numeric) > 8) {
-            PyErr_SetString(PyExc_ValueError, "flatten: at most 8 numeric keys");
-            return NULL;
-        }
-        for (Py_ssize_t k = 0; k < PyTuple_GET_SIZE(numeric); k++) {
-            PyObject *key = PyTuple_GET_ITEM(numeric, k);
-            if (!PyUnicode_Check(key) || !PyUnicode_IS_ASCII(key)) {
-                PyErr_SetString(PyExc_TypeError, "flatten: numeric keys are ASCII str");
-                return NULL;
-            }
-            keys[nnum].p = (const char *)PyUnicode_DATA(key); /* the tuple holds them for the call */
-            keys[nnum].n = PyUnicode_GET_LENGTH(key);
-            nnum++;
-        }
-    }
+    int nnum = names(numeric, keys, "numeric keys", 0);
+    int nskip = nnum < 0 ? -1 : names(skip, skips, "skip classes", 1);
+    if (nskip < 0) return NULL;
     if (k_handle == K_ARC_HANDLE_UNSET) {
         volatile double eighth = Py_MATH_PI / 8.0;
         k_handle = 4.0 / 3.0 * tan(eighth);
@@ -1705,6 +1697,7 @@ PyObject *svgk_flatten(PyObject *self, PyObject *args) {
     Py_CLEAR(d->rootdata);
     Py_CLEAR(d->numspans);
     trim(&d->nums);
+    trim(&d->fskip);
     trim(&d->attrs);
     trim(&d->vals);
     trim(&d->ns);
