@@ -135,10 +135,6 @@ class ModelConfig:
     def d_h(self) -> int:
         return 2 * self.t_obs
 
-    @property
-    def d_out(self) -> int:
-        return 2 * self.t_pred
-
 
 PRESETS: dict[str, dict] = {
     # The paper's model.
