@@ -122,8 +122,17 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--max-minutes", type=click.FloatRange(min=0, min_open=True), default=None,
               help="Training time budget (the epoch in progress ends there).")
+@click.option("--schedule", type=click.Choice(["auto", "step", "cosine"]), default="auto", show_default=True,
+              help="lr schedule. step: the paper's (x0.9 every 2.5 epochs); cosine: down to 1 %% over the "
+                   "run (its --epochs, else the --max-minutes budget's time); auto: cosine when the budget "
+                   "ends the run, step otherwise.")
+@click.option("--ema", type=click.FloatRange(0, 1, max_open=True), default=0.999, show_default=True,
+              help="Validate and save an exponential moving average of the weights with this decay per "
+                   "step (0: the weights as trained).")
 @click.option("--resume", is_flag=True,
               help="Continue from RUN/last.pt (when there is none yet, say so and start at epoch 1).")
+@click.option("--overwrite", is_flag=True,
+              help="Start afresh in a RUN folder that holds an earlier run (its checkpoints and log are removed).")
 @_CACHE_DIR
 @click.option("--cache/--no-cache", default=True, show_default=True,
               help="Read the scenes once into the tensor cache (see `svgnet cache`), or parse the SVG files "
@@ -136,7 +145,8 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
 @data_options
 def train(data: str, val: str | None, out: str, model_kind: str, preset: str, modes: int, inputs: str,
           future: str, future_segments: int, epochs: int | None,
-          batch_size: int, lr: float, seed: int, max_minutes: float | None, resume: bool, device: str | None,
+          batch_size: int, lr: float, seed: int, max_minutes: float | None, schedule: str, ema: float,
+          resume: bool, overwrite: bool, device: str | None,
           init_scene_encoder: str | None, freeze_scene_encoder: bool, cache_dir: str | None, cache: bool,
           workers: int | None, t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
     """Train SVG-Net (or the LSTM or MLP baseline) on a folder of scene SVGs.
@@ -152,8 +162,8 @@ def train(data: str, val: str | None, out: str, model_kind: str, preset: str, mo
                                       "future_segments": future_segments},
                      data_config=_data_config(t_obs, t_pred, max_paths, max_agents),
                      train_config=TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed,
-                                              max_minutes=max_minutes),
-                     resume=resume, device=device, init_scene_encoder=init_scene_encoder,
+                                              max_minutes=max_minutes, schedule=schedule, ema=ema),
+                     resume=resume, overwrite=overwrite, device=device, init_scene_encoder=init_scene_encoder,
                      freeze_scene_encoder=freeze_scene_encoder, cache_dir=cache_dir, cache=cache,
                      workers=workers if workers is not None else (0 if cache else os.cpu_count() or 1),
                      log=lambda m: click.echo(m, err=True))
@@ -220,9 +230,11 @@ def evaluate(ctx: click.Context, data: str, checkpoints: tuple[str, ...], baseli
 @click.option("--batch-size", type=int, default=32, show_default=True)
 @click.option("--lr", type=float, default=1e-4, show_default=True)
 @click.option("--max-minutes", type=float, default=None, help="Training time budget per row.")
+@click.option("--overwrite", is_flag=True,
+              help="Train again rows whose folder under DIR holds an earlier run (else refused).")
 @data_options
 def ablate(data: str, val: str, out: str, rows: str, preset: str, epochs: int | None, batch_size: int, lr: float,
-           max_minutes: float | None, t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
+           max_minutes: float | None, overwrite: bool, t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
     """Train and evaluate the paper's ablation rows on the same data and budget; writes DIR/ablation.md."""
     from svgnet.config import TrainConfig
     from svgnet.trajectories.ablate import ablate as run
@@ -232,7 +244,7 @@ def ablate(data: str, val: str, out: str, rows: str, preset: str, epochs: int | 
         results = run(data, val, out, rows=tuple(r.strip() for r in rows.split(",") if r.strip()), preset=preset,
                       data_config=_data_config(t_obs, t_pred, max_paths, max_agents),
                       train_config=TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, max_minutes=max_minutes),
-                      log=lambda m: click.echo(m, err=True))
+                      overwrite=overwrite, log=lambda m: click.echo(m, err=True))
     click.echo(markdown(results))
 
 

@@ -29,9 +29,11 @@ _PATH = click.Path(exists=True, path_type=str)
               help="Held-out icons drawn beside their reconstruction in RUN/reconstructions/.")
 @click.option("--workers", type=int, default=1, show_default=True, help="Processes for building the cache.")
 @click.option("--device", default=None, help="cpu, cuda, cuda:1, mps (default: automatic).")
+@click.option("--overwrite", is_flag=True,
+              help="Start afresh in a RUN folder that holds an earlier run (its checkpoints and log are removed).")
 def pretrain(icons: tuple[str, ...], out: str, preset: str, epochs: int | None, batch_size: int, lr: float,
              max_minutes: float | None, val_fraction: float, seed: int, max_paths: int, reconstructions: int,
-             workers: int, device: str | None) -> None:
+             workers: int, device: str | None, overwrite: bool) -> None:
     """Pretrain SVG-Net's scene encoder by reconstructing SVG icons (folders of *.svg).
 
     A DeepSVG-style decoder reconstructs every path from the encoder's latent. Writes
@@ -45,6 +47,6 @@ def pretrain(icons: tuple[str, ...], out: str, preset: str, epochs: int | None, 
     with library_errors():
         result = run(list(icons), out, preset=preset, svg_config=SvgConfig(max_paths=max_paths), epochs=epochs,
                      batch_size=batch_size, lr=lr, max_minutes=max_minutes, val_fraction=val_fraction, seed=seed,
-                     reconstructions=reconstructions, device=device, workers=workers,
+                     reconstructions=reconstructions, device=device, workers=workers, overwrite=overwrite,
                      log=lambda m: click.echo(m, err=True))
     click.echo(json.dumps(result))

@@ -145,6 +145,10 @@ PRESETS: dict[str, dict] = {
 }
 
 
+#: TrainConfig.schedule's values.
+SCHEDULES = ("auto", "step", "cosine")
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """Optimization, the same for every task (:func:`svgnet.engine.loop.fit`). The paper: AdamW,
@@ -157,7 +161,16 @@ class TrainConfig:
     patience : epochs without improvement that end a budget-driven run (``epochs=None``).
         Default: 5.
     grad_clip : gradient norm clipping threshold. Default: 5.0.
-    lr_decay, lr_decay_every : lr x ``lr_decay`` every ``lr_decay_every`` epochs (1.0: constant).
+    lr_decay, lr_decay_every : lr x ``lr_decay`` every ``lr_decay_every`` epochs (1.0: constant),
+        the ``step`` schedule.
+    schedule : "step": the paper's step decay; "cosine": from ``lr`` down to 1 % of it along a
+        half cosine over the run, its steps when ``epochs`` is set, else the ``max_minutes``
+        budget's time (so a budget-driven run anneals just as its time runs out, whatever the
+        machine's pace); "auto": cosine for a budget-driven run (``epochs=None`` and
+        ``max_minutes``), step otherwise. Default: "auto".
+    ema : decay per step of the exponential moving average of the weights that validation,
+        the score, best.pt and last.pt's ``model`` use (:class:`svgnet.engine.ema.Ema`;
+        0: none, the weights as trained). Default: 0.999 (an average over ~1,000 steps).
     """
 
     epochs: int | None = None
@@ -170,6 +183,8 @@ class TrainConfig:
     max_minutes: float | None = None
     patience: int = 5
     grad_clip: float = 5.0
+    schedule: str = "auto"
+    ema: float = 0.999
     extra: dict = field(default_factory=dict)
 
 
@@ -294,6 +309,10 @@ def config_problems(cfg) -> list[str]:
                 out.append(f"{name}.{k} is {getattr(cfg, k)}, expected > 0")
         if cfg.weight_decay < 0:
             out.append(f"{name}.weight_decay is {cfg.weight_decay}, expected >= 0")
+        if cfg.schedule not in SCHEDULES:
+            out.append(f"{name}.schedule is {cfg.schedule!r}, expected one of {', '.join(SCHEDULES)}")
+        if not 0 <= cfg.ema < 1:
+            out.append(f"{name}.ema is {cfg.ema}, expected 0 <= ema < 1")
         if cfg.max_minutes is not None and not cfg.max_minutes > 0:
             out.append(f"{name}.max_minutes is {cfg.max_minutes}, expected > 0")
     return out

@@ -70,6 +70,7 @@ _LAYOUT = {
     "train_config": ((dict, type(None)), False),
     "optimizer": ((dict, type(None)), False),
     "scheduler": ((dict, type(None)), False),
+    "ema": ((dict, type(None)), False),
     "epoch": ((int,), False),
     "metrics": ((dict,), False),
     "extra": ((dict,), False),
@@ -99,8 +100,12 @@ def save(path: str | os.PathLike, *, model: torch.nn.Module, model_config: Model
          data_config: DataConfig | SvgConfig,
          train_config: TrainConfig | None = None, optimizer: torch.optim.Optimizer | None = None,
          scheduler=None, epoch: int = 0, metrics: dict | None = None, model_kind: str = "svgnet",
-         extra: dict | None = None) -> None:
-    """Save a checkpoint atomically."""
+         extra: dict | None = None, ema: dict | None = None, raw: torch.nn.Module | None = None) -> None:
+    """Save a checkpoint atomically.
+
+    ema : with averaged weights (``model`` is the average), the average's state
+        (:meth:`svgnet.engine.ema.Ema.state_dict`); raw : then the optimizer's own weights,
+        stored as ``ema["raw"]`` (last.pt, for a resumed run to go on from)."""
     target = Path(path)
     state = {
         "format": 1,
@@ -112,6 +117,8 @@ def save(path: str | os.PathLike, *, model: torch.nn.Module, model_config: Model
         "train_config": config_dict(train_config) if train_config is not None else None,
         "optimizer": optimizer.state_dict() if optimizer is not None else None,
         "scheduler": scheduler.state_dict() if scheduler is not None else None,
+        "ema": None if ema is None else {**ema, **({"raw": {k: v.detach().cpu() for k, v in raw.state_dict().items()}}
+                                                 if raw is not None else {})},
         "epoch": epoch,
         "metrics": metrics or {},
         "extra": extra or {},
@@ -119,6 +126,25 @@ def save(path: str | os.PathLike, *, model: torch.nn.Module, model_config: Model
     buf = io.BytesIO()
     torch.save(state, buf)
     write_atomic(target, buf.getvalue())
+
+
+#: The files that make a folder a training run's (:func:`claim_run_folder`).
+RUN_FILES = ("last.pt", "best.pt")
+
+
+def claim_run_folder(out: str | os.PathLike, *, resume: bool = False, overwrite: bool = False) -> None:
+    """Refuse to start a fresh run in a folder that holds an earlier run's checkpoints.
+
+    A fresh run replaces best.pt at its first epoch and last.pt after it, so an earlier run
+    in the same folder would be lost to a mistyped ``--out``. Raises InputError naming the
+    folder and its files, unless ``resume`` (go on with that run) or ``overwrite`` (replace it)."""
+    out = Path(out)
+    if resume or overwrite:
+        return
+    held = [name for name in RUN_FILES if (out / name).exists()]
+    if held:
+        raise InputError(f"{out}: already holds a training run ({' and '.join(held)}); pass --resume to go on "
+                         "with it, --overwrite to replace it, or another --out")
 
 
 def readable_file(path: str | os.PathLike, what: str) -> Path:
@@ -161,13 +187,15 @@ def load(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> d
         if not isinstance(v, types) or (int in types and isinstance(v, bool)):
             raise InputError(f"{p}: damaged checkpoint: {key!r} is {type(v).__name__}")
     state.setdefault("data_kind", "scene")
-    for key, default in (("train_config", None), ("optimizer", None), ("scheduler", None), ("epoch", 0),
-                         ("metrics", {}), ("extra", {})):
+    for key, default in (("train_config", None), ("optimizer", None), ("scheduler", None), ("ema", None),
+                         ("epoch", 0), ("metrics", {}), ("extra", {})):
         state.setdefault(key, default)
-    bad = next((k for k, v in state["model"].items() if not isinstance(k, str) or not isinstance(v, torch.Tensor)),
-               None)
-    if bad is not None:
-        raise InputError(f"{p}: damaged checkpoint: model entry {bad!r} is not a tensor")
+    raw = (state["ema"] or {}).get("raw")
+    for what, weights in (("model", state["model"]), ("ema.raw", raw if raw is not None else {})):
+        bad = next((k for k, v in weights.items() if not isinstance(k, str) or not isinstance(v, torch.Tensor)),
+                   None) if isinstance(weights, dict) else "(all)"
+        if bad is not None:
+            raise InputError(f"{p}: damaged checkpoint: {what} entry {bad!r} is not a tensor")
     try:
         state["model_config"] = config_from_dict(ModelConfig, state["model_config"])
         kind = state["data_kind"]
@@ -178,7 +206,7 @@ def load(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> d
             state["train_config"] = config_from_dict(TrainConfig, state["train_config"])
     except InputError as e:
         raise InputError(f"{p}: {e}") from None
-    bad = _nonfinite(state["model"])
+    bad = _nonfinite(state["model"]) or (_nonfinite(raw) if raw is not None else None)
     if bad is not None:
         raise InputError(f"{p}: damaged checkpoint: weight {bad} holds NaN or infinite values")
     if state["optimizer"] is not None:

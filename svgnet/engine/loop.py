@@ -4,11 +4,15 @@ A task hands :func:`fit` a :class:`Task`: its model (on its device already), its
 batches, one step (batch -> loss), its validation metric and what its checkpoints carry.
 The rest is the same for every task:
 
-- **Optimization**: AdamW over the parameters that require a gradient, the paper's step
-  decay (lr x ``lr_decay`` every ``lr_decay_every`` epochs, stepped per batch, so a
-  fractional period decays on time; ``lr_decay = 1`` is a constant lr), gradient clipping at
+- **Optimization**: AdamW over the parameters that require a gradient, the lr schedule of
+  ``TrainConfig.schedule`` (:mod:`svgnet.engine.schedule`: the paper's step decay, or a
+  cosine over the run's steps or its time budget; stepped per batch), gradient clipping at
   ``TrainConfig.grad_clip`` (norm), AMP on CUDA (bfloat16 where the GPU has it, else
   float16 with loss scaling).
+- **Averaged weights**: with ``TrainConfig.ema`` > 0 an exponential moving average of the
+  weights (:class:`svgnet.engine.ema.Ema`) is what is validated, scored and saved as the
+  checkpoints' ``model``; last.pt also keeps the optimizer's own weights (``ema["raw"]``)
+  that a resumed run goes on from.
 - **DDP** when ``torch.distributed`` is initialized (``torchrun``): the model is wrapped,
   rank 0 alone logs and writes checkpoints, and the ranks take every stop decision together
   (one all-reduce of the flags per step, one per epoch), so ``max_minutes``, a NaN on one
@@ -24,7 +28,10 @@ The rest is the same for every task:
   written atomically (:mod:`svgnet.engine.checkpoint`), best.pt first: a run killed between
   the two saves resumes from the older last.pt and reads the score best.pt was saved with,
   so a resumed run never replaces ``best.pt`` by a worse epoch.
-- **Resume** from ``last.pt`` (model, optimizer, schedule, epoch, best score); when there is
+- **A folder holding a run** (best.pt or last.pt) is refused without ``resume`` or
+  ``overwrite`` (:func:`svgnet.engine.checkpoint.claim_run_folder`); ``overwrite`` removes
+  its checkpoints and log before the first step.
+- **Resume** from ``last.pt`` (weights, average, optimizer, schedule, epoch, best score); when there is
   none yet (a run killed in its first epoch) it says so and starts at epoch 1, so a restart
   loop can always pass it.
 - **Integrity**: a NaN or infinite loss (on any rank), gradient norm, weight or validation
@@ -53,7 +60,9 @@ import svgkit
 
 from ..config import TrainConfig
 from . import checkpoint
+from .ema import Ema
 from .progress import Progress, append_csv
+from .schedule import Schedule
 
 
 class TrainingError(svgkit.SvgkitError):
@@ -74,13 +83,6 @@ def seed_everything(seed: int) -> torch.Generator:
     g = torch.Generator()
     g.manual_seed(seed)
     return g
-
-
-def step_decay(optimizer: torch.optim.Optimizer, tc: TrainConfig, steps_per_epoch: int):
-    """The paper's schedule: lr x ``tc.lr_decay`` every ``tc.lr_decay_every`` epochs, stepped per
-    batch (so a fractional decay period decays on time)."""
-    return torch.optim.lr_scheduler.LambdaLR(
-        optimizer, lambda step: tc.lr_decay ** math.floor(step / steps_per_epoch / tc.lr_decay_every))
 
 
 def to_device(batch: dict, device: torch.device) -> dict:
@@ -256,24 +258,32 @@ def _tensorboard(out: Path):
     return SummaryWriter(str(out / "tb"))
 
 
-def _any_rank(flags: list[bool], device: torch.device, distributed: bool) -> list[bool]:
-    """Each flag set on any rank (one all-reduce)."""
-    t = torch.tensor([1.0 if f else 0.0 for f in flags], device=device)
+def _rank_max(values: list[float], device: torch.device, distributed: bool) -> list[float]:
+    """Each value's maximum over the ranks (one all-reduce)."""
+    t = torch.tensor(values, dtype=torch.float64 if device.type != "mps" else torch.float32, device=device)
     if distributed:
         dist.all_reduce(t, op=dist.ReduceOp.MAX)
-    return [bool(v > 0) for v in t.tolist()]
+    return t.tolist()
 
 
-def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, log=print) -> Fit:
+def _any_rank(flags: list[bool], device: torch.device, distributed: bool) -> list[bool]:
+    """Each flag set on any rank (one all-reduce)."""
+    return [v > 0 for v in _rank_max([1.0 if f else 0.0 for f in flags], device, distributed)]
+
+
+def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, overwrite: bool = False,
+        log=print) -> Fit:
     """Train ``task`` into the run folder ``out``; see the module docstring.
 
     Raises
     ------
-    svgkit.InputError : ``resume`` from a last.pt of another run (``task.fits`` says why).
+    svgkit.InputError : ``out`` holds a run and neither ``resume`` nor ``overwrite`` is set;
+        ``resume`` from a last.pt of another run (``task.fits`` says why).
     TrainingError : the loss, a gradient, a weight or the score became NaN or infinite;
         nothing of that epoch was saved.
     """
     out = Path(out)
+    checkpoint.claim_run_folder(out, resume=resume, overwrite=overwrite)
     distributed = dist.is_available() and dist.is_initialized()
     rank = dist.get_rank() if distributed else 0
     world = dist.get_world_size() if distributed else 1
@@ -294,16 +304,20 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, l
     optimizer = torch.optim.AdamW(params, lr=tc.lr, weight_decay=tc.weight_decay,
                                   fused=dev.type in ("cpu", "cuda") or None)
     steps_per_epoch = max(1, len(task.batches))
-    scheduler = step_decay(optimizer, tc, steps_per_epoch)
+    scheduler = Schedule(optimizer, tc, steps_per_epoch, epochs)
     start_epoch, best, best_epoch = 0, None, 0
     last = out / "last.pt"
+    averaged = None  # a resumed run's average (last.pt's model) and its state
     if resume:
         if last.exists():
             state = checkpoint.load(last, map_location=dev)
             why = task.fits(state) if task.fits is not None else None
             if why is not None:
                 raise svgkit.InputError(f"{last}: {why}; use another --out or no --resume")
-            model.load_state_dict(state["model"])
+            raw = (state.get("ema") or {}).get("raw")
+            model.load_state_dict(raw if raw is not None else state["model"])
+            if raw is not None:
+                averaged = (state["model"], state["ema"])
             if state["optimizer"] is not None:
                 optimizer.load_state_dict(state["optimizer"])
             if state["scheduler"] is not None:
@@ -321,6 +335,10 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, l
         stored = _stored_best(out / "best.pt", score_key, say)
         if stored is not None and better(stored, best):
             best = stored  # best.pt is newer than last.pt (a run killed between the two saves)
+    ema = Ema(model, tc.ema) if tc.ema > 0 else None
+    if ema is not None and averaged is not None:
+        ema.load(*averaged)
+    scored = ema.model if ema is not None else model  # the weights validated and saved
     ddp_model = torch.nn.parallel.DistributedDataParallel(model) if distributed else model
     n_params = sum(p.numel() for p in model.parameters())
 
@@ -329,10 +347,13 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, l
     scaler = torch.amp.GradScaler("cuda", enabled=use_amp and amp_dtype == torch.float16)
     # The first clock reading of the run (tests/ddp_skewed_clock.py skews the ones after it).
     deadline = time.monotonic() + tc.max_minutes * 60 if tc.max_minutes else None
+    scheduler.start()
     out.mkdir(parents=True, exist_ok=True)
     log_path = out / "log.csv"
-    if is_main and start_epoch == 0 and log_path.exists():
-        log_path.unlink()  # a fresh run: a fresh log
+    if is_main and start_epoch == 0:
+        # A fresh run: a fresh log; with overwrite, none of the replaced run's checkpoints either.
+        for stale in [log_path] + ([] if resume else [out / name for name in checkpoint.RUN_FILES]):
+            stale.unlink(missing_ok=True)
     writer = _tensorboard(out) if is_main else None
     saved = "best.pt and last.pt keep the last good epoch" if last.exists() else "no checkpoint was written"
 
@@ -360,10 +381,13 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, l
                     loss, parts = task.step(ddp_model, batch)
                 # One decision for every rank (a rank that left the loop alone would hang the
                 # others in their next all-reduce): stop on a non-finite loss anywhere, and when
-                # any rank is past the deadline.
+                # any rank is past the deadline; and one lr (a budget's cosine reads each rank's
+                # clock: the furthest one sets everybody's).
                 finite = bool(torch.isfinite(loss.detach()))
-                bad, past_deadline = _any_rank([not finite, deadline is not None and time.monotonic() > deadline],
-                                               dev, distributed)
+                bad, past, progress = _rank_max([float(not finite),
+                                                 float(deadline is not None and time.monotonic() > deadline),
+                                                 scheduler.part_done()], dev, distributed)
+                bad, past_deadline = bad > 0, past > 0
                 if bad:
                     raise fail(epoch, step, f"the loss is {float(loss.detach())}" if not finite
                                else "the loss is NaN or infinite on another rank")
@@ -376,7 +400,9 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, l
                     raise fail(epoch, step, f"the gradient norm is {float(norm)}")
                 scaler.step(optimizer)
                 scaler.update()
-                scheduler.step()
+                scheduler.step(progress)
+                if ema is not None:
+                    ema.update(model)
                 running = 0.9 * running + 0.1 * loss.item() if seen else loss.item()
                 seen += n
                 for k, v in parts.items():
@@ -397,9 +423,10 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, l
             elapsed = time.monotonic() - t0
             result.epoch_seconds.append(elapsed)
             check_epoch(model, running, out, epoch)
+            check_epoch(scored, None, out, epoch)
             t1 = time.monotonic()
             try:
-                metrics = task.validate(model) if task.validate is not None else {}
+                metrics = task.validate(scored) if task.validate is not None else {}
             except NonFiniteOutput as e:
                 raise fail(epoch, steps_per_epoch, f"on the validation data {e}") from None
             val_s = time.monotonic() - t1
@@ -424,7 +451,8 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, l
                         if isinstance(v, (int, float)):
                             writer.add_scalar(k, v, epoch + 1)
                 say(" ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()))
-                common = dict(model=model, optimizer=optimizer, scheduler=scheduler, train_config=tc,
+                common = dict(model=scored, optimizer=optimizer, scheduler=scheduler, train_config=tc,
+                              ema=ema.state_dict() if ema is not None else None,
                               epoch=epoch + 1, metrics=metrics,
                               **{**task.saved, "extra": {**task.saved.get("extra", {}), "best": result.best,
                                                          "score": score_key, "score_value": score,
@@ -433,7 +461,7 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, l
                 # last.pt, and the resumed run reads best.pt's score (never saves a worse one).
                 if improved:
                     checkpoint.save(out / "best.pt", **common)
-                checkpoint.save(last, **common)
+                checkpoint.save(last, **common, raw=model if ema is not None else None)
                 saved = "best.pt and last.pt keep the last good epoch"
             epoch += 1
             # The patience counts only when the budget, not a number of epochs, ends the run.

@@ -66,7 +66,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      canonical: bool = True, augment: bool = True, patience: int = 20, lr_decay_every: float = 10.0,
                      init_encoder: str | os.PathLike | None = None, resample: int | None = 32,
                      frame: str = "viewbox", split_by: str = "root",
-                     resume: bool = False, device: str | None = None,
+                     resume: bool = False, overwrite: bool = False, device: str | None = None,
                      cache_dir: str | os.PathLike | None = None, model_overrides: dict | None = None,
                      log=print) -> dict:
     """Train a glyph classifier on the train families; returns the run's summary.
@@ -99,7 +99,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     epochs : None: 30, or with ``max_minutes`` until the budget runs out or the validation
         accuracy stops improving (:class:`~svgnet.config.TrainConfig`).
     max_minutes : stop training after this long (the epoch in progress is validated and
-        saved). resume : continue from ``out/last.pt`` with its stored split.
+        saved). resume : continue from ``out/last.pt`` with its stored split. overwrite : start
+        afresh in a folder that holds a run (else refused).
 
     Returns
     -------
@@ -108,8 +109,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
 
     Raises
     ------
-    InputError : bad arguments, no usable glyphs, fewer than 3 families, or a resume from a
-        run of other settings.
+    InputError : bad arguments, no usable glyphs, fewer than 3 families, a resume from a run of
+        other settings, or ``out`` holds a run and neither ``resume`` nor ``overwrite`` is set.
     """
     if model not in CLASSIFIERS:
         raise InputError(f"unknown model {model!r} (one of {', '.join(CLASSIFIERS)})")
@@ -129,6 +130,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         raise InputError("epochs, batch size and patience must be at least 1, lr and lr decay period positive")
     chars = CLASS_SETS[classes]
     out = Path(out)
+    checkpoint.claim_run_folder(out, resume=resume, overwrite=overwrite)
     dc = SvgConfig(fit="viewbox", raster=raster if model == "resnet18" else 0, canonical=canonical and model == "svgnet")
     mc = replace(ModelConfig(max_commands=dc.max_commands), **PRESETS[preset], **(model_overrides or {}))
     tc = TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed, max_minutes=max_minutes,
@@ -205,7 +207,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     task = Task(model=net, batches=train_loader, step=step, validate=validate if val_loader is not None else None,
                 score="accuracy", higher_is_better=True, fits=fits, default_epochs=30,
                 saved=dict(model_config=mc, data_config=dc, model_kind=f"{model}-classifier", extra=extra))
-    run = fit(task, out, tc, resume=resume, log=log)
+    run = fit(task, out, tc, resume=resume, overwrite=overwrite, log=log)
     return {"model": model, "classes": classes, "augment": augment, "resample": resample, "frame": frame,
             "best_val_accuracy": run.best,
             "best_epoch": run.best_epoch, "stopped": run.stopped, "epochs": run.epochs,

@@ -148,7 +148,7 @@ def load_autoencoder(path: str | os.PathLike, device: str | torch.device = "cpu"
 def pretrain(icons, out: str | os.PathLike, *, preset: str = "cpu", svg_config: SvgConfig = SvgConfig(),
              epochs: int | None = None, batch_size: int = 32, lr: float = 1e-3, max_minutes: float | None = None,
              val_fraction: float = 0.1, seed: int = 0, reconstructions: int = 16, device: str | None = None,
-             workers: int = 1, log=print) -> dict:
+             workers: int = 1, overwrite: bool = False, log=print) -> dict:
     """Pretrain the scene encoder on icon folders; returns the held-out metrics (see the module
     docstring for the data, split, loss, metrics and the files written under ``out``).
 
@@ -161,12 +161,13 @@ def pretrain(icons, out: str | os.PathLike, *, preset: str = "cpu", svg_config: 
         loss stops improving (:class:`~svgnet.config.TrainConfig`).
     max_minutes : stop training after this long (the epoch in progress ends there).
     val_fraction : share of the files held out (0 < f < 1). reconstructions : pictures written.
-    workers : processes for building the cache.
+    workers : processes for building the cache. overwrite : start afresh in a folder that
+        holds a run (else refused: there is no resume).
 
     Raises
     ------
     svgkit.InputError : a folder without SVG files, no usable SVG, too few files to split,
-        an unknown preset.
+        an unknown preset, ``out`` holds a run and ``overwrite`` is not set.
     """
     items = [icons] if isinstance(icons, (str, os.PathLike)) else list(icons)
     if not items:
@@ -183,6 +184,7 @@ def pretrain(icons, out: str | os.PathLike, *, preset: str = "cpu", svg_config: 
             raise InputError(f"{item}: no SVG files (*.svg)")
         files += n
     out = Path(out)
+    checkpoint.claim_run_folder(out, overwrite=overwrite)
     out.mkdir(parents=True, exist_ok=True)
     dev = pick_device(device)
     gen = seed_everything(seed)
@@ -226,7 +228,7 @@ def pretrain(icons, out: str | os.PathLike, *, preset: str = "cpu", svg_config: 
 
     task = Task(model=model, batches=train_loader, step=step, validate=validate, score="loss", default_epochs=50,
                 saved=dict(model_config=mc, data_config=svg_config, model_kind=MODEL_KIND, extra=extra))
-    run = fit(task, out, tc, log=log)
+    run = fit(task, out, tc, overwrite=overwrite, log=log)
 
     model, _ = load_autoencoder(out / "best.pt", dev)
     final = evaluate(model, val_loader, dev, svg_config.box)

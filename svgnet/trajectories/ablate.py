@@ -15,6 +15,7 @@ from pathlib import Path
 from svgkit import InputError
 
 from ..config import DataConfig, TrainConfig
+from ..engine.checkpoint import claim_run_folder
 from .evaluate import evaluate, markdown
 from .train import train
 
@@ -35,18 +36,21 @@ DEFAULT_ROWS = ("history", "history+scene", "history+scene+agents")
 
 def ablate(data: str | os.PathLike, val: str | os.PathLike, out: str | os.PathLike, *,
            rows: tuple[str, ...] = DEFAULT_ROWS, preset: str = "cpu", data_config: DataConfig | None = None,
-           train_config: TrainConfig | None = None, log=print) -> list[dict]:
-    """Train and evaluate each row; returns the result rows (also written under ``out``)."""
+           train_config: TrainConfig | None = None, overwrite: bool = False, log=print) -> list[dict]:
+    """Train and evaluate each row; returns the result rows (also written under ``out``).
+    A row folder that holds a run is refused before any row trains, unless ``overwrite``."""
     unknown = [r for r in rows if r not in ROWS]
     if unknown:
         raise InputError(f"unknown ablation rows {unknown}; choose from {', '.join(ROWS)}")
     out = Path(out)
+    runs = {name: out / name.replace("+", "_") for name in rows}
+    for run in runs.values():
+        claim_run_folder(run, overwrite=overwrite)
     results = []
-    for name in rows:
-        run = out / name.replace("+", "_")
+    for name, run in runs.items():
         log(f"== {name}")
         train(data, run, val=val, preset=preset, model_overrides=ROWS[name], data_config=data_config,
-              train_config=train_config, log=log)
+              train_config=train_config, overwrite=overwrite, log=log)
         r = evaluate(val, checkpoint_path=run / "best.pt")
         r["model"] = name
         results.append(r)

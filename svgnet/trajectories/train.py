@@ -90,14 +90,15 @@ def _step(model: torch.nn.Module, batch: dict) -> tuple[torch.Tensor, dict]:
 def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.PathLike | None = None,
           model_kind: str = "svgnet", preset: str = "paper", model_overrides: dict | None = None,
           data_config: DataConfig | None = None, train_config: TrainConfig | None = None,
-          resume: bool = False, device: str | None = None, workers: int = 0,
+          resume: bool = False, overwrite: bool = False, device: str | None = None, workers: int = 0,
           init_scene_encoder: str | None = None, freeze_scene_encoder: bool = False,
           cache_dir: str | os.PathLike | None = None, cache: bool = True, log=print) -> dict:
     """Train a model; returns the best score (``score`` names it). See the module docstring.
 
     Raises
     ------
-    svgkit.InputError : a bad config or input (the message names it).
+    svgkit.InputError : a bad config or input (the message names it); ``out`` holds a run and
+        neither ``resume`` nor ``overwrite`` is set.
     TrainingError : the loss or the weights became NaN or infinite; nothing bad was saved.
     """
     tc = train_config or TrainConfig()
@@ -119,6 +120,7 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
     if mc.path_encoder == "raster":  # the cache (and the checkpoint, so eval and predict) carry rasters
         dc = replace(dc, raster=mc.raster)
     out = Path(out)
+    checkpoint.claim_run_folder(out, resume=resume, overwrite=overwrite)  # before the cache build
 
     distributed = int(os.environ.get("WORLD_SIZE", "1")) > 1
     rank = 0
@@ -131,7 +133,7 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
             torch.cuda.set_device(local)
             device = device or f"cuda:{local}"
     try:
-        return _train(data, out, val, model_kind, mc, dc, tc, resume, device, workers, init_scene_encoder,
+        return _train(data, out, val, model_kind, mc, dc, tc, resume, overwrite, device, workers, init_scene_encoder,
                       freeze_scene_encoder, cache_dir, cache, log, distributed, rank)
     finally:
         if distributed and dist.is_initialized():
@@ -139,7 +141,7 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
 
 
 def _train(data, out: Path, val, model_kind: str, mc: ModelConfig, dc: DataConfig, tc: TrainConfig, resume: bool,
-           device, workers: int, init_scene_encoder, freeze_scene_encoder: bool, cache_dir, cache: bool, log,
+           overwrite: bool, device, workers: int, init_scene_encoder, freeze_scene_encoder: bool, cache_dir, cache: bool, log,
            distributed: bool, rank: int) -> dict:
     is_main = rank == 0
     dev = pick_device(device)
@@ -194,7 +196,7 @@ def _train(data, out: Path, val, model_kind: str, mc: ModelConfig, dc: DataConfi
                            if dev.type == "cpu" and model_kind == "svgnet"
                            and any(getattr(mc, k) > v for k, v in PRESETS["cpu"].items()) else None),
                 saved=dict(model_config=mc, data_config=dc, model_kind=model_kind))
-    result = fit(task, out, tc, resume=resume, log=log)
+    result = fit(task, out, tc, resume=resume, overwrite=overwrite, log=log)
     return {"best": result.best, "score": result.score, "parameters": n_params}
 
 
