@@ -9,6 +9,7 @@ import sys
 import click
 
 from ._report import LazyBar, RegistryChoice, error, finish, library_errors
+from ._training import averaging, overwrite
 
 _PATH = click.Path(exists=True, path_type=str)
 _CACHE_DIR = click.option("--cache-dir", type=click.Path(file_okay=False, path_type=str), default=None,
@@ -121,18 +122,12 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
 @click.option("--lr", type=click.FloatRange(min=0, min_open=True), default=1e-4, show_default=True)
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--max-minutes", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Training time budget (the epoch in progress ends there).")
-@click.option("--schedule", type=click.Choice(["auto", "step", "cosine"]), default="auto", show_default=True,
-              help="lr schedule. step: the paper's (x0.9 every 2.5 epochs); cosine: down to 1 %% over the "
-                   "run (its --epochs, else the --max-minutes budget's time); auto: cosine when the budget "
-                   "ends the run, step otherwise.")
-@click.option("--ema", type=click.FloatRange(0, 1, max_open=True), default=0.999, show_default=True,
-              help="Validate and save an exponential moving average of the weights with this decay per "
-                   "step (0: the weights as trained).")
+              help="Training time budget (the epoch in progress ends there; without --epochs the lr anneals "
+                   "over it).")
+@averaging
 @click.option("--resume", is_flag=True,
               help="Continue from RUN/last.pt (when there is none yet, say so and start at epoch 1).")
-@click.option("--overwrite", is_flag=True,
-              help="Start afresh in a RUN folder that holds an earlier run (its checkpoints and log are removed).")
+@overwrite
 @_CACHE_DIR
 @click.option("--cache/--no-cache", default=True, show_default=True,
               help="Read the scenes once into the tensor cache (see `svgnet cache`), or parse the SVG files "
@@ -230,8 +225,7 @@ def evaluate(ctx: click.Context, data: str, checkpoints: tuple[str, ...], baseli
 @click.option("--batch-size", type=int, default=32, show_default=True)
 @click.option("--lr", type=float, default=1e-4, show_default=True)
 @click.option("--max-minutes", type=float, default=None, help="Training time budget per row.")
-@click.option("--overwrite", is_flag=True,
-              help="Train again rows whose folder under DIR holds an earlier run (else refused).")
+@overwrite
 @data_options
 def ablate(data: str, val: str, out: str, rows: str, preset: str, epochs: int | None, batch_size: int, lr: float,
            max_minutes: float | None, overwrite: bool, t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:

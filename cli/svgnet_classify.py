@@ -7,6 +7,7 @@ import json
 import click
 
 from ._report import RegistryChoice, library_errors
+from ._training import averaging, overwrite
 
 _PATH = click.Path(exists=True, path_type=str)
 
@@ -61,8 +62,8 @@ def classify() -> None:
               help="svgnet: start from this checkpoint's scene encoder (svgnet pretrain's RUN/best.pt; same "
                    "--preset).")
 @click.option("--resume", is_flag=True, help="Continue from RUN/last.pt (with its stored split).")
-@click.option("--overwrite", is_flag=True,
-              help="Start afresh in a RUN folder that holds an earlier run (its checkpoints and log are removed).")
+@overwrite
+@averaging
 @click.option("--device", default=None, help="cpu, cuda, cuda:1, mps (default: automatic).")
 @click.option("--cache-dir", type=click.Path(path_type=str), default=None, metavar="DIR",
               help="Where the tensor cache goes (default: GLYPHS/.svgnet-cache).")
@@ -70,7 +71,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
           batch_size: int,
           lr: float, max_minutes: float | None, seed: int, raster: int, canonical: bool, augment: bool, patience: int, lr_decay_every: float,
           resample: int, frame: str, split_by: str, init_encoder: str | None, resume: bool, overwrite: bool,
-          device: str | None,
+          schedule: str, ema: float, device: str | None,
           cache_dir: str | None) -> None:
     """Train a glyph classifier on the train font families of GLYPHS (svgkit fonts output).
 
@@ -84,7 +85,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
                                   batch_size=batch_size, lr=lr, max_minutes=max_minutes, seed=seed, raster=raster,
                                   canonical=canonical, augment=augment, patience=patience, lr_decay_every=lr_decay_every,
                                   resample=resample, frame=frame, split_by=split_by, init_encoder=init_encoder,
-                                  resume=resume, overwrite=overwrite,
+                                  resume=resume, overwrite=overwrite, schedule=schedule, ema=ema,
                                   device=device, cache_dir=cache_dir, log=_warn)
     click.echo(json.dumps(result))
 

@@ -7,6 +7,7 @@ import json
 import click
 
 from ._report import RegistryChoice, library_errors
+from ._training import averaging, overwrite
 
 _PATH = click.Path(exists=True, path_type=str)
 
@@ -20,7 +21,8 @@ _PATH = click.Path(exists=True, path_type=str)
               help="[default: 50; with --max-minutes, until the budget runs out or the validation loss "
                    "stops improving for 5 epochs]")
 @click.option("--batch-size", type=int, default=32, show_default=True, help="Icons per step.")
-@click.option("--lr", type=float, default=1e-3, show_default=True, help="AdamW learning rate (constant).")
+@click.option("--lr", type=float, default=1e-3, show_default=True, help="AdamW learning rate (constant; over a --max-minutes budget without --epochs it anneals, "
+                   "see --schedule).")
 @click.option("--max-minutes", type=float, default=None, help="Training time budget (the epoch in progress ends there).")
 @click.option("--val-fraction", type=float, default=0.1, show_default=True, help="Share of the files held out.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seeds the split and the training.")
@@ -29,11 +31,11 @@ _PATH = click.Path(exists=True, path_type=str)
               help="Held-out icons drawn beside their reconstruction in RUN/reconstructions/.")
 @click.option("--workers", type=int, default=1, show_default=True, help="Processes for building the cache.")
 @click.option("--device", default=None, help="cpu, cuda, cuda:1, mps (default: automatic).")
-@click.option("--overwrite", is_flag=True,
-              help="Start afresh in a RUN folder that holds an earlier run (its checkpoints and log are removed).")
+@overwrite
+@averaging
 def pretrain(icons: tuple[str, ...], out: str, preset: str, epochs: int | None, batch_size: int, lr: float,
              max_minutes: float | None, val_fraction: float, seed: int, max_paths: int, reconstructions: int,
-             workers: int, device: str | None, overwrite: bool) -> None:
+             workers: int, device: str | None, overwrite: bool, schedule: str, ema: float) -> None:
     """Pretrain SVG-Net's scene encoder by reconstructing SVG icons (folders of *.svg).
 
     A DeepSVG-style decoder reconstructs every path from the encoder's latent. Writes
@@ -48,5 +50,6 @@ def pretrain(icons: tuple[str, ...], out: str, preset: str, epochs: int | None, 
         result = run(list(icons), out, preset=preset, svg_config=SvgConfig(max_paths=max_paths), epochs=epochs,
                      batch_size=batch_size, lr=lr, max_minutes=max_minutes, val_fraction=val_fraction, seed=seed,
                      reconstructions=reconstructions, device=device, workers=workers, overwrite=overwrite,
+                     schedule=schedule, ema=ema,
                      log=lambda m: click.echo(m, err=True))
     click.echo(json.dumps(result))

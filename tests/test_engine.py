@@ -73,7 +73,8 @@ class _Stop(Exception):
 
 @pytest.mark.parametrize("command", ["train", "pretrain", "classify"])
 def test_every_command_passes_a_budget_without_epochs_to_the_engine(command, tmp_path, monkeypatch):
-    """``--max-minutes`` without ``--epochs`` reaches the engine as epochs=None (budget or patience)."""
+    """``--max-minutes`` without ``--epochs`` reaches the engine as epochs=None (budget or patience);
+    ``--schedule`` and ``--ema`` reach it too."""
     import shutil
     from pathlib import Path
 
@@ -105,9 +106,11 @@ def test_every_command_passes_a_budget_without_epochs_to_the_engine(command, tmp
 
         args = ["classify", "train", str(make_glyphs(tmp_path / "glyphs", families=3))]
     monkeypatch.setattr(mod, "fit", fake_fit)
-    r = CliRunner().invoke(main, [*args, "--out", str(tmp_path / "run"), "--max-minutes", "7", "--device", "cpu"])
+    r = CliRunner().invoke(main, [*args, "--out", str(tmp_path / "run"), "--max-minutes", "7", "--device", "cpu",
+                                  "--schedule", "step", "--ema", "0.5"])
     assert isinstance(r.exception, _Stop), r.output
     assert seen[0].epochs is None and seen[0].max_minutes == 7.0
+    assert seen[0].schedule == "step" and seen[0].ema == 0.5
 
 
 def test_an_epoch_longer_than_the_budget_is_announced_early_with_the_hint(tmp_path, monkeypatch):

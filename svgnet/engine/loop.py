@@ -58,7 +58,7 @@ import torch.distributed as dist
 
 import svgkit
 
-from ..config import TrainConfig
+from ..config import TrainConfig, check_config
 from . import checkpoint
 from .ema import Ema
 from .progress import Progress, append_csv
@@ -283,6 +283,7 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, o
         nothing of that epoch was saved.
     """
     out = Path(out)
+    check_config(tc, "training")
     checkpoint.claim_run_folder(out, resume=resume, overwrite=overwrite)
     distributed = dist.is_available() and dist.is_initialized()
     rank = dist.get_rank() if distributed else 0

@@ -66,7 +66,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      canonical: bool = True, augment: bool = True, patience: int = 20, lr_decay_every: float = 10.0,
                      init_encoder: str | os.PathLike | None = None, resample: int | None = 32,
                      frame: str = "viewbox", split_by: str = "root",
-                     resume: bool = False, overwrite: bool = False, device: str | None = None,
+                     resume: bool = False, overwrite: bool = False, schedule: str = "auto", ema: float = 0.999,
+                     device: str | None = None,
                      cache_dir: str | os.PathLike | None = None, model_overrides: dict | None = None,
                      log=print) -> dict:
     """Train a glyph classifier on the train families; returns the run's summary.
@@ -100,7 +101,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         accuracy stops improving (:class:`~svgnet.config.TrainConfig`).
     max_minutes : stop training after this long (the epoch in progress is validated and
         saved). resume : continue from ``out/last.pt`` with its stored split. overwrite : start
-        afresh in a folder that holds a run (else refused).
+        afresh in a folder that holds a run (else refused). schedule, ema : the lr schedule and
+        the weight average (:class:`~svgnet.config.TrainConfig`; "step" decays as ``lr_decay_every``).
 
     Returns
     -------
@@ -134,7 +136,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     dc = SvgConfig(fit="viewbox", raster=raster if model == "resnet18" else 0, canonical=canonical and model == "svgnet")
     mc = replace(ModelConfig(max_commands=dc.max_commands), **PRESETS[preset], **(model_overrides or {}))
     tc = TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed, max_minutes=max_minutes,
-                     patience=patience, lr_decay_every=lr_decay_every)
+                     patience=patience, lr_decay_every=lr_decay_every, schedule=schedule, ema=ema)
     jitter = AffineJitter() if augment else None
     dev = pick_device(device)
     gen = seed_everything(seed)
