@@ -12,7 +12,7 @@
 # runs can share a 2-core machine. Prints one Markdown table per evaluation split.
 set -euo pipefail
 W=${1:?usage: quality_study.sh WORK}
-STEPS=${STEPS:-"data svgnet k6 references ablate eval continue"}
+STEPS=${STEPS:-"data svgnet k6 goal2 k1-bezier references ablate eval continue"}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 BIN=$(cd "$(dirname "$0")/.." && pwd)/.venv/bin
 SVGKIT=$BIN/svgkit
@@ -41,6 +41,21 @@ has svgnet && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet" --preset 
 # Issue 13: K = 6 with the mean-mode loss and Bézier futures, 40 minutes on both cores (no thread cap).
 has k6-bezier && env -u OMP_NUM_THREADS $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/k6-bezier-40" --preset cpu --modes 6 \
     --future bezier --future-segments 2 --max-minutes 40
+# Issue 13 goal 2 with the cosine schedule over the budget and the averaged weights (the defaults
+# since): K = 1 and K = 6 (Bézier) side by side, one thread each, 40 minutes; logs in WORK.
+if has goal2; then
+    $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/k1-40" --preset cpu --max-minutes 40 >"$W/k1-40.log" 2>&1 &
+    $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/k6-40" --preset cpu --modes 6 --future bezier \
+        --future-segments 2 --max-minutes 40 >"$W/k6-40.log" 2>&1 &
+    wait
+    for split in val spider val-rand; do
+        echo "## $split"
+        $SVGNET eval "$S/$split" --baseline cv --checkpoint "$R/k1-40/best.pt" --checkpoint "$R/k6-40/best.pt"
+    done
+fi
+# The same K = 1 run with Bézier futures (smooth by construction), one thread, 40 minutes.
+has k1-bezier && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/k1-bezier-40" --preset cpu --future bezier \
+    --future-segments 2 --max-minutes 40
 has k6 && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet-k6" --preset cpu --modes 6 --epochs 8 --max-minutes 20
 if has references; then
     $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/lstm" --model lstm --epochs 50 --max-minutes 10
