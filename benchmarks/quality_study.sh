@@ -37,14 +37,16 @@ if has data; then
 fi
 
 TRAIN=(--val "$S/val" --lr 1e-3 --batch-size 32)
-has svgnet && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet" --preset cpu --epochs 16 --max-minutes 55
+# The runs measured before the averaged weights, the budget's cosine and the Bézier default.
+OLD=(--ema 0 --schedule step --future points)
+has svgnet && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet" --preset cpu --epochs 16 --max-minutes 55 "${OLD[@]}"
 # Issue 13: K = 6 with the mean-mode loss and Bézier futures, 40 minutes on both cores (no thread cap).
-has k6-bezier && env -u OMP_NUM_THREADS $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/k6-bezier-40" --preset cpu --modes 6 \
+has k6-bezier && env -u OMP_NUM_THREADS $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/k6-bezier-40" --preset cpu --modes 6 --ema 0 --schedule step \
     --future bezier --future-segments 2 --max-minutes 40
 # Issue 13 goal 2 with the cosine schedule over the budget and the averaged weights (the defaults
 # since): K = 1 and K = 6 (Bézier) side by side, one thread each, 40 minutes; logs in WORK.
 if has goal2; then
-    $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/k1-40" --preset cpu --max-minutes 40 >"$W/k1-40.log" 2>&1 &
+    $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/k1-40" --preset cpu --max-minutes 40 --future points >"$W/k1-40.log" 2>&1 &
     $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/k6-40" --preset cpu --modes 6 --future bezier \
         --future-segments 2 --max-minutes 40 >"$W/k6-40.log" 2>&1 &
     wait
@@ -56,7 +58,7 @@ fi
 # The same K = 1 run with Bézier futures (smooth by construction), one thread, 40 minutes.
 has k1-bezier && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/k1-bezier-40" --preset cpu --future bezier \
     --future-segments 2 --max-minutes 40
-has k6 && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet-k6" --preset cpu --modes 6 --epochs 8 --max-minutes 20
+has k6 && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet-k6" --preset cpu --modes 6 --epochs 8 --max-minutes 20 "${OLD[@]}"
 if has references; then
     $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/lstm" --model lstm --epochs 50 --max-minutes 10
     $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/mlp" --model mlp --epochs 50 --max-minutes 10
@@ -76,6 +78,6 @@ fi
 # Beyond the hour: the same SVG-Net run continued for 30 more minutes, then evaluated again.
 if has continue; then
     cp -r "$R/svgnet" "$R/svgnet-55min"
-    $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet" --preset cpu --epochs 16 --max-minutes 30 --resume
+    $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet" --preset cpu --epochs 16 --max-minutes 30 --resume "${OLD[@]}"
     for split in val spider val-rand; do $SVGNET eval "$S/$split" --checkpoint "$R/svgnet/best.pt"; done
 fi

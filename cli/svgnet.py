@@ -109,9 +109,10 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
 @click.option("--modes", type=click.IntRange(1, 64), default=1, show_default=True, help="K predicted trajectories.")
 @click.option("--inputs", type=RegistryChoice("svgnet.model", "INPUTS"),
               default="history+scene+agents", show_default=True, help="Input ablation.")
-@click.option("--future", type=RegistryChoice("svgnet.config", "FUTURES"), default="points", show_default=True,
+@click.option("--future", type=RegistryChoice("svgnet.config", "FUTURES"), default=None,
               help="points: H x 2 free coordinates per mode; bezier: a C2 cubic spline of --future-segments "
-                   "Bézier segments from the current position, sampled at 10 Hz.")
+                   "Bézier segments from the current position, sampled at 10 Hz [default: bezier for svgnet, "
+                   "points for the lstm and mlp baselines; with --resume, the run's own].")
 @click.option("--future-segments", type=click.IntRange(min=1), default=2, show_default=True,
               help="Bézier segments of a bezier future.")
 @click.option("--epochs", type=click.IntRange(min=1), default=None,
@@ -139,7 +140,7 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
 @click.option("--freeze-scene-encoder", is_flag=True, help="Keep the initialized scene encoder fixed.")
 @data_options
 def train(data: str, val: str | None, out: str, model_kind: str, preset: str, modes: int, inputs: str,
-          future: str, future_segments: int, epochs: int | None,
+          future: str | None, future_segments: int, epochs: int | None,
           batch_size: int, lr: float, seed: int, max_minutes: float | None, schedule: str, ema: float,
           resume: bool, overwrite: bool, device: str | None,
           init_scene_encoder: str | None, freeze_scene_encoder: bool, cache_dir: str | None, cache: bool,
@@ -149,11 +150,12 @@ def train(data: str, val: str | None, out: str, model_kind: str, preset: str, mo
     Multi-GPU / multi-node: torchrun --nproc_per_node=N -m cli.svgnet train ...
     """
     from svgnet.config import TrainConfig
-    from svgnet.trajectories.train import train as run
+    from svgnet.trajectories.train import default_future, train as run
 
     with library_errors():
         result = run(data, out, val=val, model_kind=model_kind, preset=preset,
-                     model_overrides={"modes": modes, "inputs": inputs, "future": future,
+                     model_overrides={"modes": modes, "inputs": inputs,
+                                      "future": future or default_future(model_kind, out, resume),
                                       "future_segments": future_segments},
                      data_config=_data_config(t_obs, t_pred, max_paths, max_agents),
                      train_config=TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed,

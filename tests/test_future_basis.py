@@ -205,6 +205,46 @@ def test_a_checkpoint_without_the_future_field_loads_as_points(tmp_path):
         assert torch.equal(loaded(batch).traj, fresh(batch).traj)
 
 
+@pytest.mark.parametrize("model,given,expected", [("svgnet", None, "bezier"), ("lstm", None, "points"),
+                                                  ("mlp", None, "points"), ("svgnet", "points", "points"),
+                                                  ("mlp", "bezier", "bezier")])
+def test_svgnet_train_predicts_bezier_futures_by_default(model, given, expected, tmp_path, monkeypatch):
+    """SVG-Net's default future is the Bézier spline (smooth and, in 40 CPU minutes on six towns,
+    more accurate: README, issue 13); the baselines keep the points they were measured with."""
+    got = {}
+
+    def fake_train(*args, model_overrides, **kw):
+        got.update(model_overrides)
+        return {"best": 0.0}
+
+    monkeypatch.setattr("svgnet.trajectories.train.train", fake_train)
+    extra = ["--future", given] if given else []
+    r = CliRunner().invoke(main, ["train", str(tmp_path), "--out", str(tmp_path / "r"), "--model", model, *extra])
+    assert r.exit_code == 0, r.output
+    assert got["future"] == expected
+
+
+def test_a_resumed_run_keeps_its_own_future(tmp_path):
+    """A points run resumed without --future goes on as points (not the new default)."""
+    from svgnet.config import TrainConfig
+    from svgnet.trajectories.train import default_future, train
+
+    import shutil
+
+    scenes, run = tmp_path / "scenes", tmp_path / "run"
+    shutil.copytree(ROOT / "examples" / "scenes", scenes, ignore=shutil.ignore_patterns(".svgnet-cache"))
+    train(scenes, run, preset="cpu", train_config=TrainConfig(epochs=1, batch_size=4), device="cpu",
+          log=lambda m: None)
+    assert checkpoint.load(run / "last.pt")["model_config"].future == "points"
+    assert default_future("svgnet", run, resume=True) == "points"
+    assert default_future("svgnet", run, resume=False) == "bezier"
+    (run / "last.pt").write_bytes(b"damaged")
+    assert default_future("svgnet", run, resume=True) == "bezier"  # train's resume then names the file
+    r = CliRunner().invoke(main, ["train", str(scenes), "--out", str(run), "--preset", "cpu",
+                                  "--epochs", "2", "--batch-size", "4", "--resume", "--device", "cpu"])
+    assert r.exit_code == 1 and "last.pt: not a readable checkpoint" in r.output
+
+
 def test_lstm_refuses_a_bezier_future(tmp_path):
     r = CliRunner().invoke(main, ["train", str(ROOT / "examples" / "scenes"), "--out", str(tmp_path / "r"),
                                   "--model", "lstm", "--future", "bezier", "--epochs", "1"])

@@ -87,6 +87,20 @@ def _step(model: torch.nn.Module, batch: dict) -> tuple[torch.Tensor, dict]:
     return loss_fn(model(batch), batch)
 
 
+def default_future(model_kind: str, out: str | os.PathLike, resume: bool) -> str:
+    """The future ``svgnet train`` predicts when ``--future`` is not given: a resumed run's own
+    (its last.pt's), else "bezier" for SVG-Net (smooth, and in 40 CPU minutes on six towns
+    0.1-2 % more accurate than free points: README, "Quality on simulated data") and "points"
+    for the baselines (as they were measured)."""
+    last = Path(out) / "last.pt"
+    if resume and last.exists():
+        try:
+            return checkpoint.load(last)["model_config"].future
+        except InputError:
+            pass  # train's resume names the damaged file
+    return "bezier" if model_kind == "svgnet" else "points"
+
+
 def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.PathLike | None = None,
           model_kind: str = "svgnet", preset: str = "paper", model_overrides: dict | None = None,
           data_config: DataConfig | None = None, train_config: TrainConfig | None = None,
