@@ -96,6 +96,10 @@ def _nonfinite(tensors: dict, prefix: str = "") -> str | None:
     return None
 
 
+def _cpu_weights(module: torch.nn.Module) -> dict[str, torch.Tensor]:
+    return {k: v.detach().cpu() for k, v in module.state_dict().items()}
+
+
 def save(path: str | os.PathLike, *, model: torch.nn.Module, model_config: ModelConfig,
          data_config: DataConfig | SvgConfig,
          train_config: TrainConfig | None = None, optimizer: torch.optim.Optimizer | None = None,
@@ -110,15 +114,14 @@ def save(path: str | os.PathLike, *, model: torch.nn.Module, model_config: Model
     state = {
         "format": 1,
         "model_kind": model_kind,
-        "model": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+        "model": _cpu_weights(model),
         "model_config": config_dict(model_config),
         "data_config": config_dict(data_config),
         "data_kind": "svg" if isinstance(data_config, SvgConfig) else "scene",
         "train_config": config_dict(train_config) if train_config is not None else None,
         "optimizer": optimizer.state_dict() if optimizer is not None else None,
         "scheduler": scheduler.state_dict() if scheduler is not None else None,
-        "ema": None if ema is None else {**ema, **({"raw": {k: v.detach().cpu() for k, v in raw.state_dict().items()}}
-                                                 if raw is not None else {})},
+        "ema": None if ema is None else ema if raw is None else {**ema, "raw": _cpu_weights(raw)},
         "epoch": epoch,
         "metrics": metrics or {},
         "extra": extra or {},

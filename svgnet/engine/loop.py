@@ -424,7 +424,8 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, o
             elapsed = time.monotonic() - t0
             result.epoch_seconds.append(elapsed)
             check_epoch(model, running, out, epoch)
-            check_epoch(scored, None, out, epoch)
+            if scored is not model:
+                check_epoch(scored, None, out, epoch)
             t1 = time.monotonic()
             try:
                 metrics = task.validate(scored) if task.validate is not None else {}

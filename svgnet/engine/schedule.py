@@ -72,6 +72,9 @@ class Schedule:
         (the largest), else this process's own."""
         self.progress = min(1.0, max(self.progress, self.part_done() if progress is None else progress))
         self.steps += 1
+        self._set_lr()
+
+    def _set_lr(self) -> None:
         f = self.factor()
         for g, base in zip(self.optimizer.param_groups, self.base):
             g["lr"] = base * f
@@ -87,6 +90,4 @@ class Schedule:
         self.steps = int(state.get("steps", state.get("last_epoch", 0)))
         self.progress = float(state.get("progress", 0.0))
         self._t0 = None
-        f = self.factor()
-        for g, base in zip(self.optimizer.param_groups, self.base):
-            g["lr"] = base * f
+        self._set_lr()
