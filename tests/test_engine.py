@@ -39,6 +39,31 @@ def test_a_budget_without_epochs_stops_when_the_score_stops_improving(tmp_path):
     assert checkpoint.load(tmp_path / "best.pt")["epoch"] == 2 and checkpoint.load(tmp_path / "last.pt")["epoch"] == 5
 
 
+def test_a_tiebreak_decides_between_equal_scores_and_keeps_the_patience_waiting(tmp_path):
+    """A saturated accuracy (1.0 from epoch 2) whose loss still falls: best.pt moves on with
+    the loss and the patience waits; a resumed run keeps the best pair."""
+    accuracy = [0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0] + [0.9] * 100
+    loss = [2.0, 1.0, 0.8, 0.9, 0.7, 0.7, 0.75, 0.8] + [3.0] * 100
+    metrics = iter([{"accuracy": a, "loss": v} for a, v in zip(accuracy, loss)])
+
+    def task():
+        t = toy_task([])
+        return loop.Task(model=t.model, batches=t.batches, step=t.step, validate=lambda m: next(metrics),
+                         score="accuracy", higher_is_better=True, tiebreak="loss", saved=t.saved)
+
+    lines = []
+    run = loop.fit(task(), tmp_path, TrainConfig(epochs=None, max_minutes=60, patience=3), log=lines.append)
+    # Epochs 3 and 5 lower the loss at accuracy 1.0; 4 and 6-8 do not: stopped after 8.
+    assert run.stopped == "patience" and run.epochs == 8 and run.best == 1.0 and run.best_epoch == 5
+    assert checkpoint.load(tmp_path / "best.pt")["epoch"] == 5
+    assert any("neither the accuracy nor, at equal accuracy, the loss has improved for 3 epochs" in line
+               for line in lines)
+    # Resumed: an epoch of accuracy 1.0 and loss 0.71 is not better than the stored 1.0 / 0.7.
+    metrics = iter([{"accuracy": 1.0, "loss": 0.71}, {"accuracy": 1.0, "loss": 0.6}])
+    run = loop.fit(task(), tmp_path, TrainConfig(epochs=10), resume=True, log=lambda m: None)
+    assert run.best_epoch == 10 and checkpoint.load(tmp_path / "best.pt")["epoch"] == 10
+
+
 def test_a_budget_without_epochs_trains_past_the_default_count(tmp_path, monkeypatch):
     """Always improving: the budget alone ends the run, long after the task's default of 20."""
     clock = itertools.count(0.0, 0.5)  # every reading of the clock half a second later

@@ -40,7 +40,8 @@ The rest is the same for every task:
   epoch.
 
 The score that picks ``best.pt`` (and that the patience watches) is the task's validation
-metric ``Task.score``; without validation data, the epoch's training loss (lower is better).
+metric ``Task.score``, epochs of equal score told apart by ``Task.tiebreak`` when the task
+names one; without validation data, the epoch's training loss (lower is better).
 """
 
 from __future__ import annotations
@@ -173,6 +174,10 @@ class Task:
         held-out data, summed across ranks under DDP; may raise :class:`NonFiniteOutput`.
         None: no validation data.
     score : the metric that picks best.pt; higher_is_better : its direction.
+    tiebreak : a validation metric, lower is better, that decides between epochs of equal
+        score, or None. A small validation set's accuracy saturates (558 glyphs: 100 % from
+        epoch 82 of 284 in one run) while its loss still falls; the patience counts the epochs
+        that improve neither, so such a run goes on while it still learns.
     saved : the checkpoint entries besides the weights and the loop's state
         (``model_config``, ``data_config``, ``model_kind``, ``extra``).
     fits : a resumed ``last.pt`` state -> None, or why it is another run's (an InputError
@@ -189,6 +194,7 @@ class Task:
     validate: Callable[[torch.nn.Module], dict[str, Any]] | None = None
     score: str = "loss"
     higher_is_better: bool = False
+    tiebreak: str | None = None
     fits: Callable[[dict], str | None] | None = None
     default_epochs: int = 20
     slow_hint: str | None = None
@@ -234,20 +240,21 @@ class Fit:
     parameters: int = 0
 
 
-def _stored_best(path: Path, score_key: str, log) -> float | None:
-    """The score best.pt was saved with (for a resumed run, so it is never replaced by a worse one)."""
+def _stored_best(path: Path, score_key: str, log) -> tuple[float | None, float | None]:
+    """The score and tiebreak best.pt was saved with (for a resumed run, so it is never replaced
+    by a worse one); (None, None) when there is none."""
     if not path.exists():
-        return None
+        return None, None
     try:
         state = checkpoint.load(path)
     except svgkit.InputError as e:
         log(f"warning: {e}; it will be replaced at the next improvement")
-        return None
+        return None, None
     x = state["extra"]
-    value = x.get("score_value", x.get("best"))
+    value, tie = x.get("score_value", x.get("best")), x.get("tiebreak_value")
     if x.get("score") != score_key or not isinstance(value, (int, float)) or not math.isfinite(value):
-        return None
-    return float(value)
+        return None, None
+    return float(value), (float(tie) if isinstance(tie, (int, float)) and math.isfinite(tie) else None)
 
 
 def _tensorboard(out: Path):
@@ -296,8 +303,12 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, o
     score_key = task.score if task.validate is not None else "train_loss"
     higher = task.higher_is_better and task.validate is not None
 
-    def better(a: float, b: float | None) -> bool:
-        return b is None or (a > b if higher else a < b)
+    tie_key = task.tiebreak if task.validate is not None else None
+
+    def better(a: float, tie_a: float | None, b: float | None, tie_b: float | None) -> bool:
+        if b is None or a != b:
+            return b is None or (a > b if higher else a < b)
+        return tie_a is not None and (tie_b is None or tie_a < tie_b)
 
     params = [p for p in model.parameters() if p.requires_grad]
     # The fused kernel: one pass over all parameters (the cpu preset's step 3.1 -> 0.6 ms, the
@@ -306,7 +317,7 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, o
                                   fused=dev.type in ("cpu", "cuda") or None)
     steps_per_epoch = max(1, len(task.batches))
     scheduler = Schedule(optimizer, tc, steps_per_epoch, epochs)
-    start_epoch, best, best_epoch = 0, None, 0
+    start_epoch, best, best_tie, best_epoch = 0, None, None, 0
     last = out / "last.pt"
     averaged = None  # a resumed run's average (last.pt's model) and its state
     if resume:
@@ -326,6 +337,7 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, o
             start_epoch = state["epoch"]
             x = state["extra"]
             best = x.get("best") if x.get("score") == score_key else None
+            best_tie = x.get("best_tiebreak") if best is not None else None
             best_epoch = x.get("best_epoch", start_epoch) if best is not None else 0
             say(f"resumed from {last} at epoch {start_epoch}")
             if best is None and x.get("best") is not None:
@@ -333,9 +345,9 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, o
                     "best.pt is replaced by the next epoch")
         else:
             say(f"note: --resume: no {last} yet (nothing to resume): starting at epoch 1")
-        stored = _stored_best(out / "best.pt", score_key, say)
-        if stored is not None and better(stored, best):
-            best = stored  # best.pt is newer than last.pt (a run killed between the two saves)
+        stored, stored_tie = _stored_best(out / "best.pt", score_key, say)
+        if stored is not None and better(stored, stored_tie, best, best_tie):
+            best, best_tie = stored, stored_tie  # best.pt is newer than last.pt (killed between the two saves)
     ema = Ema(model, tc.ema) if tc.ema > 0 else None
     if ema is not None and averaged is not None:
         ema.load(*averaged)
@@ -435,9 +447,11 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, o
             score = metrics.get(score_key) if task.validate is not None else running
             if score is None or not math.isfinite(score):
                 raise fail(epoch, steps_per_epoch, f"the {score_key} is {score}")
-            improved = better(score, result.best)
+            tie = metrics.get(tie_key) if tie_key is not None else None
+            tie = tie if tie is not None and math.isfinite(tie) else None
+            improved = better(score, tie, result.best, best_tie)
             if improved:
-                result.best, result.best_epoch, stale = score, epoch + 1, 0
+                result.best, best_tie, result.best_epoch, stale = score, tie, epoch + 1, 0
             else:
                 stale += 1
             result.epochs, result.metrics = epoch + 1, metrics
@@ -458,6 +472,7 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, o
                               epoch=epoch + 1, metrics=metrics,
                               **{**task.saved, "extra": {**task.saved.get("extra", {}), "best": result.best,
                                                          "score": score_key, "score_value": score,
+                                                         "best_tiebreak": best_tie, "tiebreak_value": tie,
                                                          "best_epoch": result.best_epoch}})
                 # best.pt first: a run killed between the two saves resumes from the older
                 # last.pt, and the resumed run reads best.pt's score (never saves a worse one).
@@ -474,7 +489,9 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, o
                 break
             if _any_rank([patience_out], dev, distributed)[0]:
                 result.stopped = "patience"
-                say(f"stopped at epoch {epoch}: the {score_key} has not improved for {tc.patience} epochs "
+                what = (f"neither the {score_key} nor, at equal {score_key}, the {tie_key} has improved" if tie_key
+                        else f"the {score_key} has not improved")
+                say(f"stopped at epoch {epoch}: {what} for {tc.patience} epochs "
                     f"(best {result.best:.4g} at epoch {result.best_epoch})")
                 break
     finally:
