@@ -15,6 +15,8 @@ from dataclasses import asdict, dataclass, field
 PATH_KINDS = ("centerline", "boundary", "crosswalk", "drivable_area")
 #: ModelConfig.future values (:mod:`svgnet.model.future`).
 FUTURES = ("points", "bezier")
+#: ModelConfig.arg_embedding values (:mod:`svgnet.model.embedding`).
+ARG_EMBEDDINGS = ("linear", "fourier", "quantized")
 
 
 @dataclass(frozen=True)
@@ -102,6 +104,11 @@ class ModelConfig:
         t_pred x 2 free coordinates) or "bezier" (a C2 cubic spline of ``future_segments``
         Bézier segments from the current position, sampled at the t_pred steps). Default:
         "points". A checkpoint written before this field existed holds a "points" model.
+    arg_embedding : how a command's 8 argument values enter the command embedding
+        (:mod:`svgnet.model.embedding`): "linear" (one linear map of the coordinates),
+        "fourier" (that plus a linear map of their sines and cosines at 6 octaves) or
+        "quantized" (that plus DeepSVG's lookup table of 256 bins per value). Default:
+        "linear"; checkpoints without the field hold a "linear" model.
     future_segments : Bézier segments of a "bezier" future, 1..t_pred. Default: 2 (1.5 s each
         for the 3 s of Argoverse 1: the predictions' jerk 1.06x the ground truth's on the
         simulated towns, where 3 segments left 2.5x; README "Smooth futures").
@@ -127,6 +134,7 @@ class ModelConfig:
     path_encoder: str = "transformer"
     history_encoder: str = "residual"
     shared_layers: bool = False
+    arg_embedding: str = "linear"
     raster: int = 64
     future: str = "points"
     future_segments: int = 2
@@ -215,6 +223,7 @@ _ALLOWED = {
     "inputs": ("history", "history+scene", "history+scene+agents"),
     "path_encoder": ("transformer", "mlp", "raster"),
     "history_encoder": ("residual", "transformer"),
+    "arg_embedding": ARG_EMBEDDINGS,
     "future": FUTURES,
     "fit": ("viewbox", "bbox"),
 }

@@ -226,3 +226,33 @@ def test_resnet18_is_torchvisions_layout():
     assert len(keys) == 122 and {"layer2.0.downsample.0.weight", "layer4.1.bn2.running_var", "fc.bias"} <= set(keys)
     assert ResNet18(1, 0)(torch.zeros(2, 1, 32, 32)).shape == (2, 512)
     assert ResNet18(3, 62)(torch.zeros(1, 3, 64, 64)).shape == (1, 62)
+
+
+def test_arg_embeddings_see_what_a_linear_map_cannot():
+    """The "fourier" and "quantized" argument views: a "linear" model keeps the state-dict
+    keys of the checkpoints before them; the others add weights, separate two values a
+    linear map of one argument cannot order nonmonotonically, and never read unused slots."""
+    from svgnet.model.embedding import ArgFeatures, CommandEmbedding
+    linear = CommandEmbedding(TINY)
+    assert not any("arg_features" in k for k in linear.state_dict())
+    for kind in ("fourier", "quantized"):
+        torch.manual_seed(0)
+        f = ArgFeatures(kind, 16)
+        used = torch.ones(3, 8, dtype=torch.bool)
+        v = torch.zeros(3, 8)
+        v[:, 0] = torch.tensor([-0.5, 0.0, 0.5])
+        out = f(v, used)                                                      # [3, 16]
+        mid = out[1] - (out[0] + out[2]) / 2                                  # zero for any affine map
+        assert mid.abs().max() > 1e-3, kind
+        junk = v.clone()
+        junk[:, 5:] = torch.randn(3, 3) * 7
+        unused = used.clone()
+        unused[:, 5:] = False
+        torch.testing.assert_close(f(v, unused), f(junk, unused), atol=0, rtol=0)
+    # Quantized: the extremes fall in the first and last bin, beyond them clamped there.
+    q = ArgFeatures("quantized", 4)
+    at = lambda x: q(torch.full((1, 8), x), torch.ones(1, 8, dtype=torch.bool))  # noqa: E731
+    assert torch.equal(at(-3.0), at(-1.0)) and torch.equal(at(3.0), at(1.0)) and torch.equal(at(0.999), at(1.0))
+    assert not torch.equal(at(-1.0), at(1.0)) and not torch.equal(at(0.0), at(0.01))
+    with pytest.raises(ValueError, match="arg_embedding"):
+        ArgFeatures("cubic", 4)

@@ -56,7 +56,8 @@ def full_grid(model: SVGNet, batch):
 
 
 @pytest.mark.parametrize("over", [dict(), dict(modes=6), dict(shared_layers=True),
-                                  dict(history_encoder="transformer"), dict(n_layers_path=3, n_layers_dec=3)],
+                                  dict(history_encoder="transformer"), dict(n_layers_path=3, n_layers_dec=3),
+                                  dict(arg_embedding="fourier"), dict(arg_embedding="quantized")],
                          ids=lambda o: "-".join(f"{k}={v}" for k, v in o.items()) or "default")
 def test_packed_equals_full_grid(over):
     torch.manual_seed(0)
@@ -85,11 +86,12 @@ def test_packed_gradients_equal_full_grid():
         torch.testing.assert_close(grads[0][n], grads[1][n], atol=1e-5, rtol=1e-4, msg=n)
 
 
-def test_padding_slots_never_matter():
+@pytest.mark.parametrize("embedding", ["linear", "fourier", "quantized"])
+def test_padding_slots_never_matter(embedding):
     """Junk in every padding slot (commands, arguments, kinds, whole padding paths with
     "real" commands, padding agents and frames), and more padding slots, change nothing."""
     torch.manual_seed(0)
-    model, batch = SVGNet(TINY).eval(), make_batch()
+    model, batch = SVGNet(replace(TINY, arg_embedding=embedding)).eval(), make_batch()
     g = torch.Generator().manual_seed(3)
     junk = lambda x: torch.randn(x.shape, generator=g) * 100  # noqa: E731
     noisy = dict(batch)

@@ -273,12 +273,12 @@ def load_scene_encoder(model: torch.nn.Module, path: str, freeze: bool) -> None:
                          "(the LSTM baseline and --inputs history have none)")
     # What the encoder's weights depend on; n_heads changes no shape but does change the model.
     fields = ("path_encoder", "d_m", "d_z", "n_heads", "n_layers_path", "shared_layers", "max_commands",
-              "n_path_kinds")
+              "n_path_kinds", "arg_embedding")
 
     def preset_of(cfg: ModelConfig) -> str:
         name = next((n for n, over in PRESETS.items()
                      if all(getattr(replace(ModelConfig(), **over), f) == getattr(cfg, f)
-                            for f in fields if f != "max_commands")), None)
+                            for f in fields if f not in ("max_commands", "arg_embedding"))), None)
         return f"the {name} preset" if name else "no preset"
 
     theirs, ours = state["model_config"], model.config
