@@ -33,7 +33,7 @@ def classify() -> None:
               help="SVG-Net sizes (cpu: narrower and shallower).")
 @click.option("--epochs", type=int, default=None,
               help="[default: 30; with --max-minutes, until the budget runs out or the validation accuracy "
-                   "stops improving for --patience epochs]")
+                   "(at equal accuracy: the loss) stops improving for --patience epochs]")
 @click.option("--batch-size", type=int, default=64, show_default=True)
 @click.option("--lr", type=float, default=1e-3, show_default=True)
 @click.option("--max-minutes", type=float, default=None, help="Training time budget (the epoch in progress ends there).")
@@ -46,21 +46,31 @@ def classify() -> None:
                    "(outline and raster alike).")
 @click.option("--patience", type=int, default=20, show_default=True,
               help="With --max-minutes and no --epochs: stop after this many epochs without a better "
-                   "validation accuracy.")
+                   "validation accuracy or, at equal accuracy, a lower validation loss.")
 @click.option("--lr-decay-every", type=float, default=10.0, show_default=True, metavar="EPOCHS",
               help="lr x 0.9 every this many epochs.")
 @click.option("--resample", type=int, default=32, show_default=True, metavar="N",
               help="svgnet: read each outline redrawn in about N evenly spaced cubics in all, one row per contour "
                    "(the font's own segments removed; eval does the same); 0: the outline's own commands.")
-@click.option("--frame", type=RegistryChoice("svgnet.glyphs.data", "FRAMES"), default="viewbox", show_default=True,
-              help="svgnet: the frame of the outline coordinates: viewbox (the file's, as cached) or em (one em "
-                   "the same size for every font, the baseline at the same height).")
+@click.option("--resample-start", type=RegistryChoice("svgnet.glyphs.resample", "STARTS"), default=None,
+              help="svgnet: where each resampled contour starts: top-left (the outline's top-left point) or "
+                   "first (the canonical order's first vertex, wherever the font put it).  "
+                   "[default: top-left; a resumed run its own]")
+@click.option("--frame", type=RegistryChoice("svgnet.glyphs.data", "FRAMES"), default=None,
+              help="The frame both models read each glyph in (outline and raster alike): em (one em the same size "
+                   "for every font, the baseline at the same height) or viewbox (the file's advance box, whose "
+                   "height is the font's ascender - descender).  [default: em; a resumed run its own]")
 @click.option("--split-by", type=RegistryChoice("svgnet.glyphs.data", "SPLIT_BY"), default="root", show_default=True,
               help="root: families whose names share the first word (Noto Sans, Noto Serif Display; and the "
                    "clones in svgnet.glyphs.data.RELATED) go to one split; family: each family on its own.")
 @click.option("--init-encoder", type=_PATH, default=None, metavar="CKPT",
               help="svgnet: start from this checkpoint's scene encoder (svgnet pretrain's RUN/best.pt; same "
                    "--preset).")
+@click.option("--arg-embedding", type=RegistryChoice("svgnet.config", "ARG_EMBEDDINGS"), default="linear",
+              show_default=True,
+              help="svgnet: how the command arguments are embedded: linear (a linear map of the coordinates), "
+                   "fourier (plus their sines and cosines at 6 octaves) or quantized (plus DeepSVG's lookup "
+                   "table of 256 bins).")
 @click.option("--resume", is_flag=True, help="Continue from RUN/last.pt (with its stored split).")
 @overwrite
 @averaging
@@ -70,7 +80,9 @@ def classify() -> None:
 def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: str, epochs: int | None,
           batch_size: int,
           lr: float, max_minutes: float | None, seed: int, raster: int, canonical: bool, augment: bool, patience: int, lr_decay_every: float,
-          resample: int, frame: str, split_by: str, init_encoder: str | None, resume: bool, overwrite: bool,
+          resample: int, resample_start: str | None, frame: str | None, split_by: str, init_encoder: str | None,
+          arg_embedding: str,
+          resume: bool, overwrite: bool,
           schedule: str, ema: float, device: str | None,
           cache_dir: str | None) -> None:
     """Train a glyph classifier on the train font families of GLYPHS (svgkit fonts output).
@@ -84,9 +96,11 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
         result = train_classifier(glyphs, out, model=model, classes=classes, preset=preset, epochs=epochs,
                                   batch_size=batch_size, lr=lr, max_minutes=max_minutes, seed=seed, raster=raster,
                                   canonical=canonical, augment=augment, patience=patience, lr_decay_every=lr_decay_every,
-                                  resample=resample, frame=frame, split_by=split_by, init_encoder=init_encoder,
+                                  resample=resample, resample_start=resample_start, frame=frame, split_by=split_by,
+                                  init_encoder=init_encoder,
                                   resume=resume, overwrite=overwrite, schedule=schedule, ema=ema,
-                                  device=device, cache_dir=cache_dir, log=_warn)
+                                  device=device, cache_dir=cache_dir, log=_warn,
+                                  model_overrides={"arg_embedding": arg_embedding})
     click.echo(json.dumps(result))
 
 

@@ -398,3 +398,17 @@ def test_eval_of_a_folder_of_trained_families_only_is_an_error(tmp_path, tiny_ru
     empty.mkdir()
     r = run("eval", empty, "--checkpoint", ckpt)
     assert r.exit_code == 1 and "no SVG files" in r.stderr
+
+
+def test_the_argument_embedding_is_chosen_stored_and_used_by_eval(tmp_path):
+    data = make_glyphs(tmp_path / "glyphs", families=3)
+    out = tmp_path / "run"
+    r = run("train", data, "--out", out, "--arg-embedding", "quantized", "--epochs", 1)
+    assert r.exit_code == 0, r.stderr
+    from svgnet.glyphs.classify import load_classifier
+
+    net, state = load_classifier(out / "best.pt")
+    assert state["model_config"].arg_embedding == "quantized" and net.path_encoder.embed.arg_features is not None
+    assert run("eval", data, "--checkpoint", out / "best.pt", "--split", "test", "--json").exit_code == 0
+    r = run("train", data, "--out", tmp_path / "bad", "--arg-embedding", "cubic", "--epochs", 1)
+    assert r.exit_code == 2 and "cubic" in r.stderr

@@ -62,3 +62,36 @@ def test_train_with_the_em_frame_stores_it_and_eval_uses_it(tmp_path):
     r = run("train", data, "--out", out, "--frame", "viewbox", "--epochs", 2, "--resume")
     assert r.exit_code == 1 and "a run of other settings" in r.stderr
     assert run("eval", data, "--checkpoint", out / "best.pt", "--json").exit_code == 0
+
+
+def test_the_em_frame_moves_the_raster_as_it_moves_the_outline(tmp_path):
+    """ResNet-18's ink image in the em frame: the letter of the two fonts in the same pixels,
+    where the viewBox frame draws it at two sizes."""
+    _write(tmp_path, "Tight", 683, -317)
+    _write(tmp_path, "Tall", 1055, -281)
+    g = load_glyphs(tmp_path, SvgConfig(raster=64), CLASS_SETS["all"])
+    pos = np.arange(len(g))
+    plain = next(iter(loader(g, pos, model_keys("resnet18"), 8, shuffle=False)))["raster"].float() / 255
+    em = next(iter(loader(g, pos, model_keys("resnet18"), 8, shuffle=False, frame="em")))["raster"].float() / 255
+    assert (plain[0] - plain[1]).abs().mean() > 0.1
+    assert (em[0] - em[1]).abs().mean() < 0.02
+    # The 0.5 x 0.7 em box: 40 x 56 of the 80-unit em in a 100-unit square of 64 px, centred
+    # on x, the baseline a quarter em (20 units) below the centre.
+    ink = em[0, 0] > 0.5                                                      # [R, R]
+    cols, rows = ink.any(0).nonzero().flatten(), ink.any(1).nonzero().flatten()
+    px = 64 / 100
+    assert abs(int(cols.min()) - (50 - 20) * px) <= 1.5 and abs(int(cols.max()) + 1 - (50 + 20) * px) <= 1.5
+    assert abs(int(rows.max()) + 1 - (50 + 20) * px) <= 1.5 and abs(int(rows.min()) - (50 - 36) * px) <= 1.5
+
+
+def test_the_em_frame_is_the_default_and_a_resumed_run_keeps_its_own(tmp_path):
+    data = make_glyphs(tmp_path / "glyphs", families=3)
+    from svgnet.glyphs.classify import load_classifier
+
+    fresh, old = tmp_path / "fresh", tmp_path / "old"
+    assert run("train", data, "--out", fresh, "--epochs", 1).exit_code == 0
+    assert load_classifier(fresh / "best.pt")[1]["extra"]["frame"] == "em"
+    assert run("train", data, "--out", old, "--frame", "viewbox", "--epochs", 1).exit_code == 0
+    r = run("train", data, "--out", old, "--epochs", 2, "--resume")
+    assert r.exit_code == 0, r.stderr
+    assert json.loads(r.stdout)["frame"] == "viewbox" and json.loads(r.stdout)["epochs"] == 2

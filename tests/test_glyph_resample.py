@@ -11,7 +11,7 @@ import torch
 from svgkit import CMD_C, CMD_M, CMD_Z
 from svgnet.config import SvgConfig
 from svgnet.drawings import read_svg
-from svgnet.glyphs.resample import fit_cubics, resample
+from svgnet.glyphs.resample import fit_cubics, resample, top_left_start
 from svgnet.icons.geometry import chamfer, icon_geometry, sample_points
 from test_classify import GLYPH, make_glyphs, run
 
@@ -74,6 +74,43 @@ def test_the_same_outline_in_other_segments_gives_the_same_tensors(tmp_path, a, 
     assert torch.allclose(rx["path_args"], ry["path_args"], atol=1e-3)
 
 
+def _circle(first_degrees: float) -> str:
+    """A circle (centre (50, 50), radius 40) in four quarter cubics, the first vertex at this angle."""
+    c, r = np.array([50.0, 50.0]), 40.0
+    at = lambda t: c + r * np.array([np.cos(t), np.sin(t)])                  # noqa: E731
+    tangent = lambda t: np.array([-np.sin(t), np.cos(t)])                    # noqa: E731
+    t0 = np.radians(first_degrees)
+    d = "M{:.4f} {:.4f}".format(*at(t0))
+    for k in range(4):
+        a, b = t0 + k * np.pi / 2, t0 + (k + 1) * np.pi / 2
+        p1, p2 = at(a) + 0.5523 * r * tangent(a), at(b) - 0.5523 * r * tangent(b)
+        d += " C{:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f}".format(*p1, *p2, *at(b))
+    return d + " Z"
+
+
+def test_the_top_left_start_is_the_leftmost_point_near_the_top():
+    p = np.array([[0.0, 5], [3, 0.2], [1, 0], [2, 0.1], [4, 4]])
+    assert top_left_start(p, tol=0.5).tolist() == [[1, 0], [2, 0.1], [4, 4], [0, 5], [3, 0.2]]  # rolled
+    assert top_left_start(p, tol=0.01)[0].tolist() == [1, 0]
+    # Where an edge crosses the level left of every vertex near the top: that point, inserted.
+    out = top_left_start(np.array([[0.0, 5], [1, 0], [2, 0], [3, 5]]), tol=1.0)
+    assert np.allclose(out, [[0.8, 1], [1, 0], [2, 0], [3, 5], [0, 5]])
+    assert top_left_start(p + [0, 9], tol=5.5)[0].tolist() == [0, 14]
+
+
+def test_resampled_contours_start_where_the_outline_is_not_where_the_font_put_a_vertex(tmp_path):
+    """One circle, its four vertices at the extremes in one font and at the diagonals in
+    another: the canonical order starts them at different vertices (the top; the top-left
+    diagonal), and so does ``start="first"``; the default top-left start gives both the same cubics."""
+    x, y = _item(tmp_path, _circle(0.0), "x"), _item(tmp_path, _circle(45.0), "y")
+    first = resample(x, 12, start="first"), resample(y, 12, start="first")
+    assert not torch.allclose(first[0]["path_args"], first[1]["path_args"], atol=1.0)
+    rx, ry = resample(x, 12), resample(y, 12)
+    assert (rx["path_args"] - ry["path_args"]).abs().max() < 0.5  # box units (of 100): the dense sampling
+    with pytest.raises(ValueError, match="start"):
+        resample(x, 12, start="bottom")
+
+
 def test_a_circle_of_four_cubics_becomes_evenly_spaced_cubics_on_it(tmp_path):
     item = _item(tmp_path, CIRCLE_4, "c")
     out = resample(item, 12)
@@ -103,3 +140,19 @@ def test_train_with_resample_stores_it_and_eval_applies_it(tmp_path):
     assert r.exit_code == 0, r.stderr
     r = run("train", data, "--out", tmp_path / "bad", "--resample", 3)
     assert r.exit_code == 1 and "between 8 and 256" in r.stderr
+
+
+def test_the_start_rule_is_stored_and_a_resumed_run_keeps_its_own(tmp_path):
+    from svgnet.glyphs.classify import load_classifier
+
+    data = make_glyphs(tmp_path / "glyphs", families=3)
+    for rule in ("top-left", "first"):
+        out = tmp_path / rule
+        extra = [] if rule == "top-left" else ["--resample-start", rule]
+        assert run("train", data, "--out", out, "--epochs", 1, *extra).exit_code == 0
+        assert load_classifier(out / "best.pt")[1]["extra"]["resample_start"] == rule
+        r = run("train", data, "--out", out, "--epochs", 2, "--resume")
+        assert r.exit_code == 0, r.stderr
+        assert load_classifier(out / "last.pt")[1]["extra"]["resample_start"] == rule
+    r = run("train", data, "--out", tmp_path / "first", "--epochs", 3, "--resume", "--resample-start", "top-left")
+    assert r.exit_code == 1 and "a run of other settings" in r.stderr

@@ -42,6 +42,7 @@ from ..model.classifier import CLASSIFIERS, build_classifier
 from .data import (CLASS_SETS, FRAMES, SPLIT_BY, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs, family_root,
                    load_glyphs, loader, model_keys, split_families)
 from .report import confusions
+from .resample import STARTS
 
 
 @torch.no_grad()
@@ -65,7 +66,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      max_minutes: float | None = None, seed: int = 0, raster: int = 64,
                      canonical: bool = True, augment: bool = True, patience: int = 20, lr_decay_every: float = 10.0,
                      init_encoder: str | os.PathLike | None = None, resample: int | None = 32,
-                     frame: str = "viewbox", split_by: str = "root",
+                     resample_start: str | None = None,
+                     frame: str | None = None, split_by: str = "root",
                      resume: bool = False, overwrite: bool = False, schedule: str = "auto", ema: float = 0.999,
                      device: str | None = None,
                      cache_dir: str | os.PathLike | None = None, model_overrides: dict | None = None,
@@ -84,21 +86,27 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     augment : draw each training glyph through a random slant/aspect/scale/rotation
         (:class:`~svgnet.glyphs.data.AffineJitter`; outline and raster alike).
     patience : with ``max_minutes`` and no ``epochs``, stop after this many epochs without a
-        better validation accuracy.
+        better validation accuracy or, at equal accuracy, a lower validation loss (``best.pt``
+        is picked the same way).
     lr_decay_every : lr x 0.9 every this many epochs (the paper: 2.5 epochs of a far larger
         data set; 2,480 glyphs make an epoch of 38 steps).
     resample : the svgnet model reads the outlines redrawn as polygons of this many evenly
         spaced points (:mod:`svgnet.glyphs.resample`: the font's own segments removed); None
         or 0: the outlines' own commands. Stored in the checkpoint; ``eval`` does the same.
-    frame : "viewbox" or "em", the frame the svgnet model reads the outlines in
-        (:mod:`svgnet.glyphs.data`); stored in the checkpoint, ``eval`` does the same.
+    resample_start : where each resampled closed contour starts
+        (:data:`svgnet.glyphs.resample.STARTS`): "top-left" (of the outline) or "first" (the
+        canonical order's first vertex, the rule before). None: "top-left", a resumed run its own.
+    frame : "em" or "viewbox", the frame both models read the glyph in
+        (:mod:`svgnet.glyphs.data`: the outline coordinates, and the raster warped alike);
+        stored in the checkpoint, ``eval`` does the same. None: "em", a resumed run its own
+        (runs before this default were "viewbox").
     split_by : "root": a family's near relatives (names with the same
         :func:`~svgnet.glyphs.data.family_root`) go to its split; "family": the names alone.
         Stored in the checkpoint; ``eval`` of unseen families leaves out the trained roots too.
     init_encoder : a checkpoint (``svgnet pretrain``, ``svgnet train``, another classifier)
         whose scene encoder (``path_encoder.*``) the svgnet model starts from; same preset.
     epochs : None: 30, or with ``max_minutes`` until the budget runs out or the validation
-        accuracy stops improving (:class:`~svgnet.config.TrainConfig`).
+        accuracy and loss stop improving (:class:`~svgnet.config.TrainConfig`).
     max_minutes : stop training after this long (the epoch in progress is validated and
         saved). resume : continue from ``out/last.pt`` with its stored split. overwrite : start
         afresh in a folder that holds a run (else refused). schedule, ema : the lr schedule and
@@ -121,9 +129,10 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     if preset not in PRESETS:
         raise InputError(f"unknown preset {preset!r} (one of {', '.join(PRESETS)})")
     resample = (resample or None) if model == "svgnet" else None
-    if frame not in FRAMES:
+    if resample_start is not None and resample_start not in STARTS:
+        raise InputError(f"unknown resample start {resample_start!r} (one of {', '.join(STARTS)})")
+    if frame is not None and frame not in FRAMES:
         raise InputError(f"unknown frame {frame!r} (one of {', '.join(FRAMES)})")
-    frame = frame if model == "svgnet" else "viewbox"
     if split_by not in SPLIT_BY:
         raise InputError(f"unknown split rule {split_by!r} (one of {', '.join(SPLIT_BY)})")
     if resample is not None and not 8 <= resample <= 256:
@@ -151,12 +160,18 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         same = (x.get("task") == "classify" and x.get("model") == model and x.get("classes") == classes
                 and x.get("augment") == (jitter.describe() if jitter else None)
                 and x.get("resample") == resample and x.get("frame", "viewbox") == frame
+                and x.get("resample_start", "first") == start
                 and state["data_config"] == dc and (model != "svgnet" or state["model_config"] == mc))
         return None if same else "a run of other settings"
 
     last = out / "last.pt"
-    if resume and last.exists():  # the stored split decides the training data
-        state = checkpoint.load(last, map_location=dev)
+    state = checkpoint.load(last, map_location=dev) if resume and last.exists() else None
+    if frame is None:
+        frame = state["extra"].get("frame", "viewbox") if state is not None else "em"
+    start = resample_start
+    if start is None:  # runs from before the top-left start keep their own when resumed
+        start = state["extra"].get("resample_start", "first") if state is not None else "top-left"
+    if state is not None:  # the stored split decides the training data
         why = fits(state)
         if why is not None:
             raise InputError(f"{last}: {why}; use another --out or no --resume")
@@ -174,9 +189,9 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
 
     keys = model_keys(model)
     train_loader = loader(g, pos["train"], keys, batch_size, shuffle=True, gen=gen, augment=jitter,
-                          resample=resample, remember=True, frame=frame)
+                          resample=resample, remember=True, frame=frame, resample_start=start)
     val_loader = (loader(g, pos["val"], keys, max(batch_size, 256), shuffle=False, resample=resample, remember=True,
-                         frame=frame) if len(pos["val"]) else None)
+                         frame=frame, resample_start=start) if len(pos["val"]) else None)
     net = build_classifier(model, mc, len(chars))
     if init_encoder is not None:
         if model != "svgnet":
@@ -192,6 +207,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                                                         "sizes": sizes}, indent=2))
     extra = {"task": "classify", "model": model, "classes": classes, "chars": chars, "split": split,
              "augment": jitter.describe() if jitter else None, "resample": resample, "frame": frame,
+             "resample_start": start,
              "init_encoder": str(init_encoder) if init_encoder is not None else None,
              "split_seed": seed, "split_by": split_by,
              "split_rule": f"by font family{' and name root' if split_by == 'root' else ''}; test >= "
@@ -207,7 +223,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         return {"loss": val_loss, "accuracy": float((y == p).mean()) if len(y) else None}
 
     task = Task(model=net, batches=train_loader, step=step, validate=validate if val_loader is not None else None,
-                score="accuracy", higher_is_better=True, fits=fits, default_epochs=30,
+                score="accuracy", higher_is_better=True, tiebreak="loss", fits=fits, default_epochs=30,
                 saved=dict(model_config=mc, data_config=dc, model_kind=f"{model}-classifier", extra=extra))
     run = fit(task, out, tc, resume=resume, overwrite=overwrite, log=log)
     return {"model": model, "classes": classes, "augment": augment, "resample": resample, "frame": frame,
@@ -312,7 +328,8 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
         chosen = stored & present
     pos = g.select(chosen)
     y, p, loss = predict(net, loader(g, pos, model_keys(x["model"]), batch_size, shuffle=False,
-                                     resample=x.get("resample"), frame=x.get("frame", "viewbox")), dev)
+                                     resample=x.get("resample"), frame=x.get("frame", "viewbox"),
+                                     resample_start=x.get("resample_start", "first")), dev)
     per_class = {}
     for c_idx, c in enumerate(chars):
         m = y == c_idx

@@ -32,8 +32,9 @@ be one the model trained on, whatever folder is evaluated. A family is its name 
 advance box ``advance x (ascender - descender)``, grown where an outline overhangs) filling the
 square. Fonts disagree widely on ``ascender - descender`` (1.00 em for URW's Nimbus Roman, 1.34
 em for TeX Gyre Termes, a copy of the same design), so in that frame one letter comes in many
-sizes and heights. ``"em"`` (:func:`em_maps`, outlines only): one em is ``EM_BOX`` units, the
-origin a quarter em above the baseline at the middle of the advance, the same for every font.
+sizes and heights. ``"em"`` (:func:`em_maps`; the outlines, and the raster warped alike): one
+em is ``EM_BOX`` units, the origin a quarter em above the baseline at the middle of the
+advance, the same for every font (the default of ``svgnet classify train``).
 It needs the files' ``data-units-per-em``, ``data-ascender`` and ``data-advance`` (svgkit fonts
 writes them); a glyph without them stays in the viewBox frame.
 
@@ -296,17 +297,24 @@ class AffineJitter:
             mapped = args @ m.T.to(args.dtype)                                # [P, S, 4, 2]
             out["path_args"] = torch.where(item["path_arg_mask"].unsqueeze(-1), mapped, torch.zeros_like(args))
         if "raster" in item:
-            img = item["raster"].float().unsqueeze(0)                         # [1, 1, R, R]
-            # Output pixel p takes the input at M^-1 p (grid coordinates in [-1, 1], y down
-            # like the box, so the raster moves exactly as the outline does); no ink outside.
-            theta = torch.cat([torch.linalg.inv(m), torch.zeros(2, 1)], 1).unsqueeze(0)  # [1, 2, 3]
-            grid = torch.nn.functional.affine_grid(theta, list(img.shape), align_corners=False)
-            warped = torch.nn.functional.grid_sample(img, grid, align_corners=False)     # [1, 1, R, R]
-            out["raster"] = warped.round().clamp(0, 255).to(torch.uint8)[0]  # [1, R, R]
+            out["raster"] = warp_raster(item["raster"], m, torch.zeros(2))
         return out
 
     def describe(self) -> dict:
         return asdict(self)
+
+
+def warp_raster(raster: torch.Tensor, m: torch.Tensor, t: torch.Tensor, half: float = 50.0) -> torch.Tensor:
+    """An ink image [1, R, R] uint8 of the square ``[-half, half]^2`` moved as its outline is by
+    ``x -> m x + t`` (``m`` [2, 2], ``t`` [2] in box units, SVG y-down); no ink comes from outside."""
+    img = raster.float().unsqueeze(0)                                         # [1, 1, R, R]
+    # Output pixel p takes the input at M^-1 (p - t) (grid coordinates in [-1, 1], y down like
+    # the box, so the raster moves exactly as the outline does).
+    inv = torch.linalg.inv(m.float())
+    theta = torch.cat([inv, -(inv @ t.float().view(2, 1)) / half], 1).unsqueeze(0)  # [1, 2, 3]
+    grid = torch.nn.functional.affine_grid(theta, list(img.shape), align_corners=False)
+    warped = torch.nn.functional.grid_sample(img, grid, align_corners=False)  # [1, 1, R, R]
+    return warped.round().clamp(0, 255).to(torch.uint8)[0]                   # [1, R, R]
 
 
 class Augmented(torch.utils.data.Dataset):
@@ -351,7 +359,7 @@ def em_maps(g: Glyphs, positions: np.ndarray, box: float = 100.0) -> np.ndarray:
 
 
 class Framed(torch.utils.data.Dataset):
-    """A dataset whose outline coordinates go through one (scale, dx, dy) map per item."""
+    """A dataset whose outline coordinates (and raster) go through one (scale, dx, dy) map per item."""
 
     def __init__(self, items: torch.utils.data.Dataset, maps: np.ndarray):
         self.items, self.maps = items, torch.as_tensor(maps, dtype=torch.float32)
@@ -362,26 +370,30 @@ class Framed(torch.utils.data.Dataset):
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
         item = dict(self.items[i])
         a, dx, dy = self.maps[i]
-        mapped = item["path_args"] * a + torch.stack([dx, dy])                # [P, S, 4, 2]
-        item["path_args"] = torch.where(item["path_arg_mask"].unsqueeze(-1), mapped, torch.zeros_like(mapped))
+        if "path_args" in item:
+            mapped = item["path_args"] * a + torch.stack([dx, dy])            # [P, S, 4, 2]
+            item["path_args"] = torch.where(item["path_arg_mask"].unsqueeze(-1), mapped, torch.zeros_like(mapped))
+        if "raster" in item:
+            item["raster"] = warp_raster(item["raster"], a * torch.eye(2), torch.stack([dx, dy]))
         return item
 
 
 def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: bool, gen=None,
            augment: AffineJitter | None = None, resample: int | None = None, remember: bool = False,
-           frame: str = "viewbox"):
+           frame: str = "viewbox", resample_start: str = "top-left"):
     """A DataLoader of the glyphs at ``positions`` (into ``g.index``) with the keys a model reads
     and ``label``; ``resample``: outlines as polygons of that many evenly spaced points
     (:mod:`svgnet.glyphs.resample`; kept in memory when ``remember``: data read every epoch);
     ``augment``: then each item through its own random map (for training); ``frame``: the
-    outlines in that frame (``FRAMES``)."""
+    outlines in that frame (``FRAMES``); ``resample_start``: where a resampled contour starts
+    (:data:`svgnet.glyphs.resample.STARTS`)."""
     items = LabelledRows(g.dataset, g.index[positions], g.labels[positions], keys)
-    if frame == "em" and "path_args" in keys:
+    if frame == "em":
         items = Framed(items, em_maps(g, positions))
     if resample and "path_args" in keys:
         from .resample import Resampled
 
-        items = Resampled(items, resample, keep=remember)
+        items = Resampled(items, resample, keep=remember, start=resample_start)
     if augment is not None:
         items = Augmented(items, augment)
     return torch.utils.data.DataLoader(items, batch_size=batch_size, shuffle=shuffle, generator=gen,

@@ -93,13 +93,51 @@ def fit_cubics(p: np.ndarray, n: int, closed: bool) -> np.ndarray:
     return np.concatenate([ends[:-1, None], ctrl, ends[1:, None]], 1)         # [n, 4, 2]
 
 
-def resample(item: dict[str, torch.Tensor], segments: int) -> dict[str, torch.Tensor]:
+#: Where a resampled closed contour starts (:func:`resample`).
+STARTS = ("top-left", "first")
+
+
+def top_left_start(p: np.ndarray, tol: float = 0.5) -> np.ndarray:
+    """The closed polyline ``p`` [N, 2] (densely sampled) restarted at its top-left point: the
+    leftmost point of it within ``tol`` box units of its top (SVG y-down), a vertex or where
+    an edge crosses ``top + tol`` (then inserted).
+
+    Why not the canonical order's start (the top-left *vertex*): fonts put their vertices in
+    different places (one has an on-curve point at the top of an ``O``, another not), so the
+    first vertex, and with it every cubic's index along the contour, moves from font to font;
+    this point does not (nor does it depend on the dense sampling: the crossing is
+    interpolated). Measured (README, issue 12): +2.3 points on unseen font families.
+    """
+    level = p[:, 1].min() + tol
+    a, b = p, np.roll(p, -1, axis=0)                                          # edges a[i] -> b[i]
+    cross = (a[:, 1] - level) * (b[:, 1] - level) < 0
+    t = (level - a[cross, 1]) / (b[cross, 1] - a[cross, 1])
+    points = np.concatenate([p[p[:, 1] <= level], a[cross] + t[:, None] * (b[cross] - a[cross])])
+    where = np.concatenate([np.flatnonzero(p[:, 1] <= level), np.flatnonzero(cross)])
+    vertex = np.arange(len(points)) < int((p[:, 1] <= level).sum())
+    k = int(np.lexsort((points[:, 1], points[:, 0]))[0])                      # leftmost, then topmost
+    i = int(where[k])
+    if vertex[k]:
+        return np.roll(p, -i, axis=0)
+    return np.concatenate([points[k:k + 1], p[i + 1:], p[:i + 1]])
+
+
+def resample(item: dict[str, torch.Tensor], segments: int, start: str = "top-left") -> dict[str, torch.Tensor]:
     """A sample's path keys (:mod:`svgnet.drawings`, not modified) -> the same glyph in about
     ``segments`` evenly spaced cubics, one row per contour, in the same shape [P, S]. Contours
-    beyond P rows are dropped (the last ones), as svgkit drops paths beyond P rows."""
+    beyond P rows are dropped (the last ones), as svgkit drops paths beyond P rows.
+
+    start : where each closed contour's first cubic begins (``STARTS``): "top-left"
+        (:func:`top_left_start`, the default) or "first" (its first point as given: the
+        canonical order's start, a vertex of the font; classifiers trained before the option).
+    """
+    if start not in STARTS:
+        raise ValueError(f"start={start!r}; choose one of {', '.join(STARTS)}")
     cmd = item["path_cmd"].numpy()
     P, S = cmd.shape
     found = contours(cmd, item["path_args"].numpy(), item["path_mask"].numpy())
+    if start == "top-left":
+        found = [(top_left_start(p), c) if c else (p, c) for p, c in found]
     new_cmd = np.full((P, S), CMD_END, np.int64)
     args = np.zeros((P, S, 4, 2), np.float32)
     amask = np.zeros((P, S, 4), bool)
@@ -138,8 +176,8 @@ class Resampled(torch.utils.data.Dataset):
     """A dataset whose items' outlines go through :func:`resample` (computed once per item, kept
     when ``keep``: the training set is read every epoch)."""
 
-    def __init__(self, items: torch.utils.data.Dataset, segments: int, keep: bool = True):
-        self.items, self.segments, self.keep = items, segments, keep
+    def __init__(self, items: torch.utils.data.Dataset, segments: int, keep: bool = True, start: str = "top-left"):
+        self.items, self.segments, self.keep, self.start = items, segments, keep, start
         self.done: dict[int, dict[str, torch.Tensor]] = {}
 
     def __len__(self) -> int:
@@ -148,7 +186,7 @@ class Resampled(torch.utils.data.Dataset):
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
         if i in self.done:
             return self.done[i]
-        out = resample(self.items[i], self.segments)
+        out = resample(self.items[i], self.segments, self.start)
         if self.keep:
             self.done[i] = out
         return out
