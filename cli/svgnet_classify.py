@@ -66,11 +66,10 @@ def classify() -> None:
 @click.option("--init-encoder", type=_PATH, default=None, metavar="CKPT",
               help="svgnet: start from this checkpoint's scene encoder (svgnet pretrain's RUN/best.pt; same "
                    "--preset).")
-@click.option("--arg-embedding", type=RegistryChoice("svgnet.config", "ARG_EMBEDDINGS"), default="linear",
-              show_default=True,
+@click.option("--arg-embedding", type=RegistryChoice("svgnet.config", "ARG_EMBEDDINGS"), default=None,
               help="svgnet: how the command arguments are embedded: linear (a linear map of the coordinates), "
                    "fourier (plus their sines and cosines at 6 octaves) or quantized (plus DeepSVG's lookup "
-                   "table of 256 bins).")
+                   "table of 256 bins).  [default: linear; a resumed run its own]")
 @click.option("--resume", is_flag=True, help="Continue from RUN/last.pt (with its stored split).")
 @overwrite
 @averaging
@@ -81,7 +80,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
           batch_size: int,
           lr: float, max_minutes: float | None, seed: int, raster: int, canonical: bool, augment: bool, patience: int, lr_decay_every: float,
           resample: int, resample_start: str | None, frame: str | None, split_by: str, init_encoder: str | None,
-          arg_embedding: str,
+          arg_embedding: str | None,
           resume: bool, overwrite: bool,
           schedule: str, ema: float, device: str | None,
           cache_dir: str | None) -> None:
@@ -97,10 +96,9 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
                                   batch_size=batch_size, lr=lr, max_minutes=max_minutes, seed=seed, raster=raster,
                                   canonical=canonical, augment=augment, patience=patience, lr_decay_every=lr_decay_every,
                                   resample=resample, resample_start=resample_start, frame=frame, split_by=split_by,
-                                  init_encoder=init_encoder,
+                                  init_encoder=init_encoder, arg_embedding=arg_embedding,
                                   resume=resume, overwrite=overwrite, schedule=schedule, ema=ema,
-                                  device=device, cache_dir=cache_dir, log=_warn,
-                                  model_overrides={"arg_embedding": arg_embedding})
+                                  device=device, cache_dir=cache_dir, log=_warn)
     click.echo(json.dumps(result))
 
 

@@ -410,5 +410,8 @@ def test_the_argument_embedding_is_chosen_stored_and_used_by_eval(tmp_path):
     net, state = load_classifier(out / "best.pt")
     assert state["model_config"].arg_embedding == "quantized" and net.path_encoder.embed.arg_features is not None
     assert run("eval", data, "--checkpoint", out / "best.pt", "--split", "test", "--json").exit_code == 0
+    r = run("train", data, "--out", out, "--epochs", 2, "--resume")  # its own embedding, not the default
+    assert r.exit_code == 0, r.stderr
+    assert load_classifier(out / "last.pt")[1]["model_config"].arg_embedding == "quantized"
     r = run("train", data, "--out", tmp_path / "bad", "--arg-embedding", "cubic", "--epochs", 1)
     assert r.exit_code == 2 and "cubic" in r.stderr

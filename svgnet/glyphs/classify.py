@@ -34,7 +34,7 @@ import torch
 import svgkit
 from svgkit import InputError
 
-from ..config import PRESETS, ModelConfig, SvgConfig, TrainConfig
+from ..config import ARG_EMBEDDINGS, PRESETS, ModelConfig, SvgConfig, TrainConfig
 from ..engine import checkpoint
 from ..engine.device import pick_device
 from ..engine.loop import Task, fit, seed_everything, to_device
@@ -66,7 +66,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      max_minutes: float | None = None, seed: int = 0, raster: int = 64,
                      canonical: bool = True, augment: bool = True, patience: int = 20, lr_decay_every: float = 10.0,
                      init_encoder: str | os.PathLike | None = None, resample: int | None = 32,
-                     resample_start: str | None = None,
+                     resample_start: str | None = None, arg_embedding: str | None = None,
                      frame: str | None = None, split_by: str = "root",
                      resume: bool = False, overwrite: bool = False, schedule: str = "auto", ema: float = 0.999,
                      device: str | None = None,
@@ -96,6 +96,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     resample_start : where each resampled closed contour starts
         (:data:`svgnet.glyphs.resample.STARTS`): "top-left" (of the outline) or "first" (the
         canonical order's first vertex, the rule before). None: "top-left", a resumed run its own.
+    arg_embedding : the svgnet model's ``ModelConfig.arg_embedding`` (``ARG_EMBEDDINGS``); None:
+        "linear", a resumed run its own.
     frame : "em" or "viewbox", the frame both models read the glyph in
         (:mod:`svgnet.glyphs.data`: the outline coordinates, and the raster warped alike);
         stored in the checkpoint, ``eval`` does the same. None: "em", a resumed run its own
@@ -131,6 +133,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     resample = (resample or None) if model == "svgnet" else None
     if resample_start is not None and resample_start not in STARTS:
         raise InputError(f"unknown resample start {resample_start!r} (one of {', '.join(STARTS)})")
+    if arg_embedding is not None and arg_embedding not in ARG_EMBEDDINGS:
+        raise InputError(f"unknown argument embedding {arg_embedding!r} (one of {', '.join(ARG_EMBEDDINGS)})")
     if frame is not None and frame not in FRAMES:
         raise InputError(f"unknown frame {frame!r} (one of {', '.join(FRAMES)})")
     if split_by not in SPLIT_BY:
@@ -143,7 +147,6 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     out = Path(out)
     checkpoint.claim_run_folder(out, resume=resume, overwrite=overwrite)
     dc = SvgConfig(fit="viewbox", raster=raster if model == "resnet18" else 0, canonical=canonical and model == "svgnet")
-    mc = replace(ModelConfig(max_commands=dc.max_commands), **PRESETS[preset], **(model_overrides or {}))
     tc = TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed, max_minutes=max_minutes,
                      patience=patience, lr_decay_every=lr_decay_every, schedule=schedule, ema=ema)
     jitter = AffineJitter() if augment else None
@@ -168,6 +171,10 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     state = checkpoint.load(last, map_location=dev) if resume and last.exists() else None
     if frame is None:
         frame = state["extra"].get("frame", "viewbox") if state is not None else "em"
+    if arg_embedding is None:
+        arg_embedding = state["model_config"].arg_embedding if state is not None and model == "svgnet" else "linear"
+    mc = replace(ModelConfig(max_commands=dc.max_commands), **PRESETS[preset],
+                 **{"arg_embedding": arg_embedding, **(model_overrides or {})})
     start = resample_start
     if start is None:  # runs from before the top-left start keep their own when resumed
         start = state["extra"].get("resample_start", "first") if state is not None else "top-left"
