@@ -24,7 +24,10 @@ from lxml import etree
 from conftest import AV1
 
 ROOT = Path(__file__).resolve().parents[1]
-COPIES = 80  # long enough (~2 s) that an interrupt lands mid-job on a fast, quiet machine
+#: Jobs per conversion: long enough (~2 s) that an interrupt lands mid-job on a fast, quiet
+#: machine, whether the CSVs are the full sample's 48 or the fixtures' 9 (a clone alone, where
+#: 80 copies of 9 ended before a loaded machine's test noticed the first output).
+JOBS = 3840
 
 pytestmark = [
     pytest.mark.skipif(not (AV1 / "forecasting_sample").is_dir(), reason="Argoverse 1 sample data not present"),
@@ -36,11 +39,12 @@ def _sources(tmp: Path) -> tuple[Path, int]:
     src = tmp / "src"
     (src / "data").mkdir(parents=True)
     csvs = sorted(AV1.glob("forecasting_sample/data/*.csv")) + sorted(AV1.glob("extra_sequences/*.csv"))
-    for k in range(COPIES):
+    copies = -(-JOBS // len(csvs))
+    for k in range(copies):
         for p in csvs:
             shutil.copy(p, src / "data" / f"{k}_{p.name}")
     shutil.copytree(AV1 / "derived_city_centerlines", src / "map_files")
-    return src, COPIES * len(csvs)
+    return src, copies * len(csvs)
 
 
 def _group_alive(pgid: int) -> list[str]:
