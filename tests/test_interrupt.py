@@ -47,6 +47,13 @@ def _sources(tmp: Path) -> tuple[Path, int]:
     return src, copies * len(csvs)
 
 
+def _default_sigint() -> None:
+    """Run in the child before exec: SIGINT back to its default, as in a terminal. A suite started
+    as a background job by a shell without job control runs with SIGINT ignored, which every child
+    inherits (and Python keeps), so the Ctrl-C these tests send would never arrive."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _group_alive(pgid: int) -> list[str]:
     """Processes of the group that are still running (zombies waiting for a reaper do not count)."""
     alive = []
@@ -70,7 +77,8 @@ def test_ctrl_c_stops_convert_and_a_rerun_resumes(tmp_path, workers):
     cmd = [sys.executable, "-m", "cli.svgkit", "convert", "argoverse", str(src), str(out), "--workers", str(workers)]
     log = tmp_path / "log.txt"
     with open(log, "wb") as fh:
-        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True)
+        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True,
+                                preexec_fn=_default_sigint)
         try:
             deadline = time.monotonic() + 120
             while not any(out.rglob("*.svg")):
@@ -127,7 +135,8 @@ def test_ctrl_c_stops_simulate_with_workers(tmp_path):
     cmd = [sys.executable, "-m", "cli.svgkit", "simulate", "sumo", str(out), "--scenes", "2000", "--workers", "2"]
     log = tmp_path / "log.txt"
     with open(log, "wb") as fh:
-        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True)
+        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True,
+                                preexec_fn=_default_sigint)
         try:
             deadline = time.monotonic() + 120
             while not (out / "simulation.json").exists():  # written once the runs are about to start
