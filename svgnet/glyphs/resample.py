@@ -109,16 +109,15 @@ def top_left_start(p: np.ndarray, tol: float = 0.5) -> np.ndarray:
     interpolated). Measured (README, issue 12): +2.3 points on unseen font families.
     """
     level = p[:, 1].min() + tol
-    a, b = p, np.roll(p, -1, axis=0)                                          # edges a[i] -> b[i]
-    cross = (a[:, 1] - level) * (b[:, 1] - level) < 0
-    t = (level - a[cross, 1]) / (b[cross, 1] - a[cross, 1])
-    points = np.concatenate([p[p[:, 1] <= level], a[cross] + t[:, None] * (b[cross] - a[cross])])
-    where = np.concatenate([np.flatnonzero(p[:, 1] <= level), np.flatnonzero(cross)])
-    vertex = np.arange(len(points)) < int((p[:, 1] <= level).sum())
+    near = np.flatnonzero(p[:, 1] <= level)                                   # vertices in the band
+    b = np.roll(p, -1, axis=0)                                                # edges p[i] -> b[i]
+    cross = np.flatnonzero((p[:, 1] - level) * (b[:, 1] - level) < 0)         # edges crossing its edge
+    t = (level - p[cross, 1]) / (b[cross, 1] - p[cross, 1])
+    points = np.concatenate([p[near], p[cross] + t[:, None] * (b[cross] - p[cross])])
     k = int(np.lexsort((points[:, 1], points[:, 0]))[0])                      # leftmost, then topmost
-    i = int(where[k])
-    if vertex[k]:
-        return np.roll(p, -i, axis=0)
+    if k < len(near):  # a vertex
+        return np.roll(p, -int(near[k]), axis=0)
+    i = int(cross[k - len(near)])
     return np.concatenate([points[k:k + 1], p[i + 1:], p[:i + 1]])
 
 
