@@ -11,7 +11,7 @@ import torch
 from svgkit import CMD_C, CMD_M, CMD_Z
 from svgnet.config import SvgConfig
 from svgnet.drawings import read_svg
-from svgnet.glyphs.resample import fit_cubics, resample, top_left_start
+from svgnet.glyphs.resample import Resampling, fit_cubics, resample, smooth_contour, top_left_start
 from svgnet.icons.geometry import chamfer, icon_geometry, sample_points
 from test_classify import GLYPH, make_glyphs, run
 
@@ -156,3 +156,59 @@ def test_the_start_rule_is_stored_and_a_resumed_run_keeps_its_own(tmp_path):
         assert load_classifier(out / "last.pt")[1]["extra"]["resample_start"] == rule
     r = run("train", data, "--out", tmp_path / "first", "--epochs", 3, "--resume", "--resample-start", "top-left")
     assert r.exit_code == 1 and "a run of other settings" in r.stderr
+
+
+def _loop(points: np.ndarray, n: int = 400) -> np.ndarray:
+    """The closed polygon ``points`` [k, 2] sampled at ``n`` evenly spaced points."""
+    q = np.concatenate([points, points[:1]])
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
+    t = np.linspace(0, s[-1], n, endpoint=False)
+    return np.stack([np.interp(t, s, q[:, 0]), np.interp(t, s, q[:, 1])], 1)
+
+
+def test_smoothing_keeps_the_letter_and_takes_off_detail_a_few_units_wide():
+    t = np.linspace(0, 2 * np.pi, 600, endpoint=False)
+    circle = 30 * np.stack([np.cos(t), np.sin(t)], 1)
+    r = np.linalg.norm(smooth_contour(circle, 3.0), axis=1)
+    assert abs(r.mean() - (30 - 9 / 60)) < 0.02 and r.std() < 1e-3  # shrinks by about sigma^2 / (2 r)
+    # A wiggle of 1 unit, 20 times around (one every 10.4 units of the wiggly length, the scale
+    # of serifs and ink traps), keeps exp(-2 pi^2 sigma^2 / wavelength^2) of itself: 19 % at sigma 3.
+    wiggly = (30 + np.sin(20 * t))[:, None] * np.stack([np.cos(t), np.sin(t)], 1)
+    r = np.linalg.norm(smooth_contour(wiggly, 3.0), axis=1)
+    assert 0.15 < (r.max() - r.min()) / 2 < 0.23
+    assert len(smooth_contour(circle, 3.0)) == int(np.ceil(2 * np.pi * 30 / 0.25))  # one point per 0.25 units
+
+
+def test_resample_smooths_closed_contours_only_when_asked(tmp_path):
+    item = _item(tmp_path, SQUARE_4, "sq")
+    sharp, soft = resample(item, 40), resample(item, 40, smooth=3.0)
+    assert torch.equal(sharp["path_mask"], soft["path_mask"])  # the same two contours
+    corner = (np.array([10.0, 10.0]) - [50, 60]) * 100 / 120  # the viewBox 100 x 120 in the box
+
+    def gap(out):  # box units from the square's top-left corner to the resampled outline
+        return np.linalg.norm(_points(out) - corner, axis=1).min()
+    # A Gaussian of sigma cuts a right angle's corner by about sigma / sqrt(pi) = 1.7 (and the
+    # cubic fit a little more).
+    assert gap(sharp) < 0.5 and 1.4 < gap(soft) < 2.4
+    with pytest.raises(ValueError, match="smooth"):
+        resample(item, 40, smooth=-1)
+
+
+def test_the_smoothing_is_stored_and_a_resumed_run_keeps_its_own(tmp_path):
+    from svgnet.glyphs.classify import load_classifier
+
+    data = make_glyphs(tmp_path / "glyphs", families=3)
+    for sigma, extra in ((5.0, []), (0.0, ["--resample-smooth", 0])):
+        out = tmp_path / f"s{sigma}"
+        assert run("train", data, "--out", out, "--epochs", 1, *extra).exit_code == 0
+        assert load_classifier(out / "best.pt")[1]["extra"]["resample_smooth"] == sigma
+        r = run("train", data, "--out", out, "--epochs", 2, "--resume")
+        assert r.exit_code == 0, r.stderr
+        assert load_classifier(out / "last.pt")[1]["extra"]["resample_smooth"] == sigma
+    r = run("train", data, "--out", tmp_path / "s0.0", "--epochs", 3, "--resume", "--resample-smooth", 5)
+    assert r.exit_code == 1 and "a run of other settings" in r.stderr
+    r = run("train", data, "--out", tmp_path / "bad", "--resample-smooth", -1)
+    assert r.exit_code == 1 and "between 0 and 20" in r.stderr
+    # A checkpoint from before the option read its outlines unsmoothed.
+    assert Resampling.stored({"resample": 32}) == Resampling(32, "first", 0.0)
+    assert Resampling.stored({"resample": None}) is None

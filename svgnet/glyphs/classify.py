@@ -42,7 +42,7 @@ from ..model.classifier import CLASSIFIERS, build_classifier
 from .data import (CLASS_SETS, FRAMES, SPLIT_BY, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs, family_root,
                    load_glyphs, loader, model_keys, split_families)
 from .report import confusions
-from .resample import STARTS
+from .resample import SMOOTH, STARTS, Resampling
 
 
 @torch.no_grad()
@@ -66,7 +66,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      max_minutes: float | None = None, seed: int = 0, raster: int = 64,
                      canonical: bool = True, augment: bool = True, patience: int = 20, lr_decay_every: float = 10.0,
                      init_encoder: str | os.PathLike | None = None, resample: int | None = 32,
-                     resample_start: str | None = None, arg_embedding: str | None = None,
+                     resample_start: str | None = None, resample_smooth: float | None = None,
+                     arg_embedding: str | None = None,
                      frame: str | None = None, split_by: str = "root",
                      resume: bool = False, overwrite: bool = False, schedule: str = "auto", ema: float = 0.999,
                      device: str | None = None,
@@ -96,6 +97,9 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     resample_start : where each resampled closed contour starts
         (:data:`svgnet.glyphs.resample.STARTS`): "top-left" (of the outline) or "first" (the
         canonical order's first vertex, the rule before). None: "top-left", a resumed run its own.
+    resample_smooth : the low-pass of each resampled closed contour, a Gaussian's standard
+        deviation in box units (:func:`svgnet.glyphs.resample.smooth_contour`; 0: none). None:
+        ``SMOOTH`` (5), a resumed run its own (0 for runs before the option).
     arg_embedding : the svgnet model's ``ModelConfig.arg_embedding`` (``ARG_EMBEDDINGS``); None:
         "linear", a resumed run its own.
     frame : "em" or "viewbox", the frame both models read the glyph in
@@ -139,6 +143,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         raise InputError(f"unknown frame {frame!r} (one of {', '.join(FRAMES)})")
     if split_by not in SPLIT_BY:
         raise InputError(f"unknown split rule {split_by!r} (one of {', '.join(SPLIT_BY)})")
+    if resample_smooth is not None and not 0 <= resample_smooth <= 20:
+        raise InputError(f"resample smoothing {resample_smooth}: between 0 and 20 box units")
     if resample is not None and not 8 <= resample <= 256:
         raise InputError(f"resample {resample}: between 8 and 256 points, or 0 (off)")
     if (epochs is not None and epochs < 1) or batch_size < 1 or patience < 1 or lr <= 0 or lr_decay_every <= 0:
@@ -162,22 +168,29 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         x = state["extra"]
         same = (x.get("task") == "classify" and x.get("model") == model and x.get("classes") == classes
                 and x.get("augment") == (jitter.describe() if jitter else None)
-                and x.get("resample") == resample and x.get("frame", "viewbox") == frame
-                and x.get("resample_start", "first") == start
+                and Resampling.stored(x) == rule and x.get("frame", "viewbox") == frame
                 and state["data_config"] == dc and (model != "svgnet" or state["model_config"] == mc))
         return None if same else "a run of other settings"
 
     last = out / "last.pt"
     state = checkpoint.load(last, map_location=dev) if resume and last.exists() else None
-    if frame is None:
-        frame = state["extra"].get("frame", "viewbox") if state is not None else "em"
+
+    def default(given, key: str, new, before):
+        """A setting as given; else a resumed run's own (``before``: what runs stored without
+        it used); else today's default ``new``."""
+        if given is not None:
+            return given
+        return state["extra"].get(key, before) if state is not None else new
+
+    frame = default(frame, "frame", "em", "viewbox")
+    rule = None
+    if resample is not None:
+        rule = Resampling(resample, default(resample_start, "resample_start", "top-left", "first"),
+                          float(default(resample_smooth, "resample_smooth", SMOOTH, 0.0)))
     if arg_embedding is None:
         arg_embedding = state["model_config"].arg_embedding if state is not None and model == "svgnet" else "linear"
     mc = replace(ModelConfig(max_commands=dc.max_commands), **PRESETS[preset],
                  **{"arg_embedding": arg_embedding, **(model_overrides or {})})
-    start = resample_start
-    if start is None:  # runs from before the top-left start keep their own when resumed
-        start = state["extra"].get("resample_start", "first") if state is not None else "top-left"
     if state is not None:  # the stored split decides the training data
         why = fits(state)
         if why is not None:
@@ -196,9 +209,9 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
 
     keys = model_keys(model)
     train_loader = loader(g, pos["train"], keys, batch_size, shuffle=True, gen=gen, augment=jitter,
-                          resample=resample, remember=True, frame=frame, resample_start=start)
-    val_loader = (loader(g, pos["val"], keys, max(batch_size, 256), shuffle=False, resample=resample, remember=True,
-                         frame=frame, resample_start=start) if len(pos["val"]) else None)
+                          resample=rule, remember=True, frame=frame)
+    val_loader = (loader(g, pos["val"], keys, max(batch_size, 256), shuffle=False, resample=rule, remember=True,
+                         frame=frame) if len(pos["val"]) else None)
     net = build_classifier(model, mc, len(chars))
     if init_encoder is not None:
         if model != "svgnet":
@@ -214,7 +227,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                                                         "sizes": sizes}, indent=2))
     extra = {"task": "classify", "model": model, "classes": classes, "chars": chars, "split": split,
              "augment": jitter.describe() if jitter else None, "resample": resample, "frame": frame,
-             "resample_start": start,
+             "resample_start": rule.start if rule else None, "resample_smooth": rule.smooth if rule else None,
              "init_encoder": str(init_encoder) if init_encoder is not None else None,
              "split_seed": seed, "split_by": split_by,
              "split_rule": f"by font family{' and name root' if split_by == 'root' else ''}; test >= "
@@ -335,8 +348,7 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
         chosen = stored & present
     pos = g.select(chosen)
     y, p, loss = predict(net, loader(g, pos, model_keys(x["model"]), batch_size, shuffle=False,
-                                     resample=x.get("resample"), frame=x.get("frame", "viewbox"),
-                                     resample_start=x.get("resample_start", "first")), dev)
+                                     resample=Resampling.stored(x), frame=x.get("frame", "viewbox")), dev)
     per_class = {}
     for c_idx, c in enumerate(chars):
         m = y == c_idx

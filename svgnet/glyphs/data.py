@@ -66,6 +66,7 @@ from ..config import SvgConfig
 from ..drawings import DRAWINGS
 from ..drawings import KEYS as PATH_KEYS
 from ..engine.loop import collate
+from .resample import Resampled, Resampling
 
 #: Class sets: the characters, in the order of the logits.
 CLASS_SETS = {"all": string.digits + string.ascii_lowercase + string.ascii_uppercase,
@@ -379,21 +380,18 @@ class Framed(torch.utils.data.Dataset):
 
 
 def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: bool, gen=None,
-           augment: AffineJitter | None = None, resample: int | None = None, remember: bool = False,
-           frame: str = "viewbox", resample_start: str = "top-left"):
+           augment: AffineJitter | None = None, resample: Resampling | None = None, remember: bool = False,
+           frame: str = "viewbox"):
     """A DataLoader of the glyphs at ``positions`` (into ``g.index``) with the keys a model reads
-    and ``label``; ``resample``: outlines as polygons of that many evenly spaced points
-    (:mod:`svgnet.glyphs.resample`; kept in memory when ``remember``: data read every epoch);
-    ``augment``: then each item through its own random map (for training); ``frame``: the
-    outlines in that frame (``FRAMES``); ``resample_start``: where a resampled contour starts
-    (:data:`svgnet.glyphs.resample.STARTS`)."""
+    and ``label``; ``resample``: outlines redrawn in evenly spaced cubics by that rule
+    (:class:`svgnet.glyphs.resample.Resampling`; kept in memory when ``remember``: data read
+    every epoch); ``augment``: then each item through its own random map (for training);
+    ``frame``: the outlines in that frame (``FRAMES``)."""
     items = LabelledRows(g.dataset, g.index[positions], g.labels[positions], keys)
     if frame == "em":
         items = Framed(items, em_maps(g, positions))
-    if resample and "path_args" in keys:
-        from .resample import Resampled
-
-        items = Resampled(items, resample, keep=remember, start=resample_start)
+    if resample is not None and "path_args" in keys:
+        items = Resampled(items, resample, keep=remember)
     if augment is not None:
         items = Augmented(items, augment)
     return torch.utils.data.DataLoader(items, batch_size=batch_size, shuffle=shuffle, generator=gen,

@@ -8,17 +8,20 @@ CFF font 21 cubics with other on-curve points. A model reading the commands lear
 habits: trained on the three TrueType packages (DejaVu, Liberation, Noto) it read CFF fonts
 (URW, TeX Gyre, Latin Modern) at 13-30 %. :func:`resample` removes the segmentation: each
 contour (its rows joined again where a long subpath was split) is sampled densely, cut into
-spans of equal length from the same start point (the canonical order's top-left, when the rows
-are canonical), in the same direction, the contours in the same order, and each span is redrawn
+spans of equal length from the same start point (:func:`top_left_start`), in the same direction, the contours in the same order, and each span is redrawn
 as the cubic through its two ends that fits ``FIT`` points along it best (least squares, the
 points at evenly spaced arc length and ``t``). ``segments`` is the whole glyph's budget, shared
 among its contours by length (at least ``MIN_SEGMENTS``, at most ``S - 2`` each: a contour stays
 in one row, one token). The rows follow svgkit's tensor
 schema (README "Command tensors"): ``M``, ``C`` commands and, for a closed contour, ``Z`` back
-to the start.
+to the start. Before that, each closed contour can be low-passed along its arc length
+(:func:`smooth_contour`): serifs and terminals are details a few units wide that one font has
+and another lacks.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -95,6 +98,54 @@ def fit_cubics(p: np.ndarray, n: int, closed: bool) -> np.ndarray:
 
 #: Where a resampled closed contour starts (:func:`resample`).
 STARTS = ("top-left", "first")
+#: The classifier's default low-pass of each contour, in box units (``Resampling.smooth``).
+SMOOTH = 5.0
+
+
+@dataclass(frozen=True)
+class Resampling:
+    """How :func:`resample` redraws a glyph: ``segments`` cubics in all, each closed contour
+    low-passed by a Gaussian of ``smooth`` box units (0: not at all) and started at ``start``
+    (``STARTS``). A classifier stores these as ``resample``, ``resample_smooth`` and
+    ``resample_start`` in its checkpoint; :meth:`stored` reads them back."""
+
+    segments: int
+    start: str
+    smooth: float
+
+    def __post_init__(self):
+        if self.start not in STARTS:
+            raise ValueError(f"start={self.start!r}; choose one of {', '.join(STARTS)}")
+        if not self.smooth >= 0:
+            raise ValueError(f"smooth={self.smooth!r}: a width in box units, 0 or more")
+
+    @classmethod
+    def stored(cls, extra: dict) -> "Resampling | None":
+        """A checkpoint's rule (its ``extra``); None when it read the outlines' own commands.
+        Runs from before an option read the rule of their time: the first vertex, no smoothing."""
+        if not extra.get("resample"):
+            return None
+        return cls(int(extra["resample"]), extra.get("resample_start", "first"), float(extra.get("resample_smooth", 0.0)))
+
+
+def smooth_contour(p: np.ndarray, sigma: float, step: float = 0.25) -> np.ndarray:
+    """The closed polyline ``p`` [N, 2] (box units) sampled every ``step`` units of its length
+    and convolved, around the loop, with a Gaussian of standard deviation ``sigma`` units.
+
+    Why: a serif, a terminal or an ink trap is a few units wide (an em is 80 in the "em"
+    frame) and one font has it where another does not; left in, it takes cubics from the
+    budget and moves every later cubic along the contour. Strokes and bowls are far wider and
+    stay. Measured (README, issue 12): +3 points on unseen families at ``sigma`` 5, most of it
+    on serif faces. A contour shrinks a little where it curves (a dot of radius r by about
+    sigma^2 / (2 r)).
+    """
+    q = np.concatenate([p, p[:1]])
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
+    n = max(16, int(np.ceil(s[-1] / step)))
+    u = _at(q, s, np.arange(n) * (s[-1] / n))                                 # [n, 2] evenly spaced
+    freq = np.fft.fftfreq(n, d=s[-1] / n)                                     # [n] cycles per unit
+    gain = np.exp(-2.0 * (np.pi * sigma * freq) ** 2)                         # the Gaussian's transform
+    return np.real(np.fft.ifft(np.fft.fft(u, axis=0) * gain[:, None], axis=0))
 
 
 def top_left_start(p: np.ndarray, tol: float = 0.5) -> np.ndarray:
@@ -121,7 +172,8 @@ def top_left_start(p: np.ndarray, tol: float = 0.5) -> np.ndarray:
     return np.concatenate([points[k:k + 1], p[i + 1:], p[:i + 1]])
 
 
-def resample(item: dict[str, torch.Tensor], segments: int, start: str = "top-left") -> dict[str, torch.Tensor]:
+def resample(item: dict[str, torch.Tensor], segments: int, start: str = "top-left",
+             smooth: float = 0.0) -> dict[str, torch.Tensor]:
     """A sample's path keys (:mod:`svgnet.drawings`, not modified) -> the same glyph in about
     ``segments`` evenly spaced cubics, one row per contour, in the same shape [P, S]. Contours
     beyond P rows are dropped (the last ones), as svgkit drops paths beyond P rows.
@@ -129,12 +181,15 @@ def resample(item: dict[str, torch.Tensor], segments: int, start: str = "top-lef
     start : where each closed contour's first cubic begins (``STARTS``): "top-left"
         (:func:`top_left_start`, the default) or "first" (its first point as given: the
         canonical order's start, a vertex of the font; classifiers trained before the option).
+    smooth : each closed contour first through :func:`smooth_contour` with this ``sigma`` (box
+        units); 0: as drawn.
     """
-    if start not in STARTS:
-        raise ValueError(f"start={start!r}; choose one of {', '.join(STARTS)}")
+    Resampling(segments, start, smooth)  # checks the rule
     cmd = item["path_cmd"].numpy()
     P, S = cmd.shape
     found = contours(cmd, item["path_args"].numpy(), item["path_mask"].numpy())
+    if smooth > 0:
+        found = [(smooth_contour(p, smooth), c) if c and len(p) > 2 else (p, c) for p, c in found]
     if start == "top-left":
         found = [(top_left_start(p), c) if c else (p, c) for p, c in found]
     new_cmd = np.full((P, S), CMD_END, np.int64)
@@ -172,11 +227,11 @@ def resample(item: dict[str, torch.Tensor], segments: int, start: str = "top-lef
 
 
 class Resampled(torch.utils.data.Dataset):
-    """A dataset whose items' outlines go through :func:`resample` (computed once per item, kept
-    when ``keep``: the training set is read every epoch)."""
+    """A dataset whose items' outlines go through :func:`resample` by ``rule`` (computed once
+    per item, kept when ``keep``: the training set is read every epoch)."""
 
-    def __init__(self, items: torch.utils.data.Dataset, segments: int, keep: bool = True, start: str = "top-left"):
-        self.items, self.segments, self.keep, self.start = items, segments, keep, start
+    def __init__(self, items: torch.utils.data.Dataset, rule: Resampling, keep: bool = True):
+        self.items, self.rule, self.keep = items, rule, keep
         self.done: dict[int, dict[str, torch.Tensor]] = {}
 
     def __len__(self) -> int:
@@ -185,7 +240,8 @@ class Resampled(torch.utils.data.Dataset):
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
         if i in self.done:
             return self.done[i]
-        out = resample(self.items[i], self.segments, self.start)
+        r = self.rule
+        out = resample(self.items[i], r.segments, r.start, r.smooth)
         if self.keep:
             self.done[i] = out
         return out
