@@ -84,6 +84,29 @@ def test_the_em_frame_moves_the_raster_as_it_moves_the_outline(tmp_path):
     assert abs(int(rows.max()) + 1 - (50 + 20) * px) <= 1.5 and abs(int(rows.min()) - (50 - 36) * px) <= 1.5
 
 
+def test_a_training_raster_is_warped_once_by_the_frame_and_the_jitter_together(tmp_path):
+    """Each bilinear warp blurs the ink: the em frame and the augmentation's map are one warp."""
+    from svgnet.glyphs.data import AffineJitter, warp_raster
+
+    _write(tmp_path, "Tight", 683, -317)
+    _write(tmp_path, "Tall", 1055, -281)
+    g = load_glyphs(tmp_path, SvgConfig(raster=64), CLASS_SETS["all"])
+    pos = np.arange(len(g))
+    raw = next(iter(loader(g, pos, model_keys("resnet18"), 8, shuffle=False)))["raster"]
+    m = torch.tensor([[1.1, -0.2], [0.05, 0.9]])
+
+    class Fixed(AffineJitter):
+        def matrix(self, gen=None):
+            return m
+
+    got = next(iter(loader(g, pos, model_keys("resnet18"), 8, shuffle=False, frame="em", augment=Fixed())))["raster"]
+    for k, (a, dx, dy) in enumerate(torch.as_tensor(em_maps(g, pos), dtype=torch.float32)):
+        once = warp_raster(raw[k], m * a, m @ torch.stack([dx, dy]))
+        twice = warp_raster(warp_raster(raw[k], a * torch.eye(2), torch.stack([dx, dy])), m, torch.zeros(2))
+        assert torch.equal(got[k], once)
+        assert not torch.equal(got[k], twice)
+
+
 def test_the_em_frame_is_the_default_and_a_resumed_run_keeps_its_own(tmp_path):
     data = make_glyphs(tmp_path / "glyphs", families=3)
     from svgnet.glyphs.classify import load_classifier

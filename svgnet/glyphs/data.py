@@ -290,15 +290,18 @@ class AffineJitter:
         m = rot @ torch.tensor([[1.0, -sh], [0.0, 1.0]]) @ torch.diag(torch.tensor([a, 1.0 / a]))
         return s * m
 
-    def __call__(self, item: dict[str, torch.Tensor], m: torch.Tensor) -> dict[str, torch.Tensor]:
-        """``item`` (a sample's tensors, not modified) mapped by ``m`` [2, 2]."""
+    def __call__(self, item: dict[str, torch.Tensor], m: torch.Tensor,
+                 t: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        """``item`` (a sample's tensors, not modified) mapped by ``x -> m x + t`` (``m`` [2, 2],
+        ``t`` [2] box units, none by default)."""
+        t = torch.zeros(2) if t is None else t
         out = dict(item)
         if "path_args" in item:
             args = item["path_args"]                                          # [P, S, 4, 2]
-            mapped = args @ m.T.to(args.dtype)                                # [P, S, 4, 2]
+            mapped = args @ m.T.to(args.dtype) + t.to(args.dtype)             # [P, S, 4, 2]
             out["path_args"] = torch.where(item["path_arg_mask"].unsqueeze(-1), mapped, torch.zeros_like(args))
         if "raster" in item:
-            out["raster"] = warp_raster(item["raster"], m, torch.zeros(2))
+            out["raster"] = warp_raster(item["raster"], m, t)
         return out
 
     def describe(self) -> dict:
@@ -319,16 +322,22 @@ def warp_raster(raster: torch.Tensor, m: torch.Tensor, t: torch.Tensor, half: fl
 
 
 class Augmented(torch.utils.data.Dataset):
-    """A dataset whose every item goes through ``jitter`` with a fresh random map (training only)."""
+    """A dataset whose every item goes through ``jitter`` with a fresh random map (training
+    only); with ``frames`` [n, 3] (:func:`em_maps`), item i's frame map first, in the same warp."""
 
-    def __init__(self, items: torch.utils.data.Dataset, jitter: AffineJitter):
+    def __init__(self, items: torch.utils.data.Dataset, jitter: AffineJitter, frames: np.ndarray | None = None):
         self.items, self.jitter = items, jitter
+        self.frames = None if frames is None else torch.as_tensor(frames, dtype=torch.float32)
 
     def __len__(self) -> int:
         return len(self.items)
 
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
-        return self.jitter(self.items[i], self.jitter.matrix())
+        m, t = self.jitter.matrix(), torch.zeros(2)
+        if self.frames is not None:  # x -> m (a x + d)
+            a, dx, dy = self.frames[i]
+            m, t = m * a, m @ torch.stack([dx, dy])
+        return self.jitter(self.items[i], m, t)
 
 
 #: The frames the outline coordinates can be read in (see the module docstring).
@@ -388,12 +397,15 @@ def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: boo
     every epoch); ``augment``: then each item through its own random map (for training);
     ``frame``: the outlines in that frame (``FRAMES``)."""
     items = LabelledRows(g.dataset, g.index[positions], g.labels[positions], keys)
-    if frame == "em":
-        items = Framed(items, em_maps(g, positions))
+    frames = em_maps(g, positions) if frame == "em" else None
+    # Outlines map exactly, so they take the frame first and are resampled in it; a raster is
+    # warped once, by the frame and the jitter together (each warp blurs it).
+    if frames is not None and (augment is None or "path_args" in keys):
+        items, frames = Framed(items, frames), None
     if resample is not None and "path_args" in keys:
         items = Resampled(items, resample, keep=remember)
     if augment is not None:
-        items = Augmented(items, augment)
+        items = Augmented(items, augment, frames)
     return torch.utils.data.DataLoader(items, batch_size=batch_size, shuffle=shuffle, generator=gen,
                                        collate_fn=collate, drop_last=shuffle and len(items) > batch_size)
 
