@@ -8,9 +8,10 @@ CFF font 21 cubics with other on-curve points. A model reading the commands lear
 habits: trained on the three TrueType packages (DejaVu, Liberation, Noto) it read CFF fonts
 (URW, TeX Gyre, Latin Modern) at 13-30 %. :func:`resample` removes the segmentation: each
 contour (its rows joined again where a long subpath was split) is sampled densely, cut into
-spans of equal length from the same start point (:func:`top_left_start`), in the same direction, the contours in the same order, and each span is redrawn
-as the cubic through its two ends that fits ``FIT`` points along it best (least squares, the
-points at evenly spaced arc length and ``t``). ``segments`` is the whole glyph's budget, shared
+spans of equal length from the same start point (:func:`top_left_start`), in the same
+direction, the contours in the same order, and each span is redrawn as the cubic through its
+two ends that fits ``FIT`` points along it best (least squares, the points at evenly spaced
+arc length and ``t``). ``segments`` is the whole glyph's budget, shared
 among its contours by length (at least ``MIN_SEGMENTS``, at most ``S - 2`` each: a contour stays
 in one row, one token). The rows follow svgkit's tensor
 schema (README "Command tensors"): ``M``, ``C`` commands and, for a closed contour, ``Z`` back
@@ -120,7 +121,7 @@ class Resampling:
             raise ValueError(f"smooth={self.smooth!r}: a width in box units, 0 or more")
 
     @classmethod
-    def stored(cls, extra: dict) -> "Resampling | None":
+    def stored(cls, extra: dict) -> Resampling | None:
         """A checkpoint's rule (its ``extra``); None when it read the outlines' own commands.
         Runs from before an option read the rule of their time: the first vertex, no smoothing."""
         if not extra.get("resample"):
