@@ -292,20 +292,25 @@ class AffineJitter:
 
     def __call__(self, item: dict[str, torch.Tensor], m: torch.Tensor,
                  t: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
-        """``item`` (a sample's tensors, not modified) mapped by ``x -> m x + t`` (``m`` [2, 2],
-        ``t`` [2] box units, none by default)."""
-        t = torch.zeros(2) if t is None else t
-        out = dict(item)
-        if "path_args" in item:
-            args = item["path_args"]                                          # [P, S, 4, 2]
-            mapped = args @ m.T.to(args.dtype) + t.to(args.dtype)             # [P, S, 4, 2]
-            out["path_args"] = torch.where(item["path_arg_mask"].unsqueeze(-1), mapped, torch.zeros_like(args))
-        if "raster" in item:
-            out["raster"] = warp_raster(item["raster"], m, t)
-        return out
+        """``item`` mapped by ``x -> m x + t`` (:func:`map_item`)."""
+        return map_item(item, m, torch.zeros(2) if t is None else t)
 
     def describe(self) -> dict:
         return asdict(self)
+
+
+def map_item(item: dict[str, torch.Tensor], m: torch.Tensor, t: torch.Tensor) -> dict[str, torch.Tensor]:
+    """``item`` (a sample's tensors, not modified) moved by ``x -> m x + t`` (``m`` [2, 2], ``t``
+    [2] box units): the outline's used argument slots exactly (padding stays zero), the raster
+    by one warp."""
+    out = dict(item)
+    if "path_args" in item:
+        args = item["path_args"]                                              # [P, S, 4, 2]
+        mapped = args @ m.T.to(args.dtype) + t.to(args.dtype)                 # [P, S, 4, 2]
+        out["path_args"] = torch.where(item["path_arg_mask"].unsqueeze(-1), mapped, torch.zeros_like(args))
+    if "raster" in item:
+        out["raster"] = warp_raster(item["raster"], m, t)
+    return out
 
 
 def warp_raster(raster: torch.Tensor, m: torch.Tensor, t: torch.Tensor, half: float = 50.0) -> torch.Tensor:
@@ -378,14 +383,8 @@ class Framed(torch.utils.data.Dataset):
         return len(self.items)
 
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
-        item = dict(self.items[i])
         a, dx, dy = self.maps[i]
-        if "path_args" in item:
-            mapped = item["path_args"] * a + torch.stack([dx, dy])            # [P, S, 4, 2]
-            item["path_args"] = torch.where(item["path_arg_mask"].unsqueeze(-1), mapped, torch.zeros_like(mapped))
-        if "raster" in item:
-            item["raster"] = warp_raster(item["raster"], a * torch.eye(2), torch.stack([dx, dy]))
-        return item
+        return map_item(self.items[i], a * torch.eye(2), torch.stack([dx, dy]))
 
 
 def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: bool, gen=None,
