@@ -126,7 +126,8 @@ class Resampling:
         Runs from before an option read the rule of their time: the first vertex, no smoothing."""
         if not extra.get("resample"):
             return None
-        return cls(int(extra["resample"]), extra.get("resample_start", "first"), float(extra.get("resample_smooth", 0.0)))
+        return cls(int(extra["resample"]), extra.get("resample_start", "first"),
+                   float(extra.get("resample_smooth", 0.0)))
 
 
 def smooth_contour(p: np.ndarray, sigma: float, step: float = 0.25) -> np.ndarray:
@@ -140,8 +141,7 @@ def smooth_contour(p: np.ndarray, sigma: float, step: float = 0.25) -> np.ndarra
     on serif faces. A contour shrinks a little where it curves (a dot of radius r by about
     sigma^2 / (2 r)).
     """
-    q = np.concatenate([p, p[:1]])
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
+    q, s = _arc(p, closed=True)
     n = max(16, int(np.ceil(s[-1] / step)))
     u = _at(q, s, np.arange(n) * (s[-1] / n))                                 # [n, 2] evenly spaced
     freq = np.fft.fftfreq(n, d=s[-1] / n)                                     # [n] cycles per unit
