@@ -306,8 +306,10 @@ def fit(task: Task, out: str | Path, tc: TrainConfig, *, resume: bool = False, o
     tie_key = task.tiebreak if task.validate is not None else None
 
     def better(a: float, tie_a: float | None, b: float | None, tie_b: float | None) -> bool:
-        if b is None or a != b:
-            return b is None or (a > b if higher else a < b)
+        if b is None:
+            return True
+        if a != b:
+            return a > b if higher else a < b
         return tie_a is not None and (tie_b is None or tie_a < tie_b)
 
     params = [p for p in model.parameters() if p.requires_grad]
