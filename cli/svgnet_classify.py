@@ -60,6 +60,10 @@ def classify() -> None:
               help="svgnet: low-pass each resampled contour by a Gaussian of SIGMA box units (an em is 80 in the em frame) "
                    "before it is redrawn, so serifs and terminals matter less; 0: as drawn.  "
                    "[default: 5; a resumed run its own]")
+@click.option("--resample-smooth-jitter", type=float, default=None, metavar="FRACTION",
+              help="svgnet, with --augment: each training read of a glyph smoothed at one of five levels spread by "
+                   "this fraction around SIGMA (0.4: 3 to 7 for 5); eval uses SIGMA; 0: always SIGMA.  "
+                   "[default: 0.4; a resumed run its own]")
 @click.option("--frame", type=RegistryChoice("svgnet.glyphs.data", "FRAMES"), default=None,
               help="The frame both models read each glyph in (outline and raster alike): em (one em the same size "
                    "for every font, the baseline at the same height) or viewbox (the file's advance box, whose "
@@ -83,7 +87,8 @@ def classify() -> None:
 def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: str, epochs: int | None,
           batch_size: int,
           lr: float, max_minutes: float | None, seed: int, raster: int, canonical: bool, augment: bool, patience: int, lr_decay_every: float,
-          resample: int, resample_start: str | None, resample_smooth: float | None, frame: str | None, split_by: str, init_encoder: str | None,
+          resample: int, resample_start: str | None, resample_smooth: float | None,
+          resample_smooth_jitter: float | None, frame: str | None, split_by: str, init_encoder: str | None,
           arg_embedding: str | None,
           resume: bool, overwrite: bool,
           schedule: str, ema: float, device: str | None,
@@ -100,7 +105,8 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
                                   batch_size=batch_size, lr=lr, max_minutes=max_minutes, seed=seed, raster=raster,
                                   canonical=canonical, augment=augment, patience=patience, lr_decay_every=lr_decay_every,
                                   resample=resample, resample_start=resample_start,
-                                  resample_smooth=resample_smooth, frame=frame, split_by=split_by,
+                                  resample_smooth=resample_smooth, resample_smooth_jitter=resample_smooth_jitter,
+                                  frame=frame, split_by=split_by,
                                   init_encoder=init_encoder, arg_embedding=arg_embedding,
                                   resume=resume, overwrite=overwrite, schedule=schedule, ema=ema,
                                   device=device, cache_dir=cache_dir, log=_warn)

@@ -11,7 +11,7 @@ import torch
 from svgkit import CMD_C, CMD_M, CMD_Z
 from svgnet.config import SvgConfig
 from svgnet.drawings import read_svg
-from svgnet.glyphs.resample import Resampling, fit_cubics, resample, smooth_contour, top_left_start
+from svgnet.glyphs.resample import Resampled, Resampling, fit_cubics, resample, smooth_contour, top_left_start
 from svgnet.icons.geometry import chamfer, icon_geometry, sample_points
 from test_classify import GLYPH, make_glyphs, run
 
@@ -212,3 +212,66 @@ def test_the_smoothing_is_stored_and_a_resumed_run_keeps_its_own(tmp_path):
     # A checkpoint from before the option read its outlines unsmoothed.
     assert Resampling.stored({"resample": 32}) == Resampling(32, "first", 0.0)
     assert Resampling.stored({"resample": None}) is None
+
+
+class _Items(torch.utils.data.Dataset):
+    def __init__(self, items):
+        self.items, self.reads = items, 0
+
+    def __len__(self):
+        return len(self.items)
+
+    def __getitem__(self, i):
+        self.reads += 1
+        return self.items[i]
+
+
+def test_training_reads_draw_the_smoothing_from_five_levels_each_computed_once(tmp_path):
+    item = _item(tmp_path, SQUARE_4, "sq")
+    items = _Items([item])
+    rule = Resampling(40, "top-left", 5.0)
+    ds = Resampled(items, rule, jitter=0.4)
+    assert ds.smooths == pytest.approx([3.0, 4.0, 5.0, 6.0, 7.0])
+    torch.manual_seed(0)
+    seen = [ds[0] for _ in range(60)]
+    want = {s: resample(item, 40, "top-left", s) for s in ds.smooths}
+    hits = {s: sum(all(torch.equal(x[k], want[s][k]) for k in want[s]) for x in seen) for s in ds.smooths}
+    assert sum(hits.values()) == 60 and min(hits.values()) >= 4  # every read is one level, each level drawn
+    assert items.reads == 5  # each level resampled once, then kept
+    # No jitter, or no smoothing to spread: every read is the rule itself.
+    assert Resampled(items, rule).smooths == [5.0]
+    assert Resampled(items, Resampling(40, "top-left", 0.0), jitter=0.4).smooths == [0.0]
+    with pytest.raises(ValueError, match="jitter"):
+        Resampled(items, rule, jitter=1.0)
+
+
+def test_a_kept_item_reads_back_exactly_as_resampled(tmp_path):
+    item = _item(tmp_path, SQUARE_4, "sq")
+    ds = Resampled(_Items([item]), Resampling(40, "top-left", 5.0))
+    first, again = ds[0], ds[0]
+    assert first.keys() == again.keys()
+    for k in first:
+        assert first[k].dtype == again[k].dtype and torch.equal(first[k], again[k]), k
+    # Kept: only the two rows in use of the 32.
+    assert len(ds.done[(0, 0)][1]["path_args"]) == 2
+
+
+def test_the_smoothing_jitter_is_stored_and_a_resumed_run_keeps_its_own(tmp_path):
+    from svgnet.glyphs.classify import load_classifier
+
+    data = make_glyphs(tmp_path / "glyphs", families=3)
+    for j, extra in ((0.4, []), (0.0, ["--resample-smooth-jitter", 0])):
+        out = tmp_path / f"j{j}"
+        assert run("train", data, "--out", out, "--epochs", 1, *extra).exit_code == 0
+        assert load_classifier(out / "best.pt")[1]["extra"]["resample_smooth_jitter"] == j
+        r = run("train", data, "--out", out, "--epochs", 2, "--resume")
+        assert r.exit_code == 0, r.stderr
+        assert load_classifier(out / "last.pt")[1]["extra"]["resample_smooth_jitter"] == j
+    r = run("train", data, "--out", tmp_path / "j0.0", "--epochs", 3, "--resume", "--resample-smooth-jitter", 0.4)
+    assert r.exit_code == 1 and "a run of other settings" in r.stderr
+    r = run("train", data, "--out", tmp_path / "bad", "--resample-smooth-jitter", 1)
+    assert r.exit_code == 1 and "a fraction in [0, 1)" in r.stderr
+    # Without augmentation there is nothing to spread.
+    out = tmp_path / "plain"
+    assert run("train", data, "--out", out, "--epochs", 1, "--no-augment").exit_code == 0
+    assert load_classifier(out / "best.pt")[1]["extra"]["resample_smooth_jitter"] == 0.0

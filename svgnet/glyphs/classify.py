@@ -42,7 +42,7 @@ from ..model.classifier import CLASSIFIERS, build_classifier
 from .data import (CLASS_SETS, FRAMES, SPLIT_BY, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs, family_root,
                    load_glyphs, loader, model_keys, split_families)
 from .report import confusions
-from .resample import SMOOTH, STARTS, Resampling
+from .resample import SMOOTH, SMOOTH_JITTER, STARTS, Resampling
 
 
 @torch.no_grad()
@@ -67,6 +67,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      canonical: bool = True, augment: bool = True, patience: int = 20, lr_decay_every: float = 10.0,
                      init_encoder: str | os.PathLike | None = None, resample: int | None = 32,
                      resample_start: str | None = None, resample_smooth: float | None = None,
+                     resample_smooth_jitter: float | None = None,
                      arg_embedding: str | None = None,
                      frame: str | None = None, split_by: str = "root",
                      resume: bool = False, overwrite: bool = False, schedule: str = "auto", ema: float = 0.999,
@@ -100,6 +101,10 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     resample_smooth : the low-pass of each resampled closed contour, a Gaussian's standard
         deviation in box units (:func:`svgnet.glyphs.resample.smooth_contour`; 0: none). None:
         ``SMOOTH`` (5), a resumed run its own (0 for runs before the option).
+    resample_smooth_jitter : with ``augment``, each training read of a glyph smoothed at one of
+        five levels spread by this fraction around ``resample_smooth``
+        (:class:`~svgnet.glyphs.resample.Resampled`; 0: none); evaluation always uses
+        ``resample_smooth``. None: ``SMOOTH_JITTER`` (0.4), a resumed run its own (0 before).
     arg_embedding : the svgnet model's ``ModelConfig.arg_embedding`` (``ARG_EMBEDDINGS``); None:
         "linear", a resumed run its own.
     frame : "em" or "viewbox", the frame both models read the glyph in
@@ -145,6 +150,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         raise InputError(f"unknown split rule {split_by!r} (one of {', '.join(SPLIT_BY)})")
     if resample_smooth is not None and not 0 <= resample_smooth <= 20:
         raise InputError(f"resample smoothing {resample_smooth}: between 0 and 20 box units")
+    if resample_smooth_jitter is not None and not 0 <= resample_smooth_jitter < 1:
+        raise InputError(f"resample smoothing jitter {resample_smooth_jitter}: a fraction in [0, 1)")
     if resample is not None and not 8 <= resample <= 256:
         raise InputError(f"resample {resample}: between 8 and 256 points, or 0 (off)")
     if (epochs is not None and epochs < 1) or batch_size < 1 or patience < 1 or lr <= 0 or lr_decay_every <= 0:
@@ -169,6 +176,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         same = (x.get("task") == "classify" and x.get("model") == model and x.get("classes") == classes
                 and x.get("augment") == (jitter.describe() if jitter else None)
                 and Resampling.stored(x) == rule and x.get("frame", "viewbox") == frame
+                and x.get("resample_smooth_jitter", 0.0) == smooth_jitter
                 and state["data_config"] == dc and (model != "svgnet" or state["model_config"] == mc))
         return None if same else "a run of other settings"
 
@@ -187,6 +195,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     if resample is not None:
         rule = Resampling(resample, default(resample_start, "resample_start", "top-left", "first"),
                           float(default(resample_smooth, "resample_smooth", SMOOTH, 0.0)))
+    smooth_jitter = (float(default(resample_smooth_jitter, "resample_smooth_jitter", SMOOTH_JITTER, 0.0))
+                     if rule is not None and jitter is not None else 0.0)
     if arg_embedding is None:
         arg_embedding = state["model_config"].arg_embedding if state is not None and model == "svgnet" else "linear"
     mc = replace(ModelConfig(max_commands=dc.max_commands), **PRESETS[preset],
@@ -209,7 +219,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
 
     keys = model_keys(model)
     train_loader = loader(g, pos["train"], keys, batch_size, shuffle=True, gen=gen, augment=jitter,
-                          resample=rule, remember=True, frame=frame)
+                          resample=rule, remember=True, frame=frame, smooth_jitter=smooth_jitter)
     val_loader = (loader(g, pos["val"], keys, max(batch_size, 256), shuffle=False, resample=rule, remember=True,
                          frame=frame) if len(pos["val"]) else None)
     net = build_classifier(model, mc, len(chars))
@@ -228,6 +238,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     extra = {"task": "classify", "model": model, "classes": classes, "chars": chars, "split": split,
              "augment": jitter.describe() if jitter else None, "resample": resample, "frame": frame,
              "resample_start": rule.start if rule else None, "resample_smooth": rule.smooth if rule else None,
+             "resample_smooth_jitter": smooth_jitter,
              "init_encoder": str(init_encoder) if init_encoder is not None else None,
              "split_seed": seed, "split_by": split_by,
              "split_rule": f"by font family{' and name root' if split_by == 'root' else ''}; test >= "

@@ -389,11 +389,12 @@ class Framed(torch.utils.data.Dataset):
 
 def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: bool, gen=None,
            augment: AffineJitter | None = None, resample: Resampling | None = None, remember: bool = False,
-           frame: str = "viewbox"):
+           frame: str = "viewbox", smooth_jitter: float = 0.0):
     """A DataLoader of the glyphs at ``positions`` (into ``g.index``) with the keys a model reads
     and ``label``; ``resample``: outlines redrawn in evenly spaced cubics by that rule
     (:class:`svgnet.glyphs.resample.Resampling`; kept in memory when ``remember``: data read
-    every epoch); ``augment``: then each item through its own random map (for training);
+    every epoch); ``augment``: then each item through its own random map (for training), and
+    its smoothing spread by ``smooth_jitter`` (:class:`~svgnet.glyphs.resample.Resampled`);
     ``frame``: the outlines in that frame (``FRAMES``)."""
     items = LabelledRows(g.dataset, g.index[positions], g.labels[positions], keys)
     frames = em_maps(g, positions) if frame == "em" else None
@@ -402,7 +403,7 @@ def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: boo
     if frames is not None and (augment is None or "path_args" in keys):
         items, frames = Framed(items, frames), None
     if resample is not None and "path_args" in keys:
-        items = Resampled(items, resample, keep=remember)
+        items = Resampled(items, resample, keep=remember, jitter=smooth_jitter if augment is not None else 0.0)
     if augment is not None:
         items = Augmented(items, augment, frames)
     return torch.utils.data.DataLoader(items, batch_size=batch_size, shuffle=shuffle, generator=gen,

@@ -101,6 +101,8 @@ def fit_cubics(p: np.ndarray, n: int, closed: bool) -> np.ndarray:
 STARTS = ("top-left", "first")
 #: The classifier's default low-pass of each contour, in box units (``Resampling.smooth``).
 SMOOTH = 5.0
+#: The classifier's default spread of that smoothing over training reads (``Resampled.jitter``).
+SMOOTH_JITTER = 0.4
 
 
 @dataclass(frozen=True)
@@ -228,21 +230,57 @@ def resample(item: dict[str, torch.Tensor], segments: int, start: str = "top-lef
 
 
 class Resampled(torch.utils.data.Dataset):
-    """A dataset whose items' outlines go through :func:`resample` by ``rule`` (computed once
-    per item, kept when ``keep``: the training set is read every epoch)."""
+    """A dataset whose items' outlines go through :func:`resample` by ``rule``, computed once per
+    item and kept when ``keep`` (the training set is read every epoch).
 
-    def __init__(self, items: torch.utils.data.Dataset, rule: Resampling, keep: bool = True):
+    jitter : for training, each read draws the smoothing at random from ``LEVELS`` times
+        ``rule.smooth`` spread by this fraction (0.4: 3, 4, 5, 6 or 7 box units around 5), each
+        level computed once per item; 0: always ``rule.smooth``. Why: fonts differ in how much
+        detail a stroke has, and a model that saw only one smoothing learns its particular
+        rounding of corners (measured, README issue 12: ``5`` and ``S``, the pair it confused
+        most, read 0 to 24 points better on three seeds).
+    """
+
+    def __init__(self, items: torch.utils.data.Dataset, rule: Resampling, keep: bool = True, jitter: float = 0.0):
+        if not 0 <= jitter < 1:
+            raise ValueError(f"jitter={jitter!r}: a fraction of the smoothing, in [0, 1)")
         self.items, self.rule, self.keep = items, rule, keep
-        self.done: dict[int, dict[str, torch.Tensor]] = {}
+        self.smooths = (rule.smooth * (1 + jitter * LEVELS)).tolist() if jitter and rule.smooth else [rule.smooth]
+        self.done: dict[tuple[int, int], tuple[int, dict[str, torch.Tensor]]] = {}
 
     def __len__(self) -> int:
         return len(self.items)
 
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
-        if i in self.done:
-            return self.done[i]
+        k = int(torch.randint(len(self.smooths), ())) if len(self.smooths) > 1 else 0
+        if (i, k) in self.done:
+            return _unpack(*self.done[(i, k)])
         r = self.rule
-        out = resample(self.items[i], r.segments, r.start, r.smooth)
+        out = resample(self.items[i], r.segments, r.start, self.smooths[k])
         if self.keep:
-            self.done[i] = out
+            self.done[(i, k)] = _pack(out)
         return out
+
+
+#: Resampled's smoothing levels for training, as offsets in units of its ``jitter``.
+LEVELS = np.linspace(-1.0, 1.0, 5)
+#: The path keys :func:`resample` redraws; their rows after the contours are padding.
+_ROWS = ("path_cmd", "path_args", "path_arg_mask", "path_cmd_mask", "path_mask")
+
+
+def _pack(out: dict[str, torch.Tensor]) -> tuple[int, dict[str, torch.Tensor]]:
+    """``out`` with the redrawn keys cut to the rows in use (a glyph has 1-5 of 32): what a kept
+    item costs in memory, five smoothing levels per glyph included."""
+    P = len(out["path_mask"])
+    n = int(out["path_mask"].nonzero().max()) + 1 if out["path_mask"].any() else 0
+    return P, {k: (v[:n].clone() if k in _ROWS else v) for k, v in out.items()}
+
+
+def _unpack(P: int, kept: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """The item :func:`_pack` kept, its rows padded back to ``P`` as :func:`resample` pads them."""
+    out = dict(kept)
+    for k in _ROWS:
+        v = kept[k]
+        pad = torch.full((P - len(v), *v.shape[1:]), CMD_END if k == "path_cmd" else 0, dtype=v.dtype)
+        out[k] = torch.cat([v, pad])
+    return out
