@@ -44,7 +44,7 @@ def classify() -> None:
 @click.option("--augment/--no-augment", default=True, show_default=True,
               help="Draw each training glyph through a random slant, aspect, scale and small rotation "
                    "(outline and raster alike).")
-@click.option("--patience", type=int, default=20, show_default=True,
+@click.option("--patience", type=int, default=100, show_default=True,
               help="With --max-minutes and no --epochs: stop after this many epochs without a better "
                    "validation accuracy or, at equal accuracy, a lower validation loss.")
 @click.option("--lr-decay-every", type=float, default=10.0, show_default=True, metavar="EPOCHS",

@@ -64,7 +64,7 @@ def predict(model: torch.nn.Module, loader, device: torch.device) -> tuple[np.nd
 def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", classes: str = "all",
                      preset: str = "cpu", epochs: int | None = None, batch_size: int = 64, lr: float = 1e-3,
                      max_minutes: float | None = None, seed: int = 0, raster: int = 64,
-                     canonical: bool = True, augment: bool = True, patience: int = 20, lr_decay_every: float = 10.0,
+                     canonical: bool = True, augment: bool = True, patience: int = 100, lr_decay_every: float = 10.0,
                      init_encoder: str | os.PathLike | None = None, resample: int | None = 32,
                      resample_start: str | None = None, resample_smooth: float | None = None,
                      resample_smooth_jitter: float | None = None,
