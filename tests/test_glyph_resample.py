@@ -194,21 +194,29 @@ def test_resample_smooths_closed_contours_only_when_asked(tmp_path):
         resample(item, 40, smooth=-1)
 
 
-def test_the_smoothing_is_stored_and_a_resumed_run_keeps_its_own(tmp_path):
+def _check_stored_and_resumed(tmp_path, key: str, option: str, default: float, off: float, bad: float,
+                              refusal: str):
+    """Trained with the default and with ``option off``, the checkpoints store ``key``; a resume
+    keeps the run's own; a resume with the other value and a ``bad`` value are refused."""
     from svgnet.glyphs.classify import load_classifier
 
     data = make_glyphs(tmp_path / "glyphs", families=3)
-    for sigma, extra in ((5.0, []), (0.0, ["--resample-smooth", 0])):
-        out = tmp_path / f"s{sigma}"
+    for value, extra in ((default, []), (off, [option, off])):
+        out = tmp_path / f"v{value}"
         assert run("train", data, "--out", out, "--epochs", 1, *extra).exit_code == 0
-        assert load_classifier(out / "best.pt")[1]["extra"]["resample_smooth"] == sigma
+        assert load_classifier(out / "best.pt")[1]["extra"][key] == value
         r = run("train", data, "--out", out, "--epochs", 2, "--resume")
         assert r.exit_code == 0, r.stderr
-        assert load_classifier(out / "last.pt")[1]["extra"]["resample_smooth"] == sigma
-    r = run("train", data, "--out", tmp_path / "s0.0", "--epochs", 3, "--resume", "--resample-smooth", 5)
+        assert load_classifier(out / "last.pt")[1]["extra"][key] == value
+    r = run("train", data, "--out", tmp_path / f"v{off}", "--epochs", 3, "--resume", option, default)
     assert r.exit_code == 1 and "a run of other settings" in r.stderr
-    r = run("train", data, "--out", tmp_path / "bad", "--resample-smooth", -1)
-    assert r.exit_code == 1 and "between 0 and 20" in r.stderr
+    r = run("train", data, "--out", tmp_path / "bad", option, bad)
+    assert r.exit_code == 1 and refusal in r.stderr
+    return data
+
+
+def test_the_smoothing_is_stored_and_a_resumed_run_keeps_its_own(tmp_path):
+    _check_stored_and_resumed(tmp_path, "resample_smooth", "--resample-smooth", 5.0, 0.0, -1, "between 0 and 20")
     # A checkpoint from before the option read its outlines unsmoothed.
     assert Resampling.stored({"resample": 32}) == Resampling(32, "first", 0.0)
     assert Resampling.stored({"resample": None}) is None
@@ -259,18 +267,8 @@ def test_a_kept_item_reads_back_exactly_as_resampled(tmp_path):
 def test_the_smoothing_jitter_is_stored_and_a_resumed_run_keeps_its_own(tmp_path):
     from svgnet.glyphs.classify import load_classifier
 
-    data = make_glyphs(tmp_path / "glyphs", families=3)
-    for j, extra in ((0.4, []), (0.0, ["--resample-smooth-jitter", 0])):
-        out = tmp_path / f"j{j}"
-        assert run("train", data, "--out", out, "--epochs", 1, *extra).exit_code == 0
-        assert load_classifier(out / "best.pt")[1]["extra"]["resample_smooth_jitter"] == j
-        r = run("train", data, "--out", out, "--epochs", 2, "--resume")
-        assert r.exit_code == 0, r.stderr
-        assert load_classifier(out / "last.pt")[1]["extra"]["resample_smooth_jitter"] == j
-    r = run("train", data, "--out", tmp_path / "j0.0", "--epochs", 3, "--resume", "--resample-smooth-jitter", 0.4)
-    assert r.exit_code == 1 and "a run of other settings" in r.stderr
-    r = run("train", data, "--out", tmp_path / "bad", "--resample-smooth-jitter", 1)
-    assert r.exit_code == 1 and "a fraction in [0, 1)" in r.stderr
+    data = _check_stored_and_resumed(tmp_path, "resample_smooth_jitter", "--resample-smooth-jitter", 0.4, 0.0, 1,
+                                     "a fraction in [0, 1)")
     # Without augmentation there is nothing to spread.
     out = tmp_path / "plain"
     assert run("train", data, "--out", out, "--epochs", 1, "--no-augment").exit_code == 0
