@@ -161,6 +161,8 @@ def _on_sigterm(signum, frame) -> None:
 
 def _worker_start(initializer: Callable | None, initargs: tuple) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group: the parent handles it
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # born blocked (worker_pool): now ignored
     signal.signal(signal.SIGTERM, _on_sigterm)
     if initializer is not None:
         initializer(*initargs)
@@ -183,21 +185,34 @@ def worker_pool(workers: int, initializer: Callable | None = None, initargs: tup
     Leaving the block normally closes and joins the pool; leaving it by an exception (a
     KeyboardInterrupt from Ctrl-C above all) terminates the workers at once (SIGTERM, which
     they turn into SystemExit to clean up) and re-raises. A second Ctrl-C during that
-    clean-up is ignored.
+    clean-up is ignored; a Ctrl-C while the workers start is raised on entering the block.
     """
     ctx = mp.get_context(method or start_method())
-    # Workers are started with SIGINT ignored, so a Ctrl-C in the very first moments of a
-    # worker (before the initializer runs) cannot print a traceback either.
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+    # SIGINT is blocked while the workers start, not ignored: a worker cannot die of a Ctrl-C
+    # before its initializer ignores it (a fork inherits the mask, so does a spawn's exec), and
+    # a Ctrl-C in those moments stays pending for the parent, which gets it on unblocking,
+    # inside the block below, instead of losing it. Without pthread_sigmask (Windows): ignored.
+    main = _main_thread()
+    blocks = main and hasattr(signal, "pthread_sigmask")
+    ignored = signal.signal(signal.SIGINT, signal.SIG_IGN) if main and not blocks else None
+    if blocks:
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         pool = ctx.Pool(workers, initializer=_worker_start, initargs=(initializer, initargs))
+    except BaseException:
+        if blocks:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        raise
     finally:
-        if old is not None:
-            signal.signal(signal.SIGINT, old)
+        if ignored is not None:
+            signal.signal(signal.SIGINT, ignored)
+    handler = signal.getsignal(signal.SIGINT) if main else None
     try:
+        if blocks:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # a pending Ctrl-C is raised here
         yield pool
     except BaseException:
-        if old is not None:
+        if handler is not None:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
             # Pool.terminate() SIGTERMs the workers and joins them; a worker that does not
@@ -212,8 +227,8 @@ def worker_pool(workers: int, initializer: Callable | None = None, initargs: tup
                         proc.kill()
                 stopper.join(_TERMINATE_GRACE_S)
         finally:
-            if old is not None:
-                signal.signal(signal.SIGINT, old)
+            if handler is not None:
+                signal.signal(signal.SIGINT, handler)
         raise
     pool.close()
     pool.join()

@@ -1,0 +1,48 @@
+"""worker_pool: one Ctrl-C stops the job, whenever it comes; the parent's signal state is left as it was."""
+
+import multiprocessing as mp
+import os
+import signal
+
+import pytest
+
+from svgkit.files import worker_pool
+
+
+METHODS = [m for m in ("fork", "spawn") if m in mp.get_all_start_methods()]
+
+
+def _sigint_blocked() -> bool:
+    return signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, set())
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_the_block_runs_and_leaves_sigint_as_it_was(method):
+    before = signal.getsignal(signal.SIGINT)
+    with worker_pool(2, method=method) as pool:
+        assert pool.map(abs, [-1, -2, 3]) == [1, 2, 3]
+    assert signal.getsignal(signal.SIGINT) is before
+    assert not _sigint_blocked()
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_a_ctrl_c_while_the_workers_start_is_not_lost(monkeypatch, method):
+    # The Ctrl-C arrives after the workers are forked and before the block is entered: where
+    # the parent used to ignore SIGINT, and the job ran on to its end.
+    ctx_type = type(mp.get_context(method))
+    real = ctx_type.Pool
+    pools = []
+
+    def pool_then_ctrl_c(self, *args, **kwargs):
+        pools.append(real(self, *args, **kwargs))
+        os.kill(os.getpid(), signal.SIGINT)
+        return pools[-1]
+
+    monkeypatch.setattr(ctx_type, "Pool", pool_then_ctrl_c)
+    ran = []
+    with pytest.raises(KeyboardInterrupt):
+        with worker_pool(2, method=method) as pool:
+            ran.append(pool.map(abs, [-1]))
+    assert ran == []
+    assert pools and not any(p.is_alive() for p in pools[0]._pool)  # terminated, not left running
+    assert not _sigint_blocked()
