@@ -226,8 +226,8 @@ def test_shapes_and_plain_documents():
         f'<line x2="3" y2="4"/><polyline points="1 1 2 2 3"/><polygon points="0,0 1,0 1,1"/></g></svg>',
         f'<svg {ns} width="20mm" height="10" data-a="b"><path d="M0 0L1 1M3 3L4 4Z"/><path d=""/></svg>',
     ]
-    for doc in docs:
-        check_flatten(doc.encode(), True)
+    for text in docs:
+        check_flatten(text.encode(), True)
     check_flatten(f'<svg {ns} viewBox="0 0 10 10"><switch><rect width="1" height="1"/></switch></svg>'.encode(),
                   False)
     # a rounded rect too small for any piece: the reference keeps an empty subpath

@@ -18,6 +18,7 @@ token layout (``n_paths``, ``n_agents``) and the input and output names.
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import io
 import json
 import logging
@@ -130,10 +131,8 @@ def export(checkpoint_path: str | os.PathLike, out: str | os.PathLike, *, opset:
     ------
     svgkit.InputError : a bad checkpoint (naming it), or the onnx extra is missing.
     """
-    try:
-        import onnxscript  # noqa: F401  (the dynamo exporter's op library)
-    except ImportError:
-        raise InputError(INSTALL_HINT) from None
+    if importlib.util.find_spec("onnxscript") is None:  # the dynamo exporter's op library
+        raise InputError(INSTALL_HINT)
     if model is None:
         model, state = _model_state(checkpoint_path)
     model = model.eval().cpu()
