@@ -138,6 +138,36 @@ def test_every_command_passes_a_budget_without_epochs_to_the_engine(command, tmp
     assert seen[0].schedule == "step" and seen[0].ema == 0.5
 
 
+@pytest.mark.parametrize("preset, hint", [("paper", True), ("cpu", False)])
+def test_svgnet_train_on_a_cpu_advises_the_cpu_settings_for_a_gpu_sized_model(preset, hint, tmp_path, monkeypatch):
+    """Issue 13, goal 3: the advice is the settings measured to reach goal 2 in 40 CPU minutes."""
+    import shutil
+    from pathlib import Path
+
+    from click.testing import CliRunner
+
+    import svgnet.trajectories.train as mod
+    from cli.svgnet import main
+
+    seen = []
+
+    def fake_fit(task, out, tc, **kw):
+        seen.append(task.slow_hint)
+        raise _Stop
+
+    data = tmp_path / "scenes"
+    shutil.copytree(Path(__file__).resolve().parents[1] / "examples" / "scenes", data,
+                    ignore=shutil.ignore_patterns(".svgnet-cache"))
+    monkeypatch.setattr(mod, "fit", fake_fit)
+    r = CliRunner().invoke(main, ["train", str(data), "--out", str(tmp_path / "run"), "--preset", preset,
+                                  "--device", "cpu"])
+    assert isinstance(r.exception, _Stop), r.output
+    if hint:
+        assert "--preset cpu --lr 1e-3 --max-paths 32" in seen[0]
+    else:
+        assert seen[0] is None
+
+
 def test_an_epoch_longer_than_the_budget_is_announced_early_with_the_hint(tmp_path, monkeypatch):
     """Issue 13: a CPU user whose first epoch will not fit --max-minutes hears it at the start."""
     clock = itertools.count(0.0, 1.0)  # every clock reading one second later
@@ -155,6 +185,8 @@ def test_an_epoch_longer_than_the_budget_is_announced_early_with_the_hint(tmp_pa
 
 def test_eta_note():
     assert loop.eta_note(100.0, 10, 1.0, None, None, "hint") is None  # a 10 s epoch, no budget
-    assert "takes about 3.3 min" in loop.eta_note(100.0, 200, 1.0, None, None, "hint")  # long: said, no hint
-    assert loop.eta_note(100.0, 200, 1.0, None, None, "hint").endswith("min")
+    assert loop.eta_note(100.0, 200, 1.0, None, None, "hint").endswith("takes about 3.3 min; hint")  # long
+    assert loop.eta_note(100.0, 200, 1.0, None, None, None).endswith("takes about 3.3 min")  # no advice to give
+    # A budget that holds a few long epochs says how many, and the advice.
+    assert loop.eta_note(100.0, 200, 1.0, 700.0, 12, "hint").endswith("3.3 min: about 3 in the 12-minute budget; hint")
     assert loop.eta_note(100.0, 10, 1.0, 5.0, 0.1, "hint").endswith("; hint")  # over the budget: the hint

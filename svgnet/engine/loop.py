@@ -183,8 +183,8 @@ class Task:
     fits : a resumed ``last.pt`` state -> None, or why it is another run's (an InputError
         names the file and says so).
     default_epochs : epochs when the config gives neither ``epochs`` nor ``max_minutes``.
-    slow_hint : what to pass instead when the first epoch will not fit the time budget (the
-        ETA note of :func:`fit`), e.g. a smaller preset on a CPU; None: no advice.
+    slow_hint : what to pass instead when an epoch takes long or will not fit the time budget
+        (the ETA note of :func:`fit`), e.g. a smaller preset on a CPU; None: no advice.
     """
 
     model: torch.nn.Module
@@ -207,9 +207,10 @@ ETA_STEPS, ETA_SECONDS = 5, 3.0
 def eta_note(rate: float, steps_per_epoch: int, step_s: float, left_s: float | None,
              max_minutes: float | None, hint: str | None) -> str | None:
     """The note :func:`fit` prints early in its first epoch when an epoch takes long: the ETA of
-    one epoch (``step_s`` seconds per step), and, when it will not end within the ``left_s``
-    seconds the ``max_minutes`` budget leaves, that the run stops inside it and what to pass
-    instead. None when an epoch takes under 2 minutes and fits the budget."""
+    one epoch (``step_s`` seconds per step); with a budget, how many epochs the ``left_s``
+    seconds of the ``max_minutes`` budget hold, or that the run stops inside its first one;
+    then what to pass instead (``hint``). None when an epoch takes under 2 minutes and fits
+    the budget."""
     epoch_s = step_s * steps_per_epoch
     over = left_s is not None and epoch_s > left_s
     if epoch_s < 120 and not over:
@@ -218,9 +219,9 @@ def eta_note(rate: float, steps_per_epoch: int, step_s: float, left_s: float | N
     if over:
         text += (f", more than the {max_minutes:g}-minute budget: the run will stop inside its first epoch "
                  "with a barely trained model")
-        if hint:
-            text += f"; {hint}"
-    return text
+    elif left_s is not None:
+        text += f": about {int(left_s // epoch_s)} in the {max_minutes:g}-minute budget"
+    return text + (f"; {hint}" if hint else "")
 
 
 @dataclass

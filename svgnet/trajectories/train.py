@@ -206,7 +206,7 @@ def _train(data, out: Path, val, model_kind: str, mc: ModelConfig, dc: DataConfi
     task = Task(model=model, batches=train_loader, step=_step,
                 validate=(lambda m: validate(m, val_loader, dev, mc.modes)) if val_loader is not None else None,
                 score="FDE" if mc.modes == 1 else "minFDE", fits=fits, default_epochs=20,
-                slow_hint=("on a CPU pass --preset cpu --lr 1e-3 (this model is sized for a GPU)"
+                slow_hint=("on a CPU pass --preset cpu --lr 1e-3 --max-paths 32 (this model is sized for a GPU)"
                            if dev.type == "cpu" and model_kind == "svgnet"
                            and any(getattr(mc, k) > v for k, v in PRESETS["cpu"].items()) else None),
                 saved=dict(model_config=mc, data_config=dc, model_kind=model_kind))
