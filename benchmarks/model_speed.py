@@ -18,6 +18,7 @@ Other runs::
     .venv/bin/python benchmarks/model_speed.py [--device cuda] [--threads 1 2] [--amp]
     .venv/bin/python benchmarks/model_speed.py --threads 1 --presets cpu --path-encoder raster --synthetic
     .venv/bin/python benchmarks/model_speed.py --threads 1 --model mlp
+    .venv/bin/python benchmarks/model_speed.py --threads 2 --presets cpu --scenes S/train --max-paths 64 32
     .venv/bin/python benchmarks/model_speed.py --threads 1 --presets paper --profile   # where the time goes
 
 ``--amp`` runs forward and backward under bfloat16 autocast (on a CPU with AMX, oneDNN's
@@ -53,15 +54,17 @@ def project_loss():
     raise ImportError("no svgnet loss module")
 
 
-def scene_batches(folder: str, sizes: list[int]) -> dict[int, dict]:
-    """Real scenes -> {size: batch}, the scenes repeated in turn up to each size."""
+def scene_batches(folder: str, sizes: list[int], max_paths: int | None = None) -> dict[int, dict]:
+    """Real scenes -> {size: batch}, the scenes repeated in turn up to each size; ``max_paths``:
+    the nearest map paths kept (``svgnet train --max-paths``; None: the default)."""
     from svgnet.config import DataConfig
     from svgnet.trajectories.scenes import read_sample
 
-    files = sorted(Path(folder).glob("*.svg"))
+    files = sorted(Path(folder).glob("*.svg"))[:max(sizes)]  # enough for the largest batch
     if not files:
         raise SystemExit(f"no scene SVGs in {folder}")
-    samples = [{k: torch.from_numpy(v) for k, v in read_sample(f, DataConfig())[0].items()} for f in files]
+    dc = DataConfig() if max_paths is None else DataConfig(max_paths=max_paths)
+    samples = [{k: torch.from_numpy(v) for k, v in read_sample(f, dc)[0].items()} for f in files]
     return {b: {k: torch.stack([samples[i % len(samples)][k] for i in range(b)]) for k in samples[0]}
             for b in sizes}
 
@@ -234,12 +237,12 @@ def profile(args, batches: dict[int, dict], threads: int) -> None:
 
 
 def print_rows(rows: list[dict]) -> None:
-    print(f"{'code':10s} {'preset':6s} {'thr':>3s} {'params':>10s} | {'train samples/s':>17s} | "
+    print(f"{'code':10s} {'preset':6s} {'paths':>5s} {'thr':>3s} {'params':>10s} | {'train samples/s':>17s} | "
           f"{'latency ms (b1)':>17s} | {'infer scenes/s (b64)':>20s}")
-    print(f"{'':10s} {'':6s} {'':>3s} {'':>10s} | {'best':>8s} {'median':>8s} | {'best':>8s} {'median':>8s} | "
+    print(f"{'':10s} {'':6s} {'':>5s} {'':>3s} {'':>10s} | {'best':>8s} {'median':>8s} | {'best':>8s} {'median':>8s} | "
           f"{'best':>9s} {'median':>10s}")
     for r in rows:
-        print(f"{r['code']:10s} {r['preset']:6s} {r['threads']:3d} {r['params']:10,} | {r['train_best']:8.1f} "
+        print(f"{r['code']:10s} {r['preset']:6s} {r['paths']:5d} {r['threads']:3d} {r['params']:10,} | {r['train_best']:8.1f} "
               f"{r['train_median']:8.1f} | {r['latency_best']:8.2f} {r['latency_median']:8.2f} | "
               f"{r['infer_best']:9.1f} {r['infer_median']:10.1f}")
 
@@ -256,6 +259,9 @@ def main() -> None:
     ap.add_argument("--scenes", default=str(ROOT / "examples" / "scenes"), metavar="DIR",
                     help="scene SVGs the batches are made of")
     ap.add_argument("--synthetic", action="store_true", help="batches with every slot real instead")
+    ap.add_argument("--max-paths", type=int, nargs="+", default=[None], metavar="P",
+                    help="map paths kept per scene, nearest first (svgnet train --max-paths), one row each "
+                         "(default: the data config's)")
     ap.add_argument("--repeat", type=int, default=5,
                     help="timing rounds (interleaved across code versions); best and median are reported")
     ap.add_argument("--amp", action="store_true", help="bfloat16 autocast on the CPU too")
@@ -267,10 +273,12 @@ def main() -> None:
     ap.add_argument("--profile-rows", type=int, default=25)
     args = ap.parse_args()
     raster = 64 if args.path_encoder == "raster" else 0
+    if (args.synthetic or raster) and args.max_paths != [None]:
+        ap.error("--max-paths reads real scenes: not with --synthetic or the raster encoder")
     if args.synthetic or raster:
         batches = {b: synthetic_batch(b, raster) for b in (1, 32, 64)}
     else:
-        batches = scene_batches(args.scenes, [1, 32, 64])
+        batches = scene_batches(args.scenes, [1, 32, 64], args.max_paths[0])
     b32 = batches[32]
     real_cmd = (b32["path_cmd_mask"] & b32["path_mask"].unsqueeze(-1)).float().mean()
     real_agents = (b32["agents_valid"] & b32["agents_mask"].any(-1)).float().mean()
@@ -285,9 +293,14 @@ def main() -> None:
     codes = {"this tree": import_tree(None)}
     if args.baseline_tree:
         codes = {"baseline": import_tree(args.baseline_tree), **codes}
+    from svgnet.config import DataConfig
+
     rows = []
-    for n in args.threads:
-        rows += measure(args, batches, n, codes)
+    for k, max_paths in enumerate(args.max_paths):
+        if k:
+            batches = scene_batches(args.scenes, [1, 32, 64], max_paths)
+        for n in args.threads:
+            rows += [dict(r, paths=max_paths or DataConfig().max_paths) for r in measure(args, batches, n, codes)]
     print_rows(rows)
 
 
