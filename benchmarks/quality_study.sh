@@ -2,7 +2,7 @@
 # The trajectory quality study of the README (issue 4): simulated data, SVG-Net and its
 # references trained on the CPU, every predictor evaluated by the same code.
 #
-#   benchmarks/quality_study.sh WORK            # everything (about 3 CPU hours on 2 cores)
+#   benchmarks/quality_study.sh WORK            # everything (about 6 hours on 2 cores)
 #   STEPS="data svgnet eval" benchmarks/quality_study.sh WORK   # some steps only
 #
 # Data: 20,000 training scenes from 6 towns (the SUMO grid town, 10,000 scenes, and five
@@ -12,7 +12,7 @@
 # runs can share a 2-core machine. Prints one Markdown table per evaluation split.
 set -euo pipefail
 W=${1:?usage: quality_study.sh WORK}
-STEPS=${STEPS:-"data svgnet k6 goal2 k1-bezier references ablate eval continue"}
+STEPS=${STEPS:-"data svgnet k6 goal2 k1-bezier two-threads references ablate eval continue"}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 BIN=$(cd "$(dirname "$0")/.." && pwd)/.venv/bin
 SVGKIT=$BIN/svgkit
@@ -58,6 +58,21 @@ fi
 # The same K = 1 run with Bézier futures (smooth by construction), one thread, 40 minutes.
 has k1-bezier && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/k1-bezier-40" --preset cpu --future bezier \
     --future-segments 2 --max-minutes 40
+# Issue 13's own recipe: each run alone on the machine with both threads, 40 minutes, K = 1 and
+# K = 6, with the default 64 map paths and with the nearest 32 (what svgnet train advises a CPU).
+if has two-threads; then
+    for run in "k1-2t" "k1-p32 --max-paths 32" "k6-2t --modes 6" "k6-p32 --modes 6 --max-paths 32"; do
+        set -- $run
+        name=$1; shift
+        env -u OMP_NUM_THREADS $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/$name" --preset cpu --max-minutes 40 "$@" \
+            >"$W/$name.log" 2>&1
+    done
+    for split in val spider val-rand; do
+        echo "## $split"
+        env -u OMP_NUM_THREADS $SVGNET eval "$S/$split" --baseline cv --checkpoint "$R/k1-2t/best.pt" \
+            --checkpoint "$R/k1-p32/best.pt" --checkpoint "$R/k6-2t/best.pt" --checkpoint "$R/k6-p32/best.pt"
+    done
+fi
 has k6 && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet-k6" --preset cpu --modes 6 --epochs 8 --max-minutes 20 "${OLD[@]}"
 if has references; then
     $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/lstm" --model lstm --epochs 50 --max-minutes 10
