@@ -188,28 +188,29 @@ def worker_pool(workers: int, initializer: Callable | None = None, initargs: tup
     clean-up is ignored; a Ctrl-C while the workers start is raised on entering the block.
     """
     ctx = mp.get_context(method or start_method())
-    # SIGINT is blocked while the workers start, not ignored: a worker cannot die of a Ctrl-C
-    # before its initializer ignores it (a fork inherits the mask, so does a spawn's exec), and
-    # a Ctrl-C in those moments stays pending for the parent, which gets it on unblocking,
-    # inside the block below, instead of losing it. Without pthread_sigmask (Windows): ignored.
+    # While the workers start, a Ctrl-C is recorded, not acted on, and raised on entering the
+    # block below (where the pool is terminated): ignored, as before, it was lost and the job ran
+    # on. The handler is process-wide (another thread may take the signal); SIGINT is also
+    # blocked in this thread, which the workers inherit (a fork, a spawn's exec), so none of them
+    # can die of it before it ignores it (_worker_start). Without pthread_sigmask: only recorded.
     main = _main_thread()
-    blocks = main and hasattr(signal, "pthread_sigmask")
-    ignored = signal.signal(signal.SIGINT, signal.SIG_IGN) if main and not blocks else None
-    if blocks:
+    caught: list[int] = []
+    handler = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum)) if main else None
+    if main and handler is None:  # installed by no Python code: Python's own is the one to go back to
+        handler = signal.default_int_handler
+    masks = main and hasattr(signal, "pthread_sigmask")
+    if masks:
         signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         pool = ctx.Pool(workers, initializer=_worker_start, initargs=(initializer, initargs))
-    except BaseException:
-        if blocks:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
-        raise
     finally:
-        if ignored is not None:
-            signal.signal(signal.SIGINT, ignored)
-    handler = signal.getsignal(signal.SIGINT) if main else None
+        if masks:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # a pending one is recorded now
+        if main:
+            signal.signal(signal.SIGINT, handler)  # (signal.signal runs pending handlers first)
     try:
-        if blocks:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # a pending Ctrl-C is raised here
+        if caught:
+            raise KeyboardInterrupt
         yield pool
     except BaseException:
         if handler is not None:

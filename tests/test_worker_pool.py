@@ -3,6 +3,7 @@
 import multiprocessing as mp
 import os
 import signal
+import threading
 
 import pytest
 
@@ -25,10 +26,16 @@ def test_the_block_runs_and_leaves_sigint_as_it_was(method):
     assert not _sigint_blocked()
 
 
+@pytest.mark.parametrize("other_thread", [False, True])
 @pytest.mark.parametrize("method", METHODS)
-def test_a_ctrl_c_while_the_workers_start_is_not_lost(monkeypatch, method):
+def test_a_ctrl_c_while_the_workers_start_is_not_lost(monkeypatch, method, other_thread):
     # The Ctrl-C arrives after the workers are forked and before the block is entered: where
-    # the parent used to ignore SIGINT, and the job ran on to its end.
+    # the parent used to ignore SIGINT, and the job ran on to its end. Another thread of the
+    # process (torch's, a test runner's) may be the one the kernel gives the signal to.
+    if other_thread:
+        stop = threading.Event()
+        helper = threading.Thread(target=stop.wait, daemon=True)
+        helper.start()
     ctx_type = type(mp.get_context(method))
     real = ctx_type.Pool
     pools = []
@@ -46,3 +53,6 @@ def test_a_ctrl_c_while_the_workers_start_is_not_lost(monkeypatch, method):
     assert ran == []
     assert pools and not any(p.is_alive() for p in pools[0]._pool)  # terminated, not left running
     assert not _sigint_blocked()
+    if other_thread:
+        stop.set()
+        helper.join()
