@@ -237,3 +237,9 @@ def test_cli_lists_the_new_models():
     assert r.exit_code == 0 and "mlp" in r.output
     r = CliRunner().invoke(main, ["ablate", "--help"])
     assert r.exit_code == 0 and "raster-resnet18" in r.output
+
+
+def test_model_overrides_win_over_the_preset(scenes, tmp_path):
+    """A preset's own sizes can be overridden (a wider cpu model), not only the keys it leaves alone."""
+    state, _ = _train_eval_predict(scenes, tmp_path, model_overrides={"d_m": 32, "n_layers_path": 1})
+    assert state["model_config"].d_m == 32 and state["model_config"].n_layers_path == 1

@@ -282,6 +282,16 @@ def test_resume_continues_the_run(tmp_path):
     assert [l.split(",")[0] for l in (out / "log.csv").read_text().splitlines()] == ["epoch", "1", "2"]
 
 
+def test_model_overrides_win_over_the_preset(tmp_path):
+    """A preset's own sizes can be overridden (a wider cpu model), not only the keys it leaves alone."""
+    from svgnet.engine import checkpoint
+    from svgnet.glyphs.classify import train_classifier
+
+    data = make_glyphs(tmp_path / "glyphs", families=3)
+    train_classifier([data], tmp_path / "run", epochs=1, model_overrides={"d_m": 32}, log=lambda m: None)
+    assert checkpoint.load(tmp_path / "run" / "best.pt")["model_config"].d_m == 32
+
+
 # -- bad input -------------------------------------------------------------------------------
 
 def test_corrupt_and_empty_files_are_reported_and_the_rest_trains(tmp_path):

@@ -199,8 +199,9 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      if rule is not None and jitter is not None else 0.0)
     if arg_embedding is None:
         arg_embedding = state["model_config"].arg_embedding if state is not None and model == "svgnet" else "linear"
-    mc = replace(ModelConfig(max_commands=dc.max_commands), **PRESETS[preset],
-                 **{"arg_embedding": arg_embedding, **(model_overrides or {})})
+    # The overrides win over the preset's sizes (a wider cpu model: {"d_m": 128}).
+    mc = replace(ModelConfig(max_commands=dc.max_commands),
+                 **{**PRESETS[preset], "arg_embedding": arg_embedding, **(model_overrides or {})})
     if state is not None:  # the stored split decides the training data
         why = fits(state)
         if why is not None:

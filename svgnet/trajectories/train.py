@@ -125,7 +125,7 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
     check_config(tc, "svgnet train")
     try:
         mc = replace(ModelConfig(t_obs=dc.t_obs, t_pred=dc.t_pred, max_commands=dc.max_commands),
-                     **PRESETS[preset], **(model_overrides or {}))
+                     **{**PRESETS[preset], **(model_overrides or {})})  # the overrides win over the preset
     except TypeError as e:
         raise InputError(f"svgnet train: {e}") from None
     check_config(mc, "svgnet train")
