@@ -213,7 +213,7 @@ def worker_pool(workers: int, initializer: Callable | None = None, initargs: tup
             raise KeyboardInterrupt
         yield pool
     except BaseException:
-        if handler is not None:
+        if main:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
             # Pool.terminate() SIGTERMs the workers and joins them; a worker that does not
@@ -228,7 +228,7 @@ def worker_pool(workers: int, initializer: Callable | None = None, initargs: tup
                         proc.kill()
                 stopper.join(_TERMINATE_GRACE_S)
         finally:
-            if handler is not None:
+            if main:
                 signal.signal(signal.SIGINT, handler)
         raise
     pool.close()
