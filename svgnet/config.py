@@ -153,6 +153,13 @@ PRESETS: dict[str, dict] = {
 }
 
 
+def sized(preset: str, **fields) -> ModelConfig:
+    """A ModelConfig at the sizes of ``PRESETS[preset]``, with ``fields`` set over them: a field
+    the preset also sets (a wider ``cpu`` model: ``d_m=128``) takes the value given here.
+    Raises TypeError for a field ModelConfig does not have."""
+    return ModelConfig(**{**PRESETS[preset], **fields})
+
+
 #: TrainConfig.schedule's values.
 SCHEDULES = ("auto", "step", "cosine")
 

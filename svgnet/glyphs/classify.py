@@ -25,7 +25,6 @@ from __future__ import annotations
 import json
 import os
 from collections import Counter
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +33,7 @@ import torch
 import svgkit
 from svgkit import InputError
 
-from ..config import ARG_EMBEDDINGS, PRESETS, ModelConfig, SvgConfig, TrainConfig
+from ..config import ARG_EMBEDDINGS, PRESETS, SvgConfig, TrainConfig, sized
 from ..engine import checkpoint
 from ..engine.device import pick_device
 from ..engine.loop import Task, fit, seed_everything, to_device
@@ -199,9 +198,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      if rule is not None and jitter is not None else 0.0)
     if arg_embedding is None:
         arg_embedding = state["model_config"].arg_embedding if state is not None and model == "svgnet" else "linear"
-    # The overrides win over the preset's sizes (a wider cpu model: {"d_m": 128}).
-    mc = replace(ModelConfig(max_commands=dc.max_commands),
-                 **{**PRESETS[preset], "arg_embedding": arg_embedding, **(model_overrides or {})})
+    mc = sized(preset, max_commands=dc.max_commands, **{"arg_embedding": arg_embedding, **(model_overrides or {})})
     if state is not None:  # the stored split decides the training data
         why = fits(state)
         if why is not None:

@@ -49,7 +49,6 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -60,7 +59,7 @@ import svgkit
 from svgkit import InputError
 
 from ..cache import CachedSamples, sample_files
-from ..config import PRESETS, ModelConfig, SvgConfig, TrainConfig
+from ..config import PRESETS, ModelConfig, SvgConfig, TrainConfig, sized
 from ..drawings import DRAWINGS
 from ..engine import checkpoint
 from ..engine.device import pick_device
@@ -128,7 +127,7 @@ def model_config(preset: str, svg_config: SvgConfig) -> ModelConfig:
     same preset (and scenes with the same max_commands) has the same scene encoder."""
     if preset not in PRESETS:
         raise InputError(f"unknown preset {preset!r} (one of {', '.join(PRESETS)})")
-    return replace(ModelConfig(max_commands=svg_config.max_commands), **PRESETS[preset])
+    return sized(preset, max_commands=svg_config.max_commands)
 
 
 def load_autoencoder(path: str | os.PathLike, device: str | torch.device = "cpu") -> tuple[SVGAutoencoder, dict]:

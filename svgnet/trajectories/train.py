@@ -34,7 +34,7 @@ from torch.utils.data import DataLoader, DistributedSampler
 from svgkit import InputError
 
 from ..cache import CachedSamples
-from ..config import PRESETS, DataConfig, ModelConfig, TrainConfig, check_config
+from ..config import PRESETS, DataConfig, ModelConfig, TrainConfig, check_config, sized
 from ..engine import checkpoint
 from ..engine.device import pick_device
 from ..engine.loop import NonFiniteOutput, Task, collate, fit, seed_everything, to_device
@@ -124,8 +124,7 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
     check_config(dc, "svgnet train")
     check_config(tc, "svgnet train")
     try:
-        mc = replace(ModelConfig(t_obs=dc.t_obs, t_pred=dc.t_pred, max_commands=dc.max_commands),
-                     **{**PRESETS[preset], **(model_overrides or {})})  # the overrides win over the preset
+        mc = sized(preset, t_obs=dc.t_obs, t_pred=dc.t_pred, max_commands=dc.max_commands, **(model_overrides or {}))
     except TypeError as e:
         raise InputError(f"svgnet train: {e}") from None
     check_config(mc, "svgnet train")
