@@ -633,14 +633,17 @@ def test_killed_training_resumes_and_never_loses_its_best(scenes, tmp_path, seed
         with log.open("w") as fh:  # a file, not a pipe: a full pipe would stall the run
             proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=fh, stderr=subprocess.STDOUT)
         if attempt < 4:
-            # The first kill lands anywhere (often before any checkpoint); the others a random
-            # moment after the run saved a new epoch (mid-epoch, mid-save).
+            # The first kill lands anywhere up to the first checkpoint (often before it; at it
+            # on a machine fast enough to finish the whole run inside the window, which then
+            # killed nothing); the others a random moment after the run saved a new epoch
+            # (mid-epoch, mid-save).
             stamp = (run / "last.pt").stat().st_mtime_ns if (run / "last.pt").exists() else None
             t_end = time.monotonic() + (rng.uniform(0.5, 3.0) if attempt == 0 else 120)
             while proc.poll() is None and time.monotonic() < t_end:
                 now = (run / "last.pt").stat().st_mtime_ns if (run / "last.pt").exists() else None
-                if attempt > 0 and now != stamp:
-                    time.sleep(rng.uniform(0.0, 0.6))
+                if now != stamp:
+                    if attempt > 0:
+                        time.sleep(rng.uniform(0.0, 0.6))
                     break
                 time.sleep(0.02)
             if proc.poll() is None:
