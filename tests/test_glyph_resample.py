@@ -11,7 +11,8 @@ import torch
 from svgkit import CMD_C, CMD_M, CMD_Z
 from svgnet.config import SvgConfig
 from svgnet.drawings import read_svg
-from svgnet.glyphs.resample import Resampled, Resampling, fit_cubics, resample, smooth_contour, top_left_start
+from svgnet.glyphs.resample import (Resampled, Resampling, fit_cubics, resample, resample_levels, smooth_contour,
+                                    top_left_start)
 from svgnet.icons.geometry import chamfer, icon_geometry, sample_points
 from test_classify import GLYPH, make_glyphs, run
 
@@ -245,12 +246,28 @@ def test_training_reads_draw_the_smoothing_from_five_levels_each_computed_once(t
     want = {s: resample(item, 40, "top-left", s) for s in ds.smooths}
     hits = {s: sum(all(torch.equal(x[k], want[s][k]) for k in want[s]) for x in seen) for s in ds.smooths}
     assert sum(hits.values()) == 60 and min(hits.values()) >= 4  # every read is one level, each level drawn
-    assert items.reads == 5  # each level resampled once, then kept
+    assert items.reads == 1  # every level resampled at the first read, then kept
     # No jitter, or no smoothing to spread: every read is the rule itself.
     assert Resampled(items, rule).smooths == [5.0]
     assert Resampled(items, Resampling(40, "top-left", 0.0), jitter=0.4).smooths == [0.0]
     with pytest.raises(ValueError, match="jitter"):
         Resampled(items, rule, jitter=1.0)
+
+
+@pytest.mark.parametrize("start", ["top-left", "first"])
+def test_the_levels_at_once_are_each_level_alone_to_the_bit(tmp_path, start):
+    # Open and closed contours, lines and cubics, a level without smoothing among them.
+    d = CIRCLE_4 + " M20 20 L30 25 L35 40 " + SQUARE_8
+    item = _item(tmp_path, d, "mix")
+    smooths = [0.0, 3.0, 5.0, 7.0]
+    levels = resample_levels(item, 32, start, smooths)
+    assert len(levels) == 4
+    for got, s in zip(levels, smooths):
+        want = resample(item, 32, start, s)
+        assert got.keys() == want.keys() and all(torch.equal(got[k], want[k]) for k in want), s
+    assert not torch.equal(levels[1]["path_args"], levels[3]["path_args"])  # the smoothing does differ
+    with pytest.raises(ValueError, match="smooth"):
+        resample_levels(item, 32, start, [5.0, -1.0])
 
 
 def test_a_kept_item_reads_back_exactly_as_resampled(tmp_path):

@@ -23,6 +23,7 @@ and another lacks.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 import torch
@@ -88,7 +89,11 @@ def fit_cubics(p: np.ndarray, n: int, closed: bool) -> np.ndarray:
     >>> c[:, [0, 3], 0].tolist(), np.allclose(c[:, 1:3, 1], 0)
     ([[0.0, 3.0], [3.0, 6.0], [6.0, 9.0]], True)
     """
-    q, s = _arc(p, closed)
+    return _fit(*_arc(p, closed), n)
+
+
+def _fit(q: np.ndarray, s: np.ndarray, n: int) -> np.ndarray:
+    """:func:`fit_cubics` on the polyline ``q`` and its arc lengths ``s`` (:func:`_arc`)."""
     bounds = np.linspace(0.0, s[-1], n + 1)                                   # [n+1]
     ends = _at(q, s, bounds)                                                  # [n+1, 2]
     inside = _at(q, s, bounds[:-1, None] + _T[None] * np.diff(bounds)[:, None])  # [n, FIT, 2]
@@ -143,12 +148,23 @@ def smooth_contour(p: np.ndarray, sigma: float, step: float = 0.25) -> np.ndarra
     on serif faces. A contour shrinks a little where it curves (a dot of radius r by about
     sigma^2 / (2 r)).
     """
+    return _smoothed(_spectrum(p, step), sigma)
+
+
+def _spectrum(p: np.ndarray, step: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
+    """The closed polyline ``p`` sampled every ``step`` units, as its Fourier transform [n, 2] and
+    the frequency of each row [n] (cycles per unit): what every smoothing of it shares."""
     q, s = _arc(p, closed=True)
     n = max(16, int(np.ceil(s[-1] / step)))
     u = _at(q, s, np.arange(n) * (s[-1] / n))                                 # [n, 2] evenly spaced
-    freq = np.fft.fftfreq(n, d=s[-1] / n)                                     # [n] cycles per unit
+    return np.fft.fft(u, axis=0), np.fft.fftfreq(n, d=s[-1] / n)
+
+
+def _smoothed(spectrum: tuple[np.ndarray, np.ndarray], sigma: float) -> np.ndarray:
+    """The polyline of :func:`_spectrum` convolved with a Gaussian of ``sigma`` units."""
+    f, freq = spectrum
     gain = np.exp(-2.0 * (np.pi * sigma * freq) ** 2)                         # the Gaussian's transform
-    return np.real(np.fft.ifft(np.fft.fft(u, axis=0) * gain[:, None], axis=0))
+    return np.real(np.fft.ifft(f * gain[:, None], axis=0))
 
 
 def top_left_start(p: np.ndarray, tol: float = 0.5) -> np.ndarray:
@@ -164,13 +180,14 @@ def top_left_start(p: np.ndarray, tol: float = 0.5) -> np.ndarray:
     """
     level = p[:, 1].min() + tol
     near = np.flatnonzero(p[:, 1] <= level)                                   # vertices in the band
-    b = np.roll(p, -1, axis=0)                                                # edges p[i] -> b[i]
+    b = np.concatenate([p[1:], p[:1]])                                        # edges p[i] -> b[i]
     cross = np.flatnonzero((p[:, 1] - level) * (b[:, 1] - level) < 0)         # edges crossing its edge
     t = (level - p[cross, 1]) / (b[cross, 1] - p[cross, 1])
     points = np.concatenate([p[near], p[cross] + t[:, None] * (b[cross] - p[cross])])
     k = int(np.lexsort((points[:, 1], points[:, 0]))[0])                      # leftmost, then topmost
     if k < len(near):  # a vertex
-        return np.roll(p, -int(near[k]), axis=0)
+        j = int(near[k])
+        return np.concatenate([p[j:], p[:j]])
     i = int(cross[k - len(near)])
     return np.concatenate([points[k:k + 1], p[i + 1:], p[:i + 1]])
 
@@ -187,39 +204,52 @@ def resample(item: dict[str, torch.Tensor], segments: int, start: str = "top-lef
     smooth : each closed contour first through :func:`smooth_contour` with this ``sigma`` (box
         units); 0: as drawn.
     """
-    Resampling(segments, start, smooth)  # checks the rule
+    return resample_levels(item, segments, start, (smooth,))[0]
+
+
+def resample_levels(item: dict[str, torch.Tensor], segments: int, start: str = "top-left",
+                    smooths: Sequence[float] = (0.0,)) -> list[dict[str, torch.Tensor]]:
+    """:func:`resample` at each smoothing of ``smooths``, the same as one call per smoothing
+    (to the bit) but sharing the contours and each contour's spectrum: the training set's
+    smoothing levels (:class:`Resampled`) at about half the cost of one call each."""
+    for smooth in smooths:
+        Resampling(segments, start, smooth)  # checks the rule
     cmd = item["path_cmd"].numpy()
-    P, S = cmd.shape
     found = contours(cmd, item["path_args"].numpy(), item["path_mask"].numpy())
-    if smooth > 0:
-        found = [(smooth_contour(p, smooth), c) if c and len(p) > 2 else (p, c) for p, c in found]
-    if start == "top-left":
-        found = [(top_left_start(p), c) if c else (p, c) for p, c in found]
+    spectra = [_spectrum(p) if closed and len(p) > 2 else None for p, closed in found]
+    out = []
+    for smooth in smooths:
+        level = [(_smoothed(f, smooth), c) if smooth > 0 and f is not None else (p, c)
+                 for (p, c), f in zip(found, spectra)]
+        if start == "top-left":
+            level = [(top_left_start(p), c) if c else (p, c) for p, c in level]
+        out.append(_redrawn(item, cmd.shape, level, segments))
+    return out
+
+
+def _redrawn(item: dict[str, torch.Tensor], shape: tuple[int, int], found: list[tuple[np.ndarray, bool]],
+             segments: int) -> dict[str, torch.Tensor]:
+    """``item`` with its path keys replaced by the contours ``found`` in cubics, one row each."""
+    P, S = shape
     new_cmd = np.full((P, S), CMD_END, np.int64)
     args = np.zeros((P, S, 4, 2), np.float32)
     amask = np.zeros((P, S, 4), bool)
     if found:
-        lengths = np.array([_arc(p, closed)[1][-1] + 1e-9 for p, closed in found])
+        arcs = [_arc(p, closed) for p, closed in found]
+        lengths = np.array([s[-1] + 1e-9 for _, s in arcs])
         share = np.maximum(MIN_SEGMENTS, np.round(segments * lengths / lengths.sum()).astype(int))
         # One row per contour (M, the cubics, Z): a contour is one token of the path encoder.
         # Measured: contours spread over continuation rows learn far slower (32 segments:
         # cross-entropy 3.46 after 4 epochs against 2.88 for 12).
         share = np.minimum(share, S - 2)
-        row = 0
-        for (p, closed), n in zip(found, share):
-            cubics = fit_cubics(p, int(n), closed)                            # [n, 4, 2]
-            start = cubics[0, 0]
-            ops = [(CMD_M, np.array([start] * 4))] + [(CMD_C, c) for c in cubics]
+        for row, ((q, s), (_, closed), n) in enumerate(zip(arcs[:P], found, share)):
+            cubics = _fit(q, s, int(n))                                       # [n, 4, 2]
+            first = cubics[0, 0]
+            new_cmd[row, 0], args[row, 0, 3], amask[row, 0, 3] = CMD_M, first, True
+            new_cmd[row, 1:n + 1], args[row, 1:n + 1], amask[row, 1:n + 1] = CMD_C, cubics, True
             if closed:
-                ops.append((CMD_Z, np.array([cubics[-1, 3], cubics[-1, 3], start, start])))
-            if row >= P:
-                break
-            for j, (c, slots) in enumerate(ops):
-                new_cmd[row, j] = c
-                for k in {CMD_M: (3,), CMD_C: (0, 1, 2, 3), CMD_Z: (0, 3)}[c]:
-                    args[row, j, k] = slots[k]
-                    amask[row, j, k] = True
-            row += 1
+                new_cmd[row, n + 1], amask[row, n + 1, [0, 3]] = CMD_Z, True
+                args[row, n + 1, 0], args[row, n + 1, 3] = cubics[-1, 3], first
     out = dict(item)
     out["path_cmd"] = torch.from_numpy(new_cmd)
     out["path_args"] = torch.from_numpy(args)
@@ -231,7 +261,8 @@ def resample(item: dict[str, torch.Tensor], segments: int, start: str = "top-lef
 
 class Resampled(torch.utils.data.Dataset):
     """A dataset whose items' outlines go through :func:`resample` by ``rule``, computed once per
-    item and kept when ``keep`` (the training set is read every epoch).
+    item (every smoothing level at its first read) and kept when ``keep`` (the training set is
+    read every epoch).
 
     jitter : for training, each read draws the smoothing at random from ``LEVELS`` times
         ``rule.smooth`` spread by this fraction (0.4: 3, 4, 5, 6 or 7 box units around 5), each
@@ -256,10 +287,14 @@ class Resampled(torch.utils.data.Dataset):
         if (i, k) in self.done:
             return _unpack(*self.done[(i, k)])
         r = self.rule
-        out = resample(self.items[i], r.segments, r.start, self.smooths[k])
-        if self.keep:
-            self.done[(i, k)] = _pack(out)
-        return out
+        if not self.keep:
+            return resample(self.items[i], r.segments, r.start, self.smooths[k])
+        # Every level at once: they share the contours and spectra, so the five cost about
+        # what two computed one by one would, and each epoch after the first draws from memory.
+        levels = resample_levels(self.items[i], r.segments, r.start, self.smooths)
+        for j, out in enumerate(levels):
+            self.done[(i, j)] = _pack(out)
+        return levels[k]
 
 
 #: Resampled's smoothing levels for training, as offsets in units of its ``jitter``.

@@ -17,6 +17,8 @@ distance (the mean of the two one-way means).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 import svgkit
@@ -113,9 +115,16 @@ def sample_points(subpaths: list[svgkit.Subpath], per_segment: int = POINTS_PER_
     if not segs:
         return np.zeros((0, 2))
     p = np.concatenate(segs)                                                  # [n, 4, 2]
-    t = np.linspace(0.0, 1.0, per_segment)[:, None]                           # [k, 1]
-    b = np.concatenate([(1 - t) ** 3, 3 * (1 - t) ** 2 * t, 3 * (1 - t) * t ** 2, t ** 3], axis=1)  # [k, 4]
-    return np.einsum("kj,njd->nkd", b, p).reshape(-1, 2)                      # [n*k, 2]
+    return np.einsum("kj,njd->nkd", _bernstein(per_segment), p).reshape(-1, 2)  # [n*k, 2]
+
+
+@functools.lru_cache(maxsize=8)
+def _bernstein(k: int) -> np.ndarray:
+    """The cubic Bernstein basis at ``k`` evenly spaced t in [0, 1]: [k, 4], read-only."""
+    t = np.linspace(0.0, 1.0, k)[:, None]                                     # [k, 1]
+    b = np.concatenate([(1 - t) ** 3, 3 * (1 - t) ** 2 * t, 3 * (1 - t) * t ** 2, t ** 3], axis=1)
+    b.flags.writeable = False
+    return b
 
 
 def _nearest(a: np.ndarray, b: np.ndarray, chunk: int = 2048) -> np.ndarray:

@@ -1,0 +1,110 @@
+"""Glyph resampling speed: what `svgnet classify train` pays to redraw each training glyph.
+
+A training glyph is redrawn once per smoothing level (five with the default
+``--resample-smooth-jitter``; :class:`svgnet.glyphs.resample.Resampled`). This times, on the
+same glyphs in the same process, round for round interleaved (a busy machine slows all alike):
+
+- ``levels at once``: this tree's :func:`~svgnet.glyphs.resample.resample_levels`, the five
+  levels from one contour extraction (what training does now);
+- ``one by one``: this tree's :func:`~svgnet.glyphs.resample.resample`, once per level;
+- ``baseline``: another checkout's ``resample``, once per level (``--baseline-tree DIR``), and
+  whether its tensors equal this tree's.
+
+Each figure is ms per glyph for all the levels, best and median of ``--repeat`` rounds::
+
+    svgkit fonts .cache/fonts -o .cache/glyphs-all       # glyph SVGs (README, "Font glyphs")
+    git worktree add --detach /tmp/old HEAD~1
+    .venv/bin/python benchmarks/resample_speed.py .cache/glyphs-all --glyphs 600 --baseline-tree /tmp/old
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from svgnet.config import SvgConfig  # noqa: E402
+from svgnet.glyphs import resample as ours  # noqa: E402
+from svgnet.glyphs.classify import CLASS_SETS  # noqa: E402
+from svgnet.glyphs.data import Framed, LabelledRows, em_maps, load_glyphs, model_keys  # noqa: E402
+
+
+def import_resample(tree: str):
+    """The ``svgnet.glyphs.resample`` module of checkout ``tree``, imported beside this one."""
+    mine = {k: v for k, v in sys.modules.items() if k == "svgnet" or k.startswith("svgnet.")}
+    for k in mine:
+        del sys.modules[k]
+    sys.path.insert(0, os.path.abspath(tree))
+    try:
+        return importlib.import_module("svgnet.glyphs.resample")
+    finally:
+        sys.path.remove(os.path.abspath(tree))
+        for k in [k for k in sys.modules if k == "svgnet" or k.startswith("svgnet.")]:
+            del sys.modules[k]
+        sys.modules.update(mine)
+
+
+def glyph_items(folder: str, n: int, cache_dir: str | None) -> list[dict[str, torch.Tensor]]:
+    """``n`` glyphs of ``folder`` spread over its fonts, in the em frame, as training reads them."""
+    dc = SvgConfig(fit="viewbox", raster=0, canonical=True)
+    faces = sorted(p for p in Path(folder).iterdir() if p.is_dir()) or [Path(folder)]
+    step = max(1, len(faces) // max(1, n // 62))
+    g = load_glyphs([str(f) for f in faces[::step]], dc, CLASS_SETS["all"], cache_dir)
+    pos = np.arange(min(n, len(g)))
+    items = Framed(LabelledRows(g.dataset, g.index[pos], g.labels[pos], model_keys("svgnet")), em_maps(g, pos))
+    return [items[i] for i in range(len(items))]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("glyphs", help="a folder of glyph SVGs (svgkit fonts), or of such folders")
+    ap.add_argument("--glyphs", type=int, default=600, dest="n", help="glyphs timed")
+    ap.add_argument("--segments", type=int, default=32)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--baseline-tree", metavar="DIR", help="also time the resample of this checkout")
+    ap.add_argument("--cache-dir", help="the tensor cache's folder (default: beside the glyphs)")
+    args = ap.parse_args()
+
+    torch.set_num_threads(1)
+    items = glyph_items(args.glyphs, args.n, args.cache_dir)
+    smooths = (ours.SMOOTH * (1 + ours.SMOOTH_JITTER * ours.LEVELS)).tolist()
+    seg = args.segments
+    runs = {
+        "levels at once": lambda x: ours.resample_levels(x, seg, "top-left", smooths),
+        "one by one": lambda x: [ours.resample(x, seg, "top-left", s) for s in smooths],
+    }
+    if args.baseline_tree:
+        old = import_resample(args.baseline_tree)
+        runs["baseline"] = lambda x: [old.resample(x, seg, "top-left", s) for s in smooths]
+        same = all(torch.equal(a[k], b[k]) for x in items
+                   for a, b in zip(runs["levels at once"](x), runs["baseline"](x)) for k in ours._ROWS)
+    times: dict[str, list[float]] = {k: [] for k in runs}
+    for _ in range(args.repeat):
+        for name, fn in runs.items():
+            t = time.perf_counter()
+            for x in items:
+                fn(x)
+            times[name].append((time.perf_counter() - t) / len(items) * 1e3)
+
+    print(f"{len(items)} glyphs of {args.glyphs}, {len(smooths)} smoothing levels {smooths}, {seg} segments; "
+          f"1 thread, load average {os.getloadavg()[0]:.2f}")
+    print(f"{'code':<16} {'ms per glyph (all levels)':>26}")
+    print(f"{'':<16} {'best':>12} {'median':>12}")
+    for name, ts in times.items():
+        print(f"{name:<16} {min(ts):>12.2f} {statistics.median(ts):>12.2f}")
+    if args.baseline_tree:
+        print(f"tensors equal to the baseline's: {'yes, to the bit' if same else 'NO'}")
+
+
+if __name__ == "__main__":
+    main()
