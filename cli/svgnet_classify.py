@@ -63,7 +63,7 @@ def classify() -> None:
 @click.option("--resample-smooth-jitter", type=float, default=None, metavar="FRACTION",
               help="svgnet, with --augment: each training read of a glyph smoothed at one of five levels spread by "
                    "this fraction around SIGMA (0.4: 3 to 7 for 5); eval uses SIGMA; 0: always SIGMA.  "
-                   "[default: 0.4; a resumed run its own]")
+                   "[default: 0.4 below 100 training families, else 0; a resumed run its own]")
 @click.option("--frame", type=RegistryChoice("svgnet.glyphs.data", "FRAMES"), default=None,
               help="The frame both models read each glyph in (outline and raster alike): em (one em the same size "
                    "for every font, the baseline at the same height) or viewbox (the file's advance box, whose "

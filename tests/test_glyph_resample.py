@@ -223,6 +223,26 @@ def test_the_smoothing_is_stored_and_a_resumed_run_keeps_its_own(tmp_path):
     assert Resampling.stored({"resample": None}) is None
 
 
+def test_the_default_jitter_is_off_for_hundreds_of_training_families(tmp_path, monkeypatch):
+    from svgnet.glyphs import resample as module
+    from svgnet.glyphs.classify import load_classifier, train_classifier
+
+    assert module.default_jitter(11) == 0.4 and module.default_jitter(99) == 0.4
+    assert module.default_jitter(100) == 0.0 and module.default_jitter(374) == 0.0
+    data = make_glyphs(tmp_path / "glyphs", families=3)
+    lines = []
+    train_classifier(data, tmp_path / "few", epochs=1, log=lines.append)
+    assert load_classifier(tmp_path / "few" / "best.pt")[1]["extra"]["resample_smooth_jitter"] == 0.4
+    assert not any("no smoothing jitter" in line for line in lines)
+    monkeypatch.setattr(module, "JITTER_FAMILIES", 1)  # these few families stand for hundreds
+    lines = []
+    train_classifier(data, tmp_path / "many", epochs=1, log=lines.append)
+    assert load_classifier(tmp_path / "many" / "best.pt")[1]["extra"]["resample_smooth_jitter"] == 0.0
+    assert any("no smoothing jitter" in line for line in lines)
+    train_classifier(data, tmp_path / "given", epochs=1, resample_smooth_jitter=0.2, log=lines.append)
+    assert load_classifier(tmp_path / "given" / "best.pt")[1]["extra"]["resample_smooth_jitter"] == 0.2
+
+
 class _Items(torch.utils.data.Dataset):
     def __init__(self, items):
         self.items, self.reads = items, 0

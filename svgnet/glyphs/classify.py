@@ -41,7 +41,7 @@ from ..model.classifier import CLASSIFIERS, build_classifier
 from .data import (CLASS_SETS, FRAMES, SPLIT_BY, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs, family_root,
                    load_glyphs, loader, model_keys, split_families)
 from .report import confusions
-from .resample import SMOOTH, SMOOTH_JITTER, STARTS, Resampling
+from .resample import SMOOTH, STARTS, Resampling, default_jitter
 
 
 @torch.no_grad()
@@ -103,7 +103,9 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     resample_smooth_jitter : with ``augment``, each training read of a glyph smoothed at one of
         five levels spread by this fraction around ``resample_smooth``
         (:class:`~svgnet.glyphs.resample.Resampled`; 0: none); evaluation always uses
-        ``resample_smooth``. None: ``SMOOTH_JITTER`` (0.4), a resumed run its own (0 before).
+        ``resample_smooth``. None: 0.4 with fewer than ``JITTER_FAMILIES`` (100) training
+        families, else 0 (:func:`~svgnet.glyphs.resample.default_jitter`); a resumed run its own
+        (0 before the option).
     arg_embedding : the svgnet model's ``ModelConfig.arg_embedding`` (``ARG_EMBEDDINGS``); None:
         "linear", a resumed run its own.
     frame : "em" or "viewbox", the frame both models read the glyph in
@@ -194,7 +196,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     if resample is not None:
         rule = Resampling(resample, default(resample_start, "resample_start", "top-left", "first"),
                           float(default(resample_smooth, "resample_smooth", SMOOTH, 0.0)))
-    smooth_jitter = (float(default(resample_smooth_jitter, "resample_smooth_jitter", SMOOTH_JITTER, 0.0))
+    # None until the split is known: a new run's default depends on its training families.
+    smooth_jitter = (default(resample_smooth_jitter, "resample_smooth_jitter", None, 0.0)
                      if rule is not None and jitter is not None else 0.0)
     if arg_embedding is None:
         arg_embedding = state["model_config"].arg_embedding if state is not None and model == "svgnet" else "linear"
@@ -214,6 +217,12 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         log(f"{k}: {s['families']} families, {s['fonts']} fonts, {s['glyphs']:,} glyphs: {', '.join(split[k])}")
     if not len(pos["train"]):
         raise InputError("no training glyphs: the stored split's train families are not in GLYPHS")
+    if smooth_jitter is None:
+        smooth_jitter = default_jitter(sizes["train"]["families"])
+        if not smooth_jitter:
+            log(f"note: no smoothing jitter: {sizes['train']['families']} training families vary the detail of "
+                f"their strokes themselves; --resample-smooth-jitter sets one")
+    smooth_jitter = float(smooth_jitter)
 
     keys = model_keys(model)
     train_loader = loader(g, pos["train"], keys, batch_size, shuffle=True, gen=gen, augment=jitter,

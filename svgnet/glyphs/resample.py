@@ -106,8 +106,19 @@ def _fit(q: np.ndarray, s: np.ndarray, n: int) -> np.ndarray:
 STARTS = ("top-left", "first")
 #: The classifier's default low-pass of each contour, in box units (``Resampling.smooth``).
 SMOOTH = 5.0
-#: The classifier's default spread of that smoothing over training reads (``Resampled.jitter``).
+#: The classifier's default spread of that smoothing over training reads (``Resampled.jitter``)...
 SMOOTH_JITTER = 0.4
+#: ... with fewer training families than this; from this many on, none. Measured (README, issue
+#: 12): +0.4 and +1.3 points on unseen fonts with 11 training families, -0.6 and -1.1 with 374
+#: (equal per epoch there, but the four extra levels cost epochs); between them, not measured.
+JITTER_FAMILIES = 100
+
+
+def default_jitter(train_families: int) -> float:
+    """The smoothing jitter a classifier trains with when none is given: ``SMOOTH_JITTER`` for a
+    few training families, which must stand for many, 0 for hundreds, which vary the detail of
+    their strokes themselves."""
+    return SMOOTH_JITTER if train_families < JITTER_FAMILIES else 0.0
 
 
 @dataclass(frozen=True)
