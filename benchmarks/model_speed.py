@@ -33,7 +33,6 @@ import argparse
 import importlib
 import os
 import statistics
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -119,19 +118,12 @@ def import_tree(tree: str | None):
         from svgnet.model import build_model
 
         return build_model, ModelConfig, PRESETS, project_loss()
-    ours = {k: v for k, v in sys.modules.items() if k == "svgnet" or k.startswith("svgnet.")}
-    for k in ours:
-        del sys.modules[k]
-    sys.path.insert(0, os.path.abspath(tree))
-    try:
+    from _trees import other_svgnet
+
+    with other_svgnet(tree):
         config = importlib.import_module("svgnet.config")
         build = importlib.import_module("svgnet.model").build_model
         loss = project_loss()
-    finally:
-        sys.path.remove(os.path.abspath(tree))
-        for k in [k for k in sys.modules if k == "svgnet" or k.startswith("svgnet.")]:
-            del sys.modules[k]
-        sys.modules.update(ours)
     return build, config.ModelConfig, config.PRESETS, loss
 
 

@@ -33,25 +33,11 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from _trees import other_svgnet  # noqa: E402
 from svgnet.config import SvgConfig  # noqa: E402
 from svgnet.glyphs import resample as ours  # noqa: E402
 from svgnet.glyphs.classify import CLASS_SETS  # noqa: E402
 from svgnet.glyphs.data import Framed, LabelledRows, em_maps, load_glyphs, model_keys  # noqa: E402
-
-
-def import_resample(tree: str):
-    """The ``svgnet.glyphs.resample`` module of checkout ``tree``, imported beside this one."""
-    mine = {k: v for k, v in sys.modules.items() if k == "svgnet" or k.startswith("svgnet.")}
-    for k in mine:
-        del sys.modules[k]
-    sys.path.insert(0, os.path.abspath(tree))
-    try:
-        return importlib.import_module("svgnet.glyphs.resample")
-    finally:
-        sys.path.remove(os.path.abspath(tree))
-        for k in [k for k in sys.modules if k == "svgnet" or k.startswith("svgnet.")]:
-            del sys.modules[k]
-        sys.modules.update(mine)
 
 
 def glyph_items(folder: str, n: int, cache_dir: str | None) -> list[dict[str, torch.Tensor]]:
@@ -84,7 +70,8 @@ def main() -> None:
         "one by one": lambda x: [ours.resample(x, seg, "top-left", s) for s in smooths],
     }
     if args.baseline_tree:
-        old = import_resample(args.baseline_tree)
+        with other_svgnet(args.baseline_tree):
+            old = importlib.import_module("svgnet.glyphs.resample")
         runs["baseline"] = lambda x: [old.resample(x, seg, "top-left", s) for s in smooths]
         same = all(torch.equal(a[k], b[k]) for x in items
                    for a, b in zip(runs["levels at once"](x), runs["baseline"](x)) for k in ours._ROWS)

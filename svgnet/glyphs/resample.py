@@ -301,7 +301,7 @@ class Resampled(torch.utils.data.Dataset):
         if not self.keep:
             return resample(self.items[i], r.segments, r.start, self.smooths[k])
         # Every level at once: they share the contours and spectra, so the five cost about
-        # what two computed one by one would, and each epoch after the first draws from memory.
+        # what three computed one by one would, and each epoch after the first draws from memory.
         levels = resample_levels(self.items[i], r.segments, r.start, self.smooths)
         for j, out in enumerate(levels):
             self.done[(i, j)] = _pack(out)
