@@ -39,6 +39,46 @@ def test_outline_coordinates_are_mapped_and_padding_stays_zero(tmp_path):
     assert not torch.equal(out["path_args"], item["path_args"])
 
 
+def test_a_batch_is_moved_as_each_of_its_items_alone(tmp_path):
+    from svgnet.glyphs.data import AFFINE, Collate, map_item
+
+    g = load_glyphs(make_glyphs(tmp_path, families=1, styles=("Regular",)), SvgConfig(canonical=True, raster=32),
+                    CLASS_SETS["all"])
+    items = [{k: v for k, v in g.dataset[int(i)].items() if k in model_keys("svgnet") + ("raster",)}
+             for i in g.index[:5]]
+    gen = torch.Generator().manual_seed(0)
+    maps = [(AffineJitter().matrix(gen), torch.rand(2, generator=gen)) for _ in items]
+    batch = Collate(rows=len(items[0]["path_cmd"]))([{**x, AFFINE: torch.cat([m, t[:, None]], 1)}
+                                                     for x, (m, t) in zip(items, maps)])
+    assert AFFINE not in batch
+    for b, (x, (m, t)) in enumerate(zip(items, maps)):
+        alone = map_item(x, m, t)
+        assert torch.allclose(batch["path_args"][b], alone["path_args"], atol=1e-5)
+        assert (batch["raster"][b].int() - alone["raster"].int()).abs().max() <= 1  # the same warp, rounded
+        assert torch.equal(batch["path_cmd"][b], x["path_cmd"])
+
+
+def test_items_kept_short_are_padded_back_in_the_batch(tmp_path):
+    from svgnet.glyphs.data import Collate
+    from svgnet.glyphs.resample import _ROWS
+    from svgkit import CMD_END
+
+    g = load_glyphs(make_glyphs(tmp_path, families=1, styles=("Regular",)), SvgConfig(canonical=True), CLASS_SETS["all"])
+    full = [g.dataset[int(i)] for i in g.index[:4]]
+    full = [{k: x[k] for k in model_keys("svgnet")} for x in full]
+    rows = len(full[0]["path_cmd"])
+    short = []
+    for x in full:  # what Resampled keeps: only the rows in use
+        n = int(x["path_mask"].nonzero().max()) + 1
+        short.append({k: (v[:n] if k in _ROWS else v) for k, v in x.items()})
+    assert any(len(x["path_cmd"]) < rows for x in short)
+    got, want = Collate(rows)(short), Collate(rows)(full)
+    assert got.keys() == want.keys()
+    for k in want:
+        assert got[k].dtype == want[k].dtype and torch.equal(got[k], want[k]), k
+    assert int(got["path_cmd"][0, -1, 0]) == CMD_END
+
+
 def test_raster_moves_as_the_outline_does():
     ink = torch.zeros(1, 64, 64, dtype=torch.uint8)
     ink[0, 10:20, 30:34] = 255  # a bar above the centre: y from -22 to -12 pixels (SVG y-down)

@@ -59,7 +59,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import torch
 
-from svgkit import InputError
+from svgkit import CMD_END, InputError
 
 from ..cache import CachedSamples
 from ..config import SvgConfig
@@ -281,14 +281,14 @@ class AffineJitter:
 
     def matrix(self, gen: torch.Generator | None = None) -> torch.Tensor:
         """One random map [2, 2] (acts on column vectors ``(x, y)``)."""
-        u = torch.rand(4, generator=gen) * 2 - 1                              # [4] in [-1, 1)
-        sh = float(u[0]) * self.shear
-        a = math.exp(float(u[1]) * math.log1p(self.aspect))
-        s = math.exp(float(u[2]) * math.log1p(self.scale))
-        t = math.radians(float(u[3]) * self.rotate)
-        rot = torch.tensor([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
-        m = rot @ torch.tensor([[1.0, -sh], [0.0, 1.0]]) @ torch.diag(torch.tensor([a, 1.0 / a]))
-        return s * m
+        u = (torch.rand(4, generator=gen) * 2 - 1).tolist()                  # 4 in [-1, 1)
+        sh = u[0] * self.shear
+        a = math.exp(u[1] * math.log1p(self.aspect))
+        s = math.exp(u[2] * math.log1p(self.scale))
+        t = math.radians(u[3] * self.rotate)
+        c, n = math.cos(t), math.sin(t)
+        # Rot(t) @ [[1, -sh], [0, 1]] @ diag(a, 1/a), written out: one tensor per glyph, not five.
+        return torch.tensor([[s * c * a, -s * (c * sh + n) / a], [s * n * a, s * (c - n * sh) / a]])
 
     def __call__(self, item: dict[str, torch.Tensor], m: torch.Tensor,
                  t: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
@@ -303,32 +303,48 @@ def map_item(item: dict[str, torch.Tensor], m: torch.Tensor, t: torch.Tensor) ->
     """``item`` (a sample's tensors, not modified) moved by ``x -> m x + t`` (``m`` [2, 2], ``t``
     [2] box units): the outline's used argument slots exactly (padding stays zero), the raster
     by one warp."""
-    out = dict(item)
-    if "path_args" in item:
-        args = item["path_args"]                                              # [P, S, 4, 2]
-        mapped = args @ m.T.to(args.dtype) + t.to(args.dtype)                 # [P, S, 4, 2]
-        out["path_args"] = torch.where(item["path_arg_mask"].unsqueeze(-1), mapped, torch.zeros_like(args))
-    if "raster" in item:
-        out["raster"] = warp_raster(item["raster"], m, t)
+    batch = {k: item[k].unsqueeze(0) for k in ("path_args", "path_arg_mask", "raster") if k in item}
+    moved = map_batch(batch, m.unsqueeze(0), t.unsqueeze(0))
+    return {**item, **{k: moved[k][0] for k in batch}}
+
+
+def map_batch(batch: dict[str, torch.Tensor], m: torch.Tensor, t: torch.Tensor) -> dict[str, torch.Tensor]:
+    """:func:`map_item` for a batch (not modified), sample b by ``m[b]`` [B, 2, 2] and ``t[b]`` [B, 2]."""
+    out = dict(batch)
+    if "path_args" in batch:
+        args = batch["path_args"]                                             # [B, P, S, 4, 2]
+        mapped = (torch.einsum("bpskj,bij->bpski", args, m.to(args.dtype))
+                  + t.to(args.dtype)[:, None, None, None, :])                 # [B, P, S, 4, 2]
+        out["path_args"] = torch.where(batch["path_arg_mask"].unsqueeze(-1), mapped, torch.zeros_like(args))
+    if "raster" in batch:
+        out["raster"] = warp_rasters(batch["raster"], m, t)
     return out
 
 
 def warp_raster(raster: torch.Tensor, m: torch.Tensor, t: torch.Tensor, half: float = 50.0) -> torch.Tensor:
     """An ink image [1, R, R] uint8 of the square ``[-half, half]^2`` moved as its outline is by
     ``x -> m x + t`` (``m`` [2, 2], ``t`` [2] in box units, SVG y-down); no ink comes from outside."""
-    img = raster.float().unsqueeze(0)                                         # [1, 1, R, R]
+    return warp_rasters(raster.unsqueeze(0), m.unsqueeze(0), t.unsqueeze(0), half)[0]
+
+
+def warp_rasters(rasters: torch.Tensor, m: torch.Tensor, t: torch.Tensor, half: float = 50.0) -> torch.Tensor:
+    """:func:`warp_raster` for a batch: ``rasters`` [B, 1, R, R], ``m`` [B, 2, 2], ``t`` [B, 2]."""
+    img = rasters.float()                                                     # [B, 1, R, R]
     # Output pixel p takes the input at M^-1 (p - t) (grid coordinates in [-1, 1], y down like
     # the box, so the raster moves exactly as the outline does).
-    inv = torch.linalg.inv(m.float())
-    theta = torch.cat([inv, -(inv @ t.float().view(2, 1)) / half], 1).unsqueeze(0)  # [1, 2, 3]
+    inv = torch.linalg.inv(m.float())                                         # [B, 2, 2]
+    theta = torch.cat([inv, -(inv @ t.float().unsqueeze(-1)) / half], 2)      # [B, 2, 3]
     grid = torch.nn.functional.affine_grid(theta, list(img.shape), align_corners=False)
-    warped = torch.nn.functional.grid_sample(img, grid, align_corners=False)  # [1, 1, R, R]
-    return warped.round().clamp(0, 255).to(torch.uint8)[0]                   # [1, R, R]
+    warped = torch.nn.functional.grid_sample(img, grid, align_corners=False)  # [B, 1, R, R]
+    return warped.round().clamp(0, 255).to(torch.uint8)
 
 
 class Augmented(torch.utils.data.Dataset):
-    """A dataset whose every item goes through ``jitter`` with a fresh random map (training
-    only); with ``frames`` [n, 3] (:func:`em_maps`), item i's frame map first, in the same warp."""
+    """A dataset whose every item draws a fresh random map from ``jitter`` (training only),
+    with ``frames`` [n, 3] (:func:`em_maps`) item i's frame map first, in the same warp. The
+    item comes back unmoved, its map as ``AFFINE`` [2, 3] (``m | t``); :class:`Collate` moves
+    a whole batch at once (one warp of all its rasters, one product of all its coordinates:
+    per glyph those small tensor operations took a fifth of a training epoch)."""
 
     def __init__(self, items: torch.utils.data.Dataset, jitter: AffineJitter, frames: np.ndarray | None = None):
         self.items, self.jitter = items, jitter
@@ -338,11 +354,46 @@ class Augmented(torch.utils.data.Dataset):
         return len(self.items)
 
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
-        m, t = self.jitter.matrix(), torch.zeros(2)
-        if self.frames is not None:  # x -> m (a x + d)
+        m = self.jitter.matrix()                                              # [2, 2]
+        if self.frames is None:
+            affine = torch.cat([m, torch.zeros(2, 1)], 1)
+        else:  # x -> m (a x + d)
             a, dx, dy = self.frames[i]
-            m, t = m * a, m @ torch.stack([dx, dy])
-        return self.jitter(self.items[i], m, t)
+            affine = torch.cat([m * a, (m @ torch.stack([dx, dy])).unsqueeze(1)], 1)
+        return {**self.items[i], AFFINE: affine}
+
+
+#: The key of an :class:`Augmented` item's map, taken out by :class:`Collate`.
+AFFINE = "affine"
+
+
+class Collate:
+    """The glyph loader's ``collate``: items whose path keys hold fewer than ``rows`` rows (a
+    :class:`~svgnet.glyphs.resample.Resampled` item as kept) padded back to ``rows`` in one
+    operation per key, the batch stacked, and moved by its items' ``AFFINE`` maps if any."""
+
+    def __init__(self, rows: int):
+        self.rows = rows
+
+    def __call__(self, items: list[dict[str, torch.Tensor]]):
+        short = [k for k in PATH_KEYS if k in items[0] and any(len(x[k]) < self.rows for x in items)]
+        batch = collate([{k: v for k, v in x.items() if k not in short} for x in items])
+        for k in short:
+            batch[k] = _padded([x[k] for x in items], self.rows, CMD_END if k == "path_cmd" else 0)
+        if AFFINE in batch:
+            affine = batch.pop(AFFINE)                                        # [B, 2, 3]
+            batch.update(map_batch(batch, affine[:, :, :2], affine[:, :, 2]))
+        return batch
+
+
+def _padded(rows: list[torch.Tensor], n: int, fill) -> torch.Tensor:
+    """The tensors ``rows`` (each [r_b, ...], r_b <= n) as one [B, n, ...], the rest ``fill``."""
+    counts = torch.tensor([len(r) for r in rows])                            # [B]
+    out = torch.full((len(rows) * n, *rows[0].shape[1:]), fill, dtype=rows[0].dtype)
+    starts = torch.arange(len(rows)) * n                                     # [B]
+    within = torch.arange(int(counts.sum())) - torch.repeat_interleave(torch.cumsum(counts, 0) - counts, counts)
+    out[torch.repeat_interleave(starts, counts) + within] = torch.cat(rows)
+    return out.view(len(rows), n, *rows[0].shape[1:])
 
 
 #: The frames the outline coordinates can be read in (see the module docstring).
@@ -403,11 +454,13 @@ def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: boo
     if frames is not None and (augment is None or "path_args" in keys):
         items, frames = Framed(items, frames), None
     if resample is not None and "path_args" in keys:
-        items = Resampled(items, resample, keep=remember, jitter=smooth_jitter if augment is not None else 0.0)
+        items = Resampled(items, resample, keep=remember, jitter=smooth_jitter if augment is not None else 0.0,
+                          padded=False)
     if augment is not None:
         items = Augmented(items, augment, frames)
+    rows = g.dataset[int(g.index[positions[0]])]["path_cmd"].shape[0] if len(positions) and "path_cmd" in keys else 0
     return torch.utils.data.DataLoader(items, batch_size=batch_size, shuffle=shuffle, generator=gen,
-                                       collate_fn=collate, drop_last=shuffle and len(items) > batch_size)
+                                       collate_fn=Collate(rows), drop_last=shuffle and len(items) > batch_size)
 
 
 def model_keys(kind: str) -> tuple[str, ...]:

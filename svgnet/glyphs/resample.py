@@ -281,12 +281,15 @@ class Resampled(torch.utils.data.Dataset):
         detail a stroke has, and a model that saw only one smoothing learns its particular
         rounding of corners (measured, README issue 12: ``5`` and ``S``, the pair it confused
         most, read 0 to 24 points better on three seeds).
+    padded : a kept item's path keys padded back to the drawing's rows; False: as kept, only
+        the rows in use (:class:`svgnet.glyphs.data.Collate` pads a whole batch at once).
     """
 
-    def __init__(self, items: torch.utils.data.Dataset, rule: Resampling, keep: bool = True, jitter: float = 0.0):
+    def __init__(self, items: torch.utils.data.Dataset, rule: Resampling, keep: bool = True, jitter: float = 0.0,
+                 padded: bool = True):
         if not 0 <= jitter < 1:
             raise ValueError(f"jitter={jitter!r}: a fraction of the smoothing, in [0, 1)")
-        self.items, self.rule, self.keep = items, rule, keep
+        self.items, self.rule, self.keep, self.padded = items, rule, keep, padded
         self.smooths = (rule.smooth * (1 + jitter * LEVELS)).tolist() if jitter and rule.smooth else [rule.smooth]
         self.done: dict[tuple[int, int], tuple[int, dict[str, torch.Tensor]]] = {}
 
@@ -296,7 +299,7 @@ class Resampled(torch.utils.data.Dataset):
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
         k = int(torch.randint(len(self.smooths), ())) if len(self.smooths) > 1 else 0
         if (i, k) in self.done:
-            return _unpack(*self.done[(i, k)])
+            return _unpack(*self.done[(i, k)]) if self.padded else dict(self.done[(i, k)][1])
         r = self.rule
         if not self.keep:
             return resample(self.items[i], r.segments, r.start, self.smooths[k])
@@ -305,7 +308,7 @@ class Resampled(torch.utils.data.Dataset):
         levels = resample_levels(self.items[i], r.segments, r.start, self.smooths)
         for j, out in enumerate(levels):
             self.done[(i, j)] = _pack(out)
-        return levels[k]
+        return levels[k] if self.padded else dict(self.done[(i, k)][1])
 
 
 #: Resampled's smoothing levels for training, as offsets in units of its ``jitter``.
