@@ -64,6 +64,10 @@ def classify() -> None:
               help="svgnet, with --augment: each training read of a glyph smoothed at one of five levels spread by "
                    "this fraction around SIGMA (0.4: 3 to 7 for 5); eval uses SIGMA; 0: always SIGMA.  "
                    "[default: 0.4 below 100 training families, else 0; a resumed run its own]")
+@click.option("--resample-weight-jitter", type=float, default=None, metavar="UNITS",
+              help="svgnet, with --augment: each training read of a glyph with its contours moved along their "
+                   "normals by one of five offsets from -UNITS to UNITS box units (the strokes up to 2 UNITS "
+                   "bolder or lighter); eval never; 0: off.  [default: 0; a resumed run its own]")
 @click.option("--frame", type=RegistryChoice("svgnet.glyphs.data", "FRAMES"), default=None,
               help="The frame both models read each glyph in (outline and raster alike): em (one em the same size "
                    "for every font, the baseline at the same height) or viewbox (the file's advance box, whose "
@@ -88,7 +92,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
           batch_size: int,
           lr: float, max_minutes: float | None, seed: int, raster: int, canonical: bool, augment: bool, patience: int, lr_decay_every: float,
           resample: int, resample_start: str | None, resample_smooth: float | None,
-          resample_smooth_jitter: float | None, frame: str | None, split_by: str, init_encoder: str | None,
+          resample_smooth_jitter: float | None, resample_weight_jitter: float | None, frame: str | None, split_by: str, init_encoder: str | None,
           arg_embedding: str | None,
           resume: bool, overwrite: bool,
           schedule: str, ema: float, device: str | None,
@@ -106,6 +110,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
                                   canonical=canonical, augment=augment, patience=patience, lr_decay_every=lr_decay_every,
                                   resample=resample, resample_start=resample_start,
                                   resample_smooth=resample_smooth, resample_smooth_jitter=resample_smooth_jitter,
+                                  resample_weight_jitter=resample_weight_jitter,
                                   frame=frame, split_by=split_by,
                                   init_encoder=init_encoder, arg_embedding=arg_embedding,
                                   resume=resume, overwrite=overwrite, schedule=schedule, ema=ema,

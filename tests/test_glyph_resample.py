@@ -11,8 +11,8 @@ import torch
 from svgkit import CMD_C, CMD_M, CMD_Z
 from svgnet.config import SvgConfig
 from svgnet.drawings import read_svg
-from svgnet.glyphs.resample import (Resampled, Resampling, fit_cubics, resample, resample_levels, smooth_contour,
-                                    top_left_start)
+from svgnet.glyphs.resample import (Resampled, Resampling, contours, fit_cubics, ink_sides, offset_contour, resample,
+                                    resample_levels, smooth_contour, top_left_start)
 from svgnet.icons.geometry import chamfer, icon_geometry, sample_points
 from test_classify import GLYPH, make_glyphs, run
 
@@ -288,6 +288,72 @@ def test_the_levels_at_once_are_each_level_alone_to_the_bit(tmp_path, start):
     assert not torch.equal(levels[1]["path_args"], levels[3]["path_args"])  # the smoothing does differ
     with pytest.raises(ValueError, match="smooth"):
         resample_levels(item, 32, start, [5.0, -1.0])
+
+
+def test_an_offset_moves_a_contour_out_along_its_normal_whichever_way_it_runs():
+    t = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    circle = np.stack([20 * np.cos(t), 20 * np.sin(t)], 1)
+    for p in (circle, circle[::-1]):
+        assert np.linalg.norm(offset_contour(p, 1.5), axis=1) == pytest.approx(21.5)
+        assert np.linalg.norm(offset_contour(p, -2.0), axis=1) == pytest.approx(18.0)
+    square = np.array([[0.0, 0], [10, 0], [10, 10], [0, 10]])
+    assert np.allclose(offset_contour(square, 0.0), square)
+
+
+def test_holes_are_told_from_outer_contours_by_nesting_not_direction():
+    t = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+    ring = np.stack([np.cos(t), np.sin(t)], 1)
+    found = [(30 * ring, True), (20 * ring, True), (10 * ring, True),  # a target: ink, hole, ink
+             (30 * ring + 100, True), (5 * ring[:10], False)]             # a separate dot, an open stroke
+    assert ink_sides(found).tolist() == [1.0, -1.0, 1.0, 1.0, 0.0]
+    # Every contour in the canonical order runs clockwise; reversed, the answer is the same.
+    assert ink_sides([(p[::-1], c) for p, c in found]).tolist() == [1.0, -1.0, 1.0, 1.0, 0.0]
+
+
+def test_a_weight_offset_makes_the_strokes_bolder_or_lighter(tmp_path):
+    k = 0.5523 * 15  # a ring: CIRCLE_4 (radius 40) with a hole of radius 15
+    hole = (f"M65 50 C65 {50 + k} {50 + k} 65 50 65 C{50 - k} 65 35 {50 + k} 35 50 "
+            f"C35 {50 - k} {50 - k} 35 50 35 C{50 + k} 35 65 {50 - k} 65 50 Z")
+    item = _item(tmp_path, CIRCLE_4 + " " + hole, "ring")
+
+    def extents(out):
+        (outer, _), (hole, _) = contours(out["path_cmd"].numpy(), out["path_args"].numpy(),
+                                         out["path_mask"].numpy())
+        return np.ptp(outer, axis=0), np.ptp(hole, axis=0)
+
+    (o0, h0), (o2, h2), (o_2, h_2) = (extents(resample(item, 40, weight=w)) for w in (0.0, 2.0, -2.0))
+    assert o2 == pytest.approx(o0 + 4, abs=0.1) and h2 == pytest.approx(h0 - 4, abs=0.1)  # bolder: 2 + 2
+    assert o_2 == pytest.approx(o0 - 4, abs=0.1) and h_2 == pytest.approx(h0 + 4, abs=0.1)
+    assert torch.equal(resample(item, 40, weight=0.0)["path_args"], resample(item, 40)["path_args"])
+
+
+def test_training_reads_draw_every_pair_of_smoothing_and_weight_each_computed_once(tmp_path):
+    item = _item(tmp_path, SQUARE_4, "sq")
+    items = _Items([item])
+    ds = Resampled(items, Resampling(40, "top-left", 5.0), jitter=0.4, weight=1.5)
+    assert ds.weights == pytest.approx([-1.5, -0.75, 0.0, 0.75, 1.5])
+    pairs = [(s, w) for s in ds.smooths for w in ds.weights]
+    levels = resample_levels(item, 40, "top-left", ds.smooths, ds.weights)
+    for got, (s, w) in zip(levels, pairs):  # smoothing-major, each pair as one call
+        want = resample(item, 40, "top-left", s, w)
+        assert all(torch.equal(got[k], want[k]) for k in want), (s, w)
+    torch.manual_seed(0)
+    seen = [ds[0] for _ in range(200)]
+    hits = [sum(torch.equal(x["path_args"], lv["path_args"]) for x in seen) for lv in levels]
+    assert sum(hits) == 200 and min(hits) >= 1 and items.reads == 1
+    assert Resampled(items, Resampling(40, "top-left", 5.0)).weights == [0.0]
+    with pytest.raises(ValueError, match="weight"):
+        Resampled(items, Resampling(40, "top-left", 5.0), weight=4.0)
+
+
+def test_the_weight_jitter_is_stored_and_a_resumed_run_keeps_its_own(tmp_path):
+    from svgnet.glyphs.classify import load_classifier
+
+    data = _check_stored_and_resumed(tmp_path, "resample_weight_jitter", "--resample-weight-jitter", 0.0, 1.5, 4,
+                                     "between 0 and 3.0 box units")
+    out = tmp_path / "plain"  # without augmentation, no training jitter of any kind
+    assert run("train", data, "--out", out, "--epochs", 1, "--no-augment", "--resample-weight-jitter", 1.5).exit_code == 0
+    assert load_classifier(out / "best.pt")[1]["extra"]["resample_weight_jitter"] == 0.0
 
 
 def test_a_kept_item_reads_back_exactly_as_resampled(tmp_path):

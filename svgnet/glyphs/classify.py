@@ -41,7 +41,7 @@ from ..model.classifier import CLASSIFIERS, build_classifier
 from .data import (CLASS_SETS, FRAMES, SPLIT_BY, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs, family_root,
                    load_glyphs, loader, model_keys, split_families)
 from .report import confusions
-from .resample import SMOOTH, STARTS, Resampling, default_jitter
+from .resample import MAX_WEIGHT, SMOOTH, STARTS, Resampling, default_jitter
 
 
 @torch.no_grad()
@@ -66,7 +66,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      canonical: bool = True, augment: bool = True, patience: int = 100, lr_decay_every: float = 10.0,
                      init_encoder: str | os.PathLike | None = None, resample: int | None = 32,
                      resample_start: str | None = None, resample_smooth: float | None = None,
-                     resample_smooth_jitter: float | None = None,
+                     resample_smooth_jitter: float | None = None, resample_weight_jitter: float | None = None,
                      arg_embedding: str | None = None,
                      frame: str | None = None, split_by: str = "root",
                      resume: bool = False, overwrite: bool = False, schedule: str = "auto", ema: float = 0.999,
@@ -106,6 +106,11 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         ``resample_smooth``. None: 0.4 with fewer than ``JITTER_FAMILIES`` (100) training
         families, else 0 (:func:`~svgnet.glyphs.resample.default_jitter`); a resumed run its own
         (0 before the option).
+    resample_weight_jitter : with ``augment``, each training read of a glyph also with its
+        closed contours offset along their normals by one of five amounts in
+        ``[-W, W]`` box units (strokes up to ``2 W`` bolder or lighter;
+        :func:`~svgnet.glyphs.resample.offset_contour`); evaluation never. None: 0, a resumed
+        run its own (0 before the option).
     arg_embedding : the svgnet model's ``ModelConfig.arg_embedding`` (``ARG_EMBEDDINGS``); None:
         "linear", a resumed run its own.
     frame : "em" or "viewbox", the frame both models read the glyph in
@@ -153,6 +158,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         raise InputError(f"resample smoothing {resample_smooth}: between 0 and 20 box units")
     if resample_smooth_jitter is not None and not 0 <= resample_smooth_jitter < 1:
         raise InputError(f"resample smoothing jitter {resample_smooth_jitter}: a fraction in [0, 1)")
+    if resample_weight_jitter is not None and not 0 <= resample_weight_jitter <= MAX_WEIGHT:
+        raise InputError(f"resample weight jitter {resample_weight_jitter}: between 0 and {MAX_WEIGHT} box units")
     if resample is not None and not 8 <= resample <= 256:
         raise InputError(f"resample {resample}: between 8 and 256 points, or 0 (off)")
     if (epochs is not None and epochs < 1) or batch_size < 1 or patience < 1 or lr <= 0 or lr_decay_every <= 0:
@@ -178,6 +185,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                 and x.get("augment") == (jitter.describe() if jitter else None)
                 and Resampling.stored(x) == rule and x.get("frame", "viewbox") == frame
                 and x.get("resample_smooth_jitter", 0.0) == smooth_jitter
+                and x.get("resample_weight_jitter", 0.0) == weight_jitter
                 and state["data_config"] == dc and (model != "svgnet" or state["model_config"] == mc))
         return None if same else "a run of other settings"
 
@@ -199,6 +207,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     # None until the split is known: a new run's default depends on its training families.
     smooth_jitter = (default(resample_smooth_jitter, "resample_smooth_jitter", None, 0.0)
                      if rule is not None and jitter is not None else 0.0)
+    weight_jitter = float(default(resample_weight_jitter, "resample_weight_jitter", 0.0, 0.0)
+                          if rule is not None and jitter is not None else 0.0)
     if arg_embedding is None:
         arg_embedding = state["model_config"].arg_embedding if state is not None and model == "svgnet" else "linear"
     mc = sized(preset, max_commands=dc.max_commands, **{"arg_embedding": arg_embedding, **(model_overrides or {})})
@@ -226,7 +236,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
 
     keys = model_keys(model)
     train_loader = loader(g, pos["train"], keys, batch_size, shuffle=True, gen=gen, augment=jitter,
-                          resample=rule, remember=True, frame=frame, smooth_jitter=smooth_jitter)
+                          resample=rule, remember=True, frame=frame, smooth_jitter=smooth_jitter,
+                          weight_jitter=weight_jitter)
     val_loader = (loader(g, pos["val"], keys, max(batch_size, 256), shuffle=False, resample=rule, remember=True,
                          frame=frame) if len(pos["val"]) else None)
     net = build_classifier(model, mc, len(chars))
@@ -245,7 +256,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     extra = {"task": "classify", "model": model, "classes": classes, "chars": chars, "split": split,
              "augment": jitter.describe() if jitter else None, "resample": resample, "frame": frame,
              "resample_start": rule.start if rule else None, "resample_smooth": rule.smooth if rule else None,
-             "resample_smooth_jitter": smooth_jitter,
+             "resample_smooth_jitter": smooth_jitter, "resample_weight_jitter": weight_jitter,
              "init_encoder": str(init_encoder) if init_encoder is not None else None,
              "split_seed": seed, "split_by": split_by,
              "split_rule": f"by font family{' and name root' if split_by == 'root' else ''}; test >= "

@@ -344,7 +344,7 @@ class Augmented(torch.utils.data.Dataset):
     with ``frames`` [n, 3] (:func:`em_maps`) item i's frame map first, in the same warp. The
     item comes back unmoved, its map as ``AFFINE`` [2, 3] (``m | t``); :class:`Collate` moves
     a whole batch at once (one warp of all its rasters, one product of all its coordinates:
-    per glyph those small tensor operations took a fifth of a training epoch)."""
+    per glyph those small tensor operations, with the padding, took a third of a training step)."""
 
     def __init__(self, items: torch.utils.data.Dataset, jitter: AffineJitter, frames: np.ndarray | None = None):
         self.items, self.jitter = items, jitter
@@ -440,12 +440,13 @@ class Framed(torch.utils.data.Dataset):
 
 def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: bool, gen=None,
            augment: AffineJitter | None = None, resample: Resampling | None = None, remember: bool = False,
-           frame: str = "viewbox", smooth_jitter: float = 0.0):
+           frame: str = "viewbox", smooth_jitter: float = 0.0, weight_jitter: float = 0.0):
     """A DataLoader of the glyphs at ``positions`` (into ``g.index``) with the keys a model reads
     and ``label``; ``resample``: outlines redrawn in evenly spaced cubics by that rule
     (:class:`svgnet.glyphs.resample.Resampling`; kept in memory when ``remember``: data read
     every epoch); ``augment``: then each item through its own random map (for training), and
-    its smoothing spread by ``smooth_jitter`` (:class:`~svgnet.glyphs.resample.Resampled`);
+    its smoothing spread by ``smooth_jitter`` and its weight by ``weight_jitter`` box units
+    (:class:`~svgnet.glyphs.resample.Resampled`);
     ``frame``: the outlines in that frame (``FRAMES``)."""
     items = LabelledRows(g.dataset, g.index[positions], g.labels[positions], keys)
     frames = em_maps(g, positions) if frame == "em" else None
@@ -454,8 +455,9 @@ def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: boo
     if frames is not None and (augment is None or "path_args" in keys):
         items, frames = Framed(items, frames), None
     if resample is not None and "path_args" in keys:
-        items = Resampled(items, resample, keep=remember, jitter=smooth_jitter if augment is not None else 0.0,
-                          padded=False)
+        on = augment is not None
+        items = Resampled(items, resample, keep=remember, jitter=smooth_jitter if on else 0.0,
+                          weight=weight_jitter if on else 0.0, padded=False)
     if augment is not None:
         items = Augmented(items, augment, frames)
     rows = g.dataset[int(g.index[positions[0]])]["path_cmd"].shape[0] if len(positions) and "path_cmd" in keys else 0

@@ -203,8 +203,51 @@ def top_left_start(p: np.ndarray, tol: float = 0.5) -> np.ndarray:
     return np.concatenate([points[k:k + 1], p[i + 1:], p[:i + 1]])
 
 
+def ink_sides(found: list[tuple[np.ndarray, bool]]) -> np.ndarray:
+    """For each contour of :func:`contours`: +1 where its inside is ink (an outer contour), -1
+    where it is a hole (inside an odd number of the other closed contours: the canonical order
+    turns every contour clockwise, so the direction no longer tells), 0 for an open contour."""
+    closed = [k for k, (p, c) in enumerate(found) if c and len(p) > 2]
+    sides = np.zeros(len(found))
+    for k in closed:
+        probe = found[k][0][:: max(1, len(found[k][0]) // 16)]                 # [<=32, 2]
+        # Inside another contour when most of its points are: one point can sit on a shared edge.
+        depth = sum(_inside(probe, found[j][0]).mean() > 0.5 for j in closed if j != k)
+        sides[k] = -1.0 if depth % 2 else 1.0
+    return sides
+
+
+def _inside(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Whether each of ``points`` [n, 2] lies inside the closed polyline ``poly`` [m, 2] (even-odd)."""
+    a, b = poly, np.roll(poly, -1, axis=0)                                    # edges a[i] -> b[i]
+    y = points[:, 1:2]                                                        # [n, 1]
+    crosses = (a[:, 1] > y) != (b[:, 1] > y)                                  # [n, m]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])  # [n, m] where it crosses
+    return (crosses & (points[:, :1] < x)).sum(1) % 2 == 1
+
+
+def offset_contour(p: np.ndarray, delta: float) -> np.ndarray:
+    """The closed polyline ``p`` [N, 2] (densely sampled, box units) with each point moved
+    ``delta`` units along the outward normal there: ``delta > 0`` grows the region it encloses.
+
+    Why: fonts draw one letter at many weights (a regular stem is about 7 units of an 80-unit
+    em, a bold one 11), and a stroke's weight is not the letter. An outer contour moved out and a
+    hole moved in make the strokes bolder by ``2 delta``. Meant for offsets well below the
+    radius of the contour's tightest curve (the smoothing keeps that above a few units): beyond
+    it an inner corner folds over itself.
+    """
+    t = np.roll(p, -1, axis=0) - np.roll(p, 1, axis=0)                       # [N, 2] tangents
+    t = t / np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-12)
+    q = np.roll(p, -1, axis=0)
+    area = 0.5 * float(np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]))
+    # The inside is to the left of the travel direction, (-ty, tx), when the shoelace area is positive.
+    outward = np.stack([t[:, 1], -t[:, 0]], 1) * (1.0 if area >= 0 else -1.0)
+    return p + delta * outward
+
+
 def resample(item: dict[str, torch.Tensor], segments: int, start: str = "top-left",
-             smooth: float = 0.0) -> dict[str, torch.Tensor]:
+             smooth: float = 0.0, weight: float = 0.0) -> dict[str, torch.Tensor]:
     """A sample's path keys (:mod:`svgnet.drawings`, not modified) -> the same glyph in about
     ``segments`` evenly spaced cubics, one row per contour, in the same shape [P, S]. Contours
     beyond P rows are dropped (the last ones), as svgkit drops paths beyond P rows.
@@ -214,27 +257,36 @@ def resample(item: dict[str, torch.Tensor], segments: int, start: str = "top-lef
         canonical order's start, a vertex of the font; classifiers trained before the option).
     smooth : each closed contour first through :func:`smooth_contour` with this ``sigma`` (box
         units); 0: as drawn.
+    weight : then each closed contour through :func:`offset_contour`, outward for an outer
+        contour and inward for a hole (:func:`ink_sides`) by this many box units: the strokes
+        ``2 weight`` bolder (lighter when negative); 0: as drawn.
     """
-    return resample_levels(item, segments, start, (smooth,))[0]
+    return resample_levels(item, segments, start, (smooth,), (weight,))[0]
 
 
 def resample_levels(item: dict[str, torch.Tensor], segments: int, start: str = "top-left",
-                    smooths: Sequence[float] = (0.0,)) -> list[dict[str, torch.Tensor]]:
-    """:func:`resample` at each smoothing of ``smooths``, the same as one call per smoothing
-    (to the bit) but sharing the contours and each contour's spectrum: the training set's
-    smoothing levels (:class:`Resampled`) at about half the cost of one call each."""
+                    smooths: Sequence[float] = (0.0,),
+                    weights: Sequence[float] = (0.0,)) -> list[dict[str, torch.Tensor]]:
+    """:func:`resample` at each smoothing of ``smooths`` and, for each, each weight offset of
+    ``weights`` (``len(smooths) * len(weights)`` items, smoothing-major), the same as one call
+    per level (to the bit) but sharing the contours and each contour's spectrum: the training
+    set's levels (:class:`Resampled`) at about half the cost of one call each."""
     for smooth in smooths:
         Resampling(segments, start, smooth)  # checks the rule
     cmd = item["path_cmd"].numpy()
     found = contours(cmd, item["path_args"].numpy(), item["path_mask"].numpy())
     spectra = [_spectrum(p) if closed and len(p) > 2 else None for p, closed in found]
+    sides = ink_sides(found) if any(weights) else np.zeros(len(found))
     out = []
     for smooth in smooths:
-        level = [(_smoothed(f, smooth), c) if smooth > 0 and f is not None else (p, c)
-                 for (p, c), f in zip(found, spectra)]
-        if start == "top-left":
-            level = [(top_left_start(p), c) if c else (p, c) for p, c in level]
-        out.append(_redrawn(item, cmd.shape, level, segments))
+        smoothed = [(_smoothed(f, smooth), c) if smooth > 0 and f is not None else (p, c)
+                    for (p, c), f in zip(found, spectra)]
+        for weight in weights:
+            level = [(offset_contour(p, weight * side), c) if weight and side else (p, c)
+                     for (p, c), side in zip(smoothed, sides)]
+            if start == "top-left":
+                level = [(top_left_start(p), c) if c else (p, c) for p, c in level]
+            out.append(_redrawn(item, cmd.shape, level, segments))
     return out
 
 
@@ -281,38 +333,50 @@ class Resampled(torch.utils.data.Dataset):
         detail a stroke has, and a model that saw only one smoothing learns its particular
         rounding of corners (measured, README issue 12: ``5`` and ``S``, the pair it confused
         most, read 0 to 24 points better on three seeds).
+    weight : for training, each read also draws a weight offset (:func:`offset_contour`) from
+        ``LEVELS`` times this many box units (1.5: strokes -3 to +3 units bolder), every pair
+        of smoothing and weight a level of its own; 0: as drawn. Why: a font family's regular
+        face may be light or heavy, and the stroke's weight is not the letter.
     padded : a kept item's path keys padded back to the drawing's rows; False: as kept, only
         the rows in use (:class:`svgnet.glyphs.data.Collate` pads a whole batch at once).
     """
 
     def __init__(self, items: torch.utils.data.Dataset, rule: Resampling, keep: bool = True, jitter: float = 0.0,
-                 padded: bool = True):
+                 weight: float = 0.0, padded: bool = True):
         if not 0 <= jitter < 1:
             raise ValueError(f"jitter={jitter!r}: a fraction of the smoothing, in [0, 1)")
+        if not 0 <= weight <= MAX_WEIGHT:
+            raise ValueError(f"weight={weight!r}: an offset in box units, in [0, {MAX_WEIGHT}]")
         self.items, self.rule, self.keep, self.padded = items, rule, keep, padded
         self.smooths = (rule.smooth * (1 + jitter * LEVELS)).tolist() if jitter and rule.smooth else [rule.smooth]
+        self.weights = (weight * LEVELS).tolist() if weight else [0.0]
         self.done: dict[tuple[int, int], tuple[int, dict[str, torch.Tensor]]] = {}
 
     def __len__(self) -> int:
         return len(self.items)
 
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
-        k = int(torch.randint(len(self.smooths), ())) if len(self.smooths) > 1 else 0
+        n = len(self.smooths) * len(self.weights)
+        k = int(torch.randint(n, ())) if n > 1 else 0
         if (i, k) in self.done:
             return _unpack(*self.done[(i, k)]) if self.padded else dict(self.done[(i, k)][1])
         r = self.rule
         if not self.keep:
-            return resample(self.items[i], r.segments, r.start, self.smooths[k])
+            w = len(self.weights)
+            return resample(self.items[i], r.segments, r.start, self.smooths[k // w], self.weights[k % w])
         # Every level at once: they share the contours and spectra, so the five cost about
         # what three computed one by one would, and each epoch after the first draws from memory.
-        levels = resample_levels(self.items[i], r.segments, r.start, self.smooths)
+        levels = resample_levels(self.items[i], r.segments, r.start, self.smooths, self.weights)
         for j, out in enumerate(levels):
             self.done[(i, j)] = _pack(out)
         return levels[k] if self.padded else dict(self.done[(i, k)][1])
 
 
-#: Resampled's smoothing levels for training, as offsets in units of its ``jitter``.
+#: Resampled's smoothing levels for training, as offsets in units of its ``jitter``, and its
+#: weight offsets in units of its ``weight``.
 LEVELS = np.linspace(-1.0, 1.0, 5)
+#: The largest weight offset (box units): a regular stem is about 7 units wide.
+MAX_WEIGHT = 3.0
 #: The path keys :func:`resample` redraws; their rows after the contours are padding.
 _ROWS = ("path_cmd", "path_args", "path_arg_mask", "path_cmd_mask", "path_mask")
 
