@@ -93,6 +93,20 @@ def read_icons(chosen: list[tuple[str, Path]]) -> list[Icon]:
     return [Icon(name, path, path.read_bytes()) for name, path in chosen]
 
 
+def glyph_sample(folder: str, n: int, raster: int, cache_dir: str | None):
+    """A :class:`svgnet.glyphs.data.Glyphs` of about ``n`` glyphs of ``folder`` (svgkit fonts'
+    output), every few fonts' glyphs so that the sample spreads over the corpus; ``raster``
+    pixels (0: no raster), the tensor cache in ``cache_dir`` (None: beside the glyphs)."""
+    from svgnet.config import SvgConfig
+    from svgnet.glyphs.data import CLASS_SETS, load_glyphs
+
+    dc = SvgConfig(fit="viewbox", raster=raster, canonical=True)
+    # Hidden folders are not fonts: the tensor cache lives beside the glyphs by default.
+    faces = sorted(p for p in Path(folder).iterdir() if p.is_dir() and not p.name.startswith(".")) or [Path(folder)]
+    step = max(1, len(faces) // max(1, n // 62))
+    return load_glyphs([str(f) for f in faces[::step]], dc, CLASS_SETS["all"], cache_dir)
+
+
 def all_icons(fetch: bool = True) -> list[tuple[str, bytes]] | str:
     """Every file of the pinned icon sets as (name, bytes), installing them unless ``fetch``
     is False; or a note saying why there are none (the agreement scripts' corpus)."""

@@ -31,22 +31,14 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from _corpus import glyph_sample  # noqa: E402
 from _trees import other_svgnet  # noqa: E402
-from svgnet.config import SvgConfig  # noqa: E402
 from svgnet.glyphs import data as ours  # noqa: E402
-from svgnet.glyphs.classify import CLASS_SETS  # noqa: E402
 from svgnet.glyphs.resample import SMOOTH, Resampling  # noqa: E402
 
 
-def glyphs(folder: str, n: int, raster: int, cache_dir: str | None):
-    """A :class:`~svgnet.glyphs.data.Glyphs` of about ``n`` glyphs of ``folder``, spread over its fonts."""
-    dc = SvgConfig(fit="viewbox", raster=raster, canonical=True)
-    faces = sorted(p for p in Path(folder).iterdir() if p.is_dir()) or [Path(folder)]
-    step = max(1, len(faces) // max(1, n // 62))
-    return ours.load_glyphs([str(f) for f in faces[::step]], dc, CLASS_SETS["all"], cache_dir)
-
-
-def epoch(load, seed: int) -> list[dict[str, torch.Tensor]] | float:
+def epoch(load, seed: int) -> tuple[list[dict[str, torch.Tensor]], float]:
+    """One pass over ``load`` from ``seed``: its batches and the seconds it took."""
     torch.manual_seed(seed)
     t = time.perf_counter()
     batches = list(load)
@@ -73,7 +65,7 @@ def main() -> None:
     print(f"{'model keys':<10} {'code':<10} {'thousand glyphs/s':>18}   {'largest difference from this tree':<34}")
     print(f"{'':<10} {'':<10} {'best':>8} {'median':>9}")
     for model, raster in (("svgnet", 0), ("resnet18", 64)):
-        g = glyphs(args.glyphs, args.n, raster, args.cache_dir)
+        g = glyph_sample(args.glyphs, args.n, raster, args.cache_dir)
         pos = np.arange(min(args.n, len(g)))
         keys = ours.model_keys(model)
         loads = {name: m.loader(g, pos, keys, args.batch_size, shuffle=True,

@@ -33,19 +33,15 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from _corpus import glyph_sample  # noqa: E402
 from _trees import other_svgnet  # noqa: E402
-from svgnet.config import SvgConfig  # noqa: E402
 from svgnet.glyphs import resample as ours  # noqa: E402
-from svgnet.glyphs.classify import CLASS_SETS  # noqa: E402
-from svgnet.glyphs.data import Framed, LabelledRows, em_maps, load_glyphs, model_keys  # noqa: E402
+from svgnet.glyphs.data import Framed, LabelledRows, em_maps, model_keys  # noqa: E402
 
 
 def glyph_items(folder: str, n: int, cache_dir: str | None) -> list[dict[str, torch.Tensor]]:
     """``n`` glyphs of ``folder`` spread over its fonts, in the em frame, as training reads them."""
-    dc = SvgConfig(fit="viewbox", raster=0, canonical=True)
-    faces = sorted(p for p in Path(folder).iterdir() if p.is_dir()) or [Path(folder)]
-    step = max(1, len(faces) // max(1, n // 62))
-    g = load_glyphs([str(f) for f in faces[::step]], dc, CLASS_SETS["all"], cache_dir)
+    g = glyph_sample(folder, n, 0, cache_dir)
     pos = np.arange(min(n, len(g)))
     items = Framed(LabelledRows(g.dataset, g.index[pos], g.labels[pos], model_keys("svgnet")), em_maps(g, pos))
     return [items[i] for i in range(len(items))]

@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from svgnet.config import SvgConfig
-from svgnet.glyphs.data import CLASS_SETS, AffineJitter, load_glyphs, loader, model_keys
+from svgnet.glyphs.data import CLASS_SETS, AffineJitter, load_glyphs, loader, map_item, model_keys
 from test_classify import make_glyphs, run
 
 
@@ -29,7 +29,7 @@ def test_outline_coordinates_are_mapped_and_padding_stays_zero(tmp_path):
     g = load_glyphs(make_glyphs(tmp_path, families=1, styles=("Regular",)), SvgConfig(canonical=True), CLASS_SETS["all"])
     item = g.dataset[int(g.index[0])]
     m = torch.tensor([[1.1, -0.2], [0.05, 0.9]])
-    out = AffineJitter()(item, m)
+    out = map_item(item, m, torch.zeros(2))
     used = item["path_arg_mask"]
     assert torch.allclose(out["path_args"][used], item["path_args"][used] @ m.T)
     assert (out["path_args"][~used] == 0).all()
@@ -40,7 +40,7 @@ def test_outline_coordinates_are_mapped_and_padding_stays_zero(tmp_path):
 
 
 def test_a_batch_is_moved_as_each_of_its_items_alone(tmp_path):
-    from svgnet.glyphs.data import AFFINE, Collate, map_item
+    from svgnet.glyphs.data import AFFINE, Collate
 
     g = load_glyphs(make_glyphs(tmp_path, families=1, styles=("Regular",)), SvgConfig(canonical=True, raster=32),
                     CLASS_SETS["all"])
@@ -83,7 +83,7 @@ def test_raster_moves_as_the_outline_does():
     ink = torch.zeros(1, 64, 64, dtype=torch.uint8)
     ink[0, 10:20, 30:34] = 255  # a bar above the centre: y from -22 to -12 pixels (SVG y-down)
     slant = torch.tensor([[1.0, -0.5], [0.0, 1.0]])  # x' = x - 0.5 y: the top goes right, as italics lean
-    out = AffineJitter()({"raster": ink}, slant)["raster"]
+    out = map_item({"raster": ink}, slant, torch.zeros(2))["raster"]
     assert out.shape == ink.shape and out.dtype == torch.uint8
     ys, xs = (out[0] > 127).nonzero(as_tuple=True)
     # The bar's centre (x 0, y -17 about the image centre) goes to x = +8.5 pixels.

@@ -59,14 +59,14 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import torch
 
-from svgkit import CMD_END, InputError
+from svgkit import InputError
 
 from ..cache import CachedSamples
 from ..config import SvgConfig
 from ..drawings import DRAWINGS
 from ..drawings import KEYS as PATH_KEYS
 from ..engine.loop import collate
-from .resample import Resampled, Resampling
+from .resample import Resampled, Resampling, pad_rows
 
 #: Class sets: the characters, in the order of the logits.
 CLASS_SETS = {"all": string.digits + string.ascii_lowercase + string.ascii_uppercase,
@@ -290,11 +290,6 @@ class AffineJitter:
         # Rot(t) @ [[1, -sh], [0, 1]] @ diag(a, 1/a), written out: one tensor per glyph, not five.
         return torch.tensor([[s * c * a, -s * (c * sh + n) / a], [s * n * a, s * (c - n * sh) / a]])
 
-    def __call__(self, item: dict[str, torch.Tensor], m: torch.Tensor,
-                 t: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
-        """``item`` mapped by ``x -> m x + t`` (:func:`map_item`)."""
-        return map_item(item, m, torch.zeros(2) if t is None else t)
-
     def describe(self) -> dict:
         return asdict(self)
 
@@ -379,21 +374,11 @@ class Collate:
         short = [k for k in PATH_KEYS if k in items[0] and any(len(x[k]) < self.rows for x in items)]
         batch = collate([{k: v for k, v in x.items() if k not in short} for x in items])
         for k in short:
-            batch[k] = _padded([x[k] for x in items], self.rows, CMD_END if k == "path_cmd" else 0)
+            batch[k] = pad_rows([x[k] for x in items], self.rows, k)
         if AFFINE in batch:
             affine = batch.pop(AFFINE)                                        # [B, 2, 3]
             batch.update(map_batch(batch, affine[:, :, :2], affine[:, :, 2]))
         return batch
-
-
-def _padded(rows: list[torch.Tensor], n: int, fill) -> torch.Tensor:
-    """The tensors ``rows`` (each [r_b, ...], r_b <= n) as one [B, n, ...], the rest ``fill``."""
-    counts = torch.tensor([len(r) for r in rows])                            # [B]
-    out = torch.full((len(rows) * n, *rows[0].shape[1:]), fill, dtype=rows[0].dtype)
-    starts = torch.arange(len(rows)) * n                                     # [B]
-    within = torch.arange(int(counts.sum())) - torch.repeat_interleave(torch.cumsum(counts, 0) - counts, counts)
-    out[torch.repeat_interleave(starts, counts) + within] = torch.cat(rows)
-    return out.view(len(rows), n, *rows[0].shape[1:])
 
 
 #: The frames the outline coordinates can be read in (see the module docstring).
@@ -460,9 +445,9 @@ def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: boo
                           weight=weight_jitter if on else 0.0, padded=False)
     if augment is not None:
         items = Augmented(items, augment, frames)
-    rows = g.dataset[int(g.index[positions[0]])]["path_cmd"].shape[0] if len(positions) and "path_cmd" in keys else 0
     return torch.utils.data.DataLoader(items, batch_size=batch_size, shuffle=shuffle, generator=gen,
-                                       collate_fn=Collate(rows), drop_last=shuffle and len(items) > batch_size)
+                                       collate_fn=Collate(g.dataset.cfg.max_paths),
+                                       drop_last=shuffle and len(items) > batch_size)
 
 
 def model_keys(kind: str) -> tuple[str, ...]:

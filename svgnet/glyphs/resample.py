@@ -359,7 +359,7 @@ class Resampled(torch.utils.data.Dataset):
         n = len(self.smooths) * len(self.weights)
         k = int(torch.randint(n, ())) if n > 1 else 0
         if (i, k) in self.done:
-            return _unpack(*self.done[(i, k)]) if self.padded else dict(self.done[(i, k)][1])
+            return self._kept(i, k)
         r = self.rule
         if not self.keep:
             w = len(self.weights)
@@ -369,7 +369,11 @@ class Resampled(torch.utils.data.Dataset):
         levels = resample_levels(self.items[i], r.segments, r.start, self.smooths, self.weights)
         for j, out in enumerate(levels):
             self.done[(i, j)] = _pack(out)
-        return levels[k] if self.padded else dict(self.done[(i, k)][1])
+        return levels[k] if self.padded else self._kept(i, k)
+
+    def _kept(self, i: int, k: int) -> dict[str, torch.Tensor]:
+        P, kept = self.done[(i, k)]
+        return _unpack(P, kept) if self.padded else dict(kept)
 
 
 #: Resampled's smoothing levels for training, as offsets in units of its ``jitter``, and its
@@ -391,9 +395,17 @@ def _pack(out: dict[str, torch.Tensor]) -> tuple[int, dict[str, torch.Tensor]]:
 
 def _unpack(P: int, kept: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     """The item :func:`_pack` kept, its rows padded back to ``P`` as :func:`resample` pads them."""
-    out = dict(kept)
-    for k in _ROWS:
-        v = kept[k]
-        pad = torch.full((P - len(v), *v.shape[1:]), CMD_END if k == "path_cmd" else 0, dtype=v.dtype)
-        out[k] = torch.cat([v, pad])
-    return out
+    return {**kept, **{k: pad_rows([kept[k]], P, k)[0] for k in _ROWS}}
+
+
+def pad_rows(rows: list[torch.Tensor], n: int, key: str) -> torch.Tensor:
+    """The path key ``key``'s tensors ``rows`` (each [r_b, ...], r_b <= n: items as :func:`_pack`
+    keeps them) as one [B, n, ...], the rows after each padded as :func:`resample` pads them
+    (``CMD_END`` commands, zeros elsewhere), in one scatter for the whole batch."""
+    counts = torch.tensor([len(r) for r in rows])                            # [B]
+    fill = CMD_END if key == "path_cmd" else 0
+    out = torch.full((len(rows) * n, *rows[0].shape[1:]), fill, dtype=rows[0].dtype)
+    starts = torch.arange(len(rows)) * n                                     # [B]
+    within = torch.arange(int(counts.sum())) - torch.repeat_interleave(torch.cumsum(counts, 0) - counts, counts)
+    out[torch.repeat_interleave(starts, counts) + within] = torch.cat(rows)
+    return out.view(len(rows), n, *rows[0].shape[1:])
