@@ -340,17 +340,20 @@ def _chars(ctx: click.Context, param: click.Parameter, value: str) -> str:
 @click.option("--chars", default=None, show_default="0-9a-zA-Z, 62 characters", callback=_chars, metavar="TEXT",
               help="Characters to extract.")
 @click.option("--force", is_flag=True, help="Rewrite glyph files that are up to date.")
+@click.option("--keep-overlaps", is_flag=True,
+              help="Write each glyph's contours as the font draws them, not their union (the default).")
 @click.option("--report", "report_path", type=click.Path(path_type=str), default=None, metavar="FILE.json",
               help="Write a JSON report (every face, written or skipped and why).")
 @click.option("-v", "--verbose", is_flag=True, help="Tracebacks for unexpected errors.")
 @click.pass_context
-def fonts(ctx: click.Context, inputs: tuple[str, ...], output: str, chars: str, force: bool,
+def fonts(ctx: click.Context, inputs: tuple[str, ...], output: str, chars: str, force: bool, keep_overlaps: bool,
           report_path: str | None, verbose: bool) -> None:
     """Extract glyphs from fonts into one SVG per glyph (TrueType, OpenType/CFF, WOFF, WOFF2, collections).
 
     FONT may be a folder: every .ttf .otf .ttc .otc .woff .woff2 under it. A face that lacks a
     character, draws one empty, or is a symbol font is reported and skipped; an unreadable file
-    is an error (exit 1). Glyph files newer than their font are kept (layout: svgkit.datasets.fonts).
+    is an error (exit 1). Overlapping contours are merged into their union (the same ink, one
+    outline). Glyph files newer than their font are kept (layout: svgkit.datasets.fonts).
     """
     from svgkit.datasets.fonts import extract_fonts
 
@@ -360,7 +363,7 @@ def fonts(ctx: click.Context, inputs: tuple[str, ...], output: str, chars: str, 
             with library_errors():
                 _check_report(report_path)
                 report = extract_fonts(inputs, output, chars, force=force, progress=bar.update, on_total=bar.total,
-                                       verbose=verbose)
+                                       verbose=verbose, remove_overlaps=not keep_overlaps)
         finally:
             bar.close()
     for _, reason in report.skipped:

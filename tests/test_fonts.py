@@ -12,6 +12,7 @@ import os
 import string
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 from fontTools.fontBuilder import FontBuilder
@@ -21,6 +22,7 @@ from fontTools.ttLib import TTCollection, TTFont
 from fontTools.ttLib.tables._c_m_a_p import CmapSubtable
 
 import svgkit
+import svgkit.render
 from cli.svgkit import main
 from conftest import FIXTURES
 from svgkit.datasets.fonts import (DEFAULT_CHARS, FontError, char_file_name, extract_fonts, extract_glyphs, face_slug,
@@ -61,8 +63,10 @@ def _outline(pen, i: int, char: str) -> None:
 def build_font(path: Path, chars: str = DEFAULT_CHARS, *, cff: bool = False, family: str = "Test Sans",
                style: str = "Bold", typographic: tuple[str, str] | None = None, empty: str = "",
                names: dict[str, str] | None = None, same_outline: bool = False, symbol_cmap: bool = False,
-               flavor: str | None = None) -> Path:
+               flavor: str | None = None, drawn: dict | None = None) -> Path:
     """A small font with a glyph for each of ``chars``.
+
+    drawn : characters drawn by ``drawn[c](pen)`` instead of the default outline.
 
     empty : characters whose glyph has no contours.
     names : glyph names to use instead of the characters' own (a Symbol-like font).
@@ -77,7 +81,9 @@ def build_font(path: Path, chars: str = DEFAULT_CHARS, *, cff: bool = False, fam
     fb.setupCharacterMap({ord(c): g for c, g in glyph_of.items()})
 
     def draw(pen, i, c):
-        if c not in empty:
+        if drawn and c in drawn:
+            drawn[c](pen)
+        elif c not in empty:
             _outline(pen, 0 if same_outline else i, "x" if same_outline else c)
 
     if cff:
@@ -247,6 +253,110 @@ def test_real_font_files(tmp_path):
     assert y1 == 1901  # on the baseline
     assert y0 == 1901 - 1493  # DejaVu Sans cap height: 1493 units
     assert "glyph-name" in h.data and h.data["glyph-name"] == "H"
+
+
+# --- overlapping contours -------------------------------------------------------------------
+
+def _box(pen, x0, y0, x1, y1, clockwise=True) -> None:
+    corners = [(x0, y0), (x0, y1), (x1, y1), (x1, y0)]
+    pen.moveTo(corners[0])
+    for c in (corners[1:] if clockwise else corners[:0:-1]):
+        pen.lineTo(c)
+    pen.closePath()
+
+
+def _cross(pen) -> None:
+    """'t' as a variable font draws it: a stem with a bar laid over it (two overlapping contours)."""
+    _box(pen, 200, 0, 300, 700)
+    _box(pen, 50, 400, 450, 500)
+
+
+def _ring(pen) -> None:
+    """'o' with a hole (inner contour the other way round): two contours, no overlap."""
+    _box(pen, 50, 0, 450, 500)
+    _box(pen, 150, 100, 350, 400, clockwise=False)
+
+
+OVERLAPS = {"t": _cross, "o": _ring}
+
+
+def _subpaths(path: Path) -> int:
+    return sum(len(p.subpaths) for p in load_ok(path).paths)
+
+
+def test_overlapping_contours_are_merged_into_one_outline(tmp_path):
+    font = build_font(tmp_path / "v.ttf", drawn=OVERLAPS)
+    [merged] = extract_glyphs(font, tmp_path / "merged")
+    [kept] = extract_glyphs(font, tmp_path / "kept", remove_overlaps=False)
+    t, t_kept = merged.folder / "lower-t.svg", kept.folder / "lower-t.svg"
+    assert (_subpaths(t), _subpaths(t_kept)) == (1, 2)
+    assert load_ok(t).data["overlaps"] == "removed" and load_ok(t_kept).data["overlaps"] == "kept"
+    assert load_ok(t).bbox() == load_ok(t_kept).bbox() == (50, 100, 450, 800)
+    # The same ink: the union is what the non-zero fill of the drawn contours covers.
+    ink, ink_kept = (svgkit.render.rasterize(f.read_bytes(), 64, gray=True) for f in (t, t_kept))
+    assert np.array_equal(ink, ink_kept)
+    # A hole is not an overlap: both contours stay, and the hole stays unpainted.
+    o = merged.folder / "lower-o.svg"
+    assert _subpaths(o) == 2
+    assert np.array_equal(svgkit.render.rasterize(o.read_bytes(), 64, gray=True),
+                          svgkit.render.rasterize((kept.folder / "lower-o.svg").read_bytes(), 64, gray=True))
+    # Outlines without overlaps keep their points.
+    assert load_ok(merged.folder / "upper-A.svg").bbox() == (100, 100, 500, 800)
+
+
+def test_overlap_rule_decides_what_is_up_to_date(tmp_path):
+    font = build_font(tmp_path / "v.ttf", drawn=OVERLAPS)
+    out = tmp_path / "out"
+    [first] = extract_glyphs(font, out, remove_overlaps=False)
+    assert first.written == 62
+    [same] = extract_glyphs(font, out, remove_overlaps=False)
+    assert (same.written, same.up_to_date) == (0, 62)
+    [other] = extract_glyphs(font, out)  # files drawn the other way are stale, not kept
+    assert (other.written, other.up_to_date) == (62, 0)
+    assert _subpaths(other.folder / "lower-t.svg") == 1
+    target = other.folder / "upper-A.svg"  # a file from before the attribute existed: stale
+    target.write_text(target.read_text().replace(' data-overlaps="removed"', ""))
+    [again] = extract_glyphs(font, out)
+    assert (again.written, again.up_to_date) == (1, 61)
+
+
+def test_a_failed_union_skips_the_face_naming_the_character(tmp_path, monkeypatch):
+    import pathops
+
+    real = pathops.simplify
+
+    def simplify(path, **kw):
+        if len(list(path.contours)) == 2 and path.bounds[3] == 700:  # 't', nothing else
+            raise pathops.PathOpsError("cannot simplify")
+        return real(path, **kw)
+
+    monkeypatch.setattr(pathops, "simplify", simplify)
+    [r] = extract_glyphs(build_font(tmp_path / "v.ttf", drawn=OVERLAPS), tmp_path / "out")
+    assert r.folder is None and r.written == 0
+    assert "overlaps of 't' cannot be removed" in r.skipped and "--keep-overlaps" in r.skipped
+    [kept] = extract_glyphs(tmp_path / "v.ttf", tmp_path / "kept", remove_overlaps=False)
+    assert kept.written == 62
+
+
+def test_missing_pathops_names_the_extra(tmp_path, monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "pathops" else real(name, *a))
+    font = build_font(tmp_path / "v.ttf")
+    with pytest.raises(svgkit.UnsupportedError, match=r"pathops is not installed.*svgnet\[fonts\]"):
+        extract_fonts([font], tmp_path / "out")
+    [r] = extract_glyphs(font, tmp_path / "kept", remove_overlaps=False)  # not needed to keep them
+    assert r.written == 62
+
+
+def test_cli_keep_overlaps(tmp_path):
+    font = build_font(tmp_path / "v.ttf", drawn=OVERLAPS)
+    for args, n in (([], 1), (["--keep-overlaps"], 2)):
+        out = tmp_path / f"out{n}"
+        result = CliRunner().invoke(main, ["fonts", str(font), "-o", str(out), *args])
+        assert result.exit_code == 0, result.output
+        assert _subpaths(out / "test-sans-bold" / "lower-t.svg") == n
 
 
 # --- unusable fonts --------------------------------------------------------------------------

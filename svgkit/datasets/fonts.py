@@ -10,7 +10,8 @@ font file) writes ``OUT/<slug>/<name>.svg`` for each requested character (defaul
 - ``<name>`` is ``char_file_name(c)``: ``digit-0``, ``lower-a``, ``upper-A``, else ``u0021``, so
   ``a`` and ``A`` never collide on a case-insensitive file system;
 - each file is one ``<svg>`` with one ``<path d>``, the glyph's outline as the font draws it
-  (TrueType quadratics stay ``Q``; svgkit makes them exact cubics), in **font units** with the y
+  (TrueType quadratics stay ``Q``; svgkit makes them exact cubics) **with overlapping contours
+  merged** (see below), in **font units** with the y
   axis flipped for SVG: ``x_svg = x_font``, ``y_svg = ascender - y_font``, where ascender and
   descender are the ``hhea`` table's (required in every TrueType/OpenType font, and what most
   renderers use for the line box). The baseline is at ``y = ascender``, the top of the line box at
@@ -21,9 +22,20 @@ font file) writes ``OUT/<slug>/<name>.svg`` for each requested character (defaul
 - the root carries ``data-char``, ``data-codepoint`` (decimal), ``data-glyph-name``,
   ``data-font-family``, ``data-font-style``, ``data-font-file`` (the file's name, no folder),
   ``data-font-number`` (collections only: the face's index), ``data-units-per-em``,
-  ``data-ascender``, ``data-descender`` and ``data-advance`` (all font units);
+  ``data-ascender``, ``data-descender`` and ``data-advance`` (all font units), and
+  ``data-overlaps`` (``removed`` or ``kept``);
 - files are written atomically, and every file loads with :func:`svgkit.load` as one path with
   no warnings.
+
+Overlaps: variable fonts draw a letter from pieces that overlap (a serif laid over a stem, the
+two strokes of an ``x``), and their static instances, as npm's ``@fontsource`` packages carry
+them, keep the pieces: 12-14 % of the glyphs of 537 families. The ink is the same either way,
+but an outline reader sees the pieces. So every outline is the union of its contours (the
+non-zero fill the font means), computed by skia-pathops, the library fontTools'
+``removeOverlaps`` and fontmake use for the same job: the contours that remain are the ink's
+boundary, holes included, and points where contours crossed are written to 1/100 font unit.
+``remove_overlaps=False`` (``svgkit fonts --keep-overlaps``) writes the contours as drawn. A
+glyph whose union fails skips its face, naming the character.
 
 A face is used whole or not at all, so every extracted family has the full character set. It
 is **skipped** (reported with the reason, not an error) when it
@@ -57,8 +69,9 @@ A file that fontTools cannot read (not a font, truncated, corrupt tables) **fail
 :class:`FontError` naming it; the batch goes on with the other files. A collection (``.ttc``,
 ``.otc``) is read face by face, and one unreadable face fails the file.
 
-Resuming: a glyph file that exists and is at least as new as its font file is left as it is
-(``force=True`` rewrites it); a font whose files are all up to date still counts as extracted.
+Resuming: a glyph file that exists, is at least as new as its font file and was written with
+the same overlap rule (its ``data-overlaps``) is left as it is (``force=True`` rewrites it); a
+font whose files are all up to date still counts as extracted.
 Variable fonts give their default instance.
 """
 
@@ -121,6 +134,7 @@ class Face:
     glyphs : the requested characters' outlines, in request order (empty when ``problem`` is set
         before drawing).
     problem : why the face is not usable, or None.
+    overlaps : "removed" (the outlines are the union of their contours) or "kept" (as drawn).
     """
 
     path: Path
@@ -133,6 +147,7 @@ class Face:
     descender: int
     glyphs: list[Glyph] = field(default_factory=list)
     problem: str | None = None
+    overlaps: str = "removed"
 
     @property
     def slug(self) -> str:
@@ -365,17 +380,38 @@ def _short_list(chars: Iterable[str], limit: int = 62) -> str:
     return text + ("..." if len(chars) > limit else "")
 
 
-def _read_face(font, path: Path, source: str, font_number: int | None, chars: str) -> Face:
-    """Everything about one open ``TTFont`` that writing needs; sets ``problem`` if unusable."""
+def _outline(glyph_set, name: str, flip: tuple, remove_overlaps: bool) -> str:
+    """SVG path data of glyph ``name``, y flipped by ``flip``; the union of its contours if asked.
+
+    Raises ``pathops.PathOpsError`` where skia-pathops cannot compute the union.
+    """
     from fontTools.pens.svgPathPen import SVGPathPen
     from fontTools.pens.transformPen import TransformPen
 
+    # Two decimals: font outlines are integers (TrueType's implied on-curve points halves), and
+    # the crossings the union adds are float32 values whose full repr says nothing more.
+    pen = SVGPathPen(glyph_set, ntos=lambda v: number(v, 2))
+    if not remove_overlaps:
+        glyph_set[name].draw(TransformPen(pen, flip))
+        return pen.getCommands()
+    import pathops
+
+    path = pathops.Path()
+    glyph_set[name].draw(path.getPen(glyphSet=glyph_set))  # components drawn in place
+    pathops.simplify(path, fix_winding=True, keep_starting_points=False).draw(TransformPen(pen, flip))
+    return pen.getCommands()
+
+
+def _read_face(font, path: Path, source: str, font_number: int | None, chars: str,
+               remove_overlaps: bool = True) -> Face:
+    """Everything about one open ``TTFont`` that writing needs; sets ``problem`` if unusable."""
+    union_failed = require("pathops", "fonts").PathOpsError if remove_overlaps else ()
     name = font["name"]
     family = (name.getDebugName(16) or name.getDebugName(1) or "").strip()
     style = (name.getDebugName(17) or name.getDebugName(2) or "").strip()
     hhea = font["hhea"]
     face = Face(path, source, font_number, family or path.stem, style, int(font["head"].unitsPerEm),
-                int(hhea.ascent), int(hhea.descent))
+                int(hhea.ascent), int(hhea.descent), overlaps="removed" if remove_overlaps else "kept")
 
     cmap_table = font["cmap"]
     if any(t.platformID == 3 and t.platEncID == 0 for t in cmap_table.tables):
@@ -415,9 +451,14 @@ def _read_face(font, path: Path, source: str, font_number: int | None, chars: st
             face.problem = f"no usable metrics: advance width {advance} for {c!r}"
             face.glyphs = []
             return face
-        pen = SVGPathPen(glyph_set, ntos=number)  # font units: integers without a point
-        glyph_set[g].draw(TransformPen(pen, flip))
-        face.glyphs.append(Glyph(c, g, advance, pen.getCommands(), bounds[c]))
+        try:
+            path_data = _outline(glyph_set, g, flip, remove_overlaps)
+        except union_failed as e:  # a face is used whole, so it goes
+            face.problem = (f"the overlaps of {c!r} cannot be removed ({type(e).__name__}: {e}); "
+                            f"--keep-overlaps writes the contours as drawn")
+            face.glyphs = []
+            return face
+        face.glyphs.append(Glyph(c, g, advance, path_data, bounds[c]))
     for what, text in (("family name", face.family), ("style name", face.style), ("file name", path.name),
                        *((f"glyph name for {gl.char!r}", gl.glyph_name) for gl in face.glyphs)):
         try:
@@ -435,11 +476,11 @@ def _read_face(font, path: Path, source: str, font_number: int | None, chars: st
     return face
 
 
-def read_faces(font_path: str | os.PathLike, chars: str = DEFAULT_CHARS) -> list[Face]:
+def read_faces(font_path: str | os.PathLike, chars: str = DEFAULT_CHARS, remove_overlaps: bool = True) -> list[Face]:
     """Read every face of a font file (one, or each of a collection's) for ``chars``.
 
     Unusable faces come back with ``problem`` set (see the module doc), usable ones with every
-    glyph drawn.
+    glyph drawn: as the union of its contours, or as drawn with ``remove_overlaps=False``.
 
     Raises
     ------
@@ -447,6 +488,8 @@ def read_faces(font_path: str | os.PathLike, chars: str = DEFAULT_CHARS) -> list
     OSError : the file cannot be opened.
     """
     require("fontTools", "fonts")
+    if remove_overlaps:
+        require("pathops", "fonts", load=False)
     from fontTools.ttLib import TTCollection, TTFont, TTLibError
 
     # fontTools logs harmless oddities (an old 'created' timestamp in head) without naming the
@@ -460,9 +503,10 @@ def read_faces(font_path: str | os.PathLike, chars: str = DEFAULT_CHARS) -> list
     try:
         if head == b"ttcf":
             with TTCollection(path, lazy=True) as coll:
-                return [_read_face(font, path, f"{path}#{i}", i, chars) for i, font in enumerate(coll.fonts)]
+                return [_read_face(font, path, f"{path}#{i}", i, chars, remove_overlaps)
+                        for i, font in enumerate(coll.fonts)]
         with TTFont(path, lazy=True) as font:
-            return [_read_face(font, path, str(path), None, chars)]
+            return [_read_face(font, path, str(path), None, chars, remove_overlaps)]
     except TTLibError as e:
         raise FontError(f"{path}: not a readable font: {e}") from e
     except Exception as e:
@@ -503,14 +547,23 @@ def glyph_svg(face: Face, glyph: Glyph) -> str:
     if face.font_number is not None:
         attrs["data-font-number"] = str(face.font_number)
     attrs.update({"data-units-per-em": str(face.units_per_em), "data-ascender": str(face.ascender),
-                  "data-descender": str(face.descender), "data-advance": str(glyph.advance)})
+                  "data-descender": str(face.descender), "data-advance": str(glyph.advance),
+                  "data-overlaps": face.overlaps})
     return element("svg", attrs, children=[element("path", {"d": Raw(glyph.path_data)})]) + "\n"
+
+
+def _root_has(path: Path, text: bytes) -> bool:
+    """Whether the root tag of a glyph file written by :func:`glyph_svg` holds ``text``."""
+    with open(path, "rb") as fh:
+        head = fh.read(4096)
+    return text in head[:head.find(b">")]
 
 
 def write_face(face: Face, out_dir: str | os.PathLike, force: bool = False) -> FontResult:
     """Write a usable face's glyph files under ``out_dir/<slug>/``, leaving up-to-date ones.
 
-    A file counts as up to date when it exists and its mtime is at least the font file's.
+    A file counts as up to date when it exists, its mtime is at least the font file's and its
+    ``data-overlaps`` is the face's (a file written before the attribute existed is stale).
     """
     from ..files import write_atomic
 
@@ -518,12 +571,13 @@ def write_face(face: Face, out_dir: str | os.PathLike, force: bool = False) -> F
         return FontResult(face.source, face.family, face.style, skipped=face.problem)
     folder = Path(out_dir) / face.slug
     font_mtime = face.path.stat().st_mtime
+    marker = f'data-overlaps="{face.overlaps}"'.encode()
     result = FontResult(face.source, face.family, face.style, folder=folder)
     for glyph in face.glyphs:
         target = folder / f"{char_file_name(glyph.char)}.svg"
         if not force:
             try:
-                if target.stat().st_mtime >= font_mtime:
+                if target.stat().st_mtime >= font_mtime and _root_has(target, marker):
                     result.up_to_date += 1
                     continue
             except FileNotFoundError:
@@ -534,19 +588,22 @@ def write_face(face: Face, out_dir: str | os.PathLike, force: bool = False) -> F
 
 
 def extract_glyphs(font_path: str | os.PathLike, out_dir: str | os.PathLike, chars: str = DEFAULT_CHARS,
-                   force: bool = False) -> list[FontResult]:
+                   force: bool = False, remove_overlaps: bool = True) -> list[FontResult]:
     """Extract ``chars`` from one font file (every face of a collection) into ``out_dir``.
 
     Returns one :class:`FontResult` per face: written (``folder`` set) or skipped (``skipped``
     holds the reason). Raises :class:`FontError` for a file that cannot be read.
     """
-    return [write_face(f, out_dir, force) for f in read_faces(font_path, chars)]
+    return [write_face(f, out_dir, force) for f in read_faces(font_path, chars, remove_overlaps)]
 
 
 def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLike, chars: str = DEFAULT_CHARS,
                   force: bool = False, progress: Callable[[int], None] | None = None,
-                  on_total: Callable[[int], None] | None = None, verbose: bool = False) -> FontReport:
+                  on_total: Callable[[int], None] | None = None, verbose: bool = False,
+                  remove_overlaps: bool = True) -> FontReport:
     """Extract ``chars`` from every font under ``inputs`` (files or folders) into ``out_dir``.
+
+    ``remove_overlaps``: each outline as the union of its contours (the module doc), else as drawn.
 
     Unreadable files go to ``report.failed``, unusable faces (and repeats of a family and style
     already extracted) to ``report.skipped``; the rest are written. ``progress(1)`` is called per
@@ -557,6 +614,8 @@ def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLik
     InputError : an input does not exist, or ``chars`` is unusable.
     """
     require("fontTools", "fonts")  # once, before any work: not once per failed input
+    if remove_overlaps:
+        require("pathops", "fonts", load=False)
     chars = check_chars(chars)
     inputs = list(inputs)
     paths = find_fonts(inputs)
@@ -574,7 +633,7 @@ def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLik
     for p in paths:
         try:
             try:
-                faces = read_faces(p, chars)
+                faces = read_faces(p, chars, remove_overlaps)
             except Exception as e:  # one bad file never stops the batch
                 report.failed.append((str(p), describe_error(str(p), e, verbose)))
                 continue
