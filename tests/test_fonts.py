@@ -338,6 +338,15 @@ def test_a_failed_union_skips_the_face_naming_the_character(tmp_path, monkeypatc
     assert kept.written == 62
 
 
+def test_contours_that_cancel_out_skip_the_face(tmp_path):
+    def cancelled(pen):  # a box and the same box the other way round: winding 0 everywhere
+        _box(pen, 100, 0, 500, 700)
+        _box(pen, 100, 0, 500, 700, clockwise=False)
+
+    [r] = extract_glyphs(build_font(tmp_path / "c.ttf", drawn={"k": cancelled}), tmp_path / "out")
+    assert r.folder is None and r.skipped == "the contours of 'k' cover no area (their union is empty)"
+
+
 def test_missing_pathops_names_the_extra(tmp_path, monkeypatch):
     import importlib.util
 

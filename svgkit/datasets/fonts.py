@@ -35,7 +35,8 @@ non-zero fill the font means), computed by skia-pathops, the library fontTools'
 ``removeOverlaps`` and fontmake use for the same job: the contours that remain are the ink's
 boundary, holes included, and points where contours crossed are written to 1/100 font unit.
 ``remove_overlaps=False`` (``svgkit fonts --keep-overlaps``) writes the contours as drawn. A
-glyph whose union fails skips its face, naming the character.
+glyph whose union fails, or is empty (contours that cancel out), skips its face, naming the
+character.
 
 A face is used whole or not at all, so every extracted family has the full character set. It
 is **skipped** (reported with the reason, not an error) when it
@@ -456,6 +457,10 @@ def _read_face(font, path: Path, source: str, font_number: int | None, chars: st
         except union_failed as e:  # a face is used whole, so it goes
             face.problem = (f"the overlaps of {c!r} cannot be removed ({type(e).__name__}: {e}); "
                             f"--keep-overlaps writes the contours as drawn")
+            face.glyphs = []
+            return face
+        if not path_data:  # contours that cancel out under the non-zero rule: no ink to write
+            face.problem = f"the contours of {c!r} cover no area (their union is empty)"
             face.glyphs = []
             return face
         face.glyphs.append(Glyph(c, g, advance, path_data, bounds[c]))
