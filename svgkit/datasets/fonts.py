@@ -381,8 +381,9 @@ def _short_list(chars: Iterable[str], limit: int = 62) -> str:
     return text + ("..." if len(chars) > limit else "")
 
 
-def _outline(glyph_set, name: str, flip: tuple, remove_overlaps: bool) -> str:
-    """SVG path data of glyph ``name``, y flipped by ``flip``; the union of its contours if asked.
+def _outline(glyph_set, name: str, flip: tuple, pathops) -> str:
+    """SVG path data of glyph ``name``, y flipped by ``flip``; the union of its contours when
+    ``pathops`` is the skia-pathops module (None: as drawn).
 
     Raises ``pathops.PathOpsError`` where skia-pathops cannot compute the union.
     """
@@ -392,27 +393,25 @@ def _outline(glyph_set, name: str, flip: tuple, remove_overlaps: bool) -> str:
     # Two decimals: font outlines are integers (TrueType's implied on-curve points halves), and
     # the crossings the union adds are float32 values whose full repr says nothing more.
     pen = SVGPathPen(glyph_set, ntos=lambda v: number(v, 2))
-    if not remove_overlaps:
+    if pathops is None:
         glyph_set[name].draw(TransformPen(pen, flip))
         return pen.getCommands()
-    import pathops
-
     path = pathops.Path()
     glyph_set[name].draw(path.getPen(glyphSet=glyph_set))  # components drawn in place
     pathops.simplify(path, fix_winding=True, keep_starting_points=False).draw(TransformPen(pen, flip))
     return pen.getCommands()
 
 
-def _read_face(font, path: Path, source: str, font_number: int | None, chars: str,
-               remove_overlaps: bool = True) -> Face:
-    """Everything about one open ``TTFont`` that writing needs; sets ``problem`` if unusable."""
-    union_failed = require("pathops", "fonts").PathOpsError if remove_overlaps else ()
+def _read_face(font, path: Path, source: str, font_number: int | None, chars: str, pathops=None) -> Face:
+    """Everything about one open ``TTFont`` that writing needs; sets ``problem`` if unusable.
+    ``pathops``: the skia-pathops module to merge overlapping contours with, None to keep them."""
+    union_failed = pathops.PathOpsError if pathops is not None else ()
     name = font["name"]
     family = (name.getDebugName(16) or name.getDebugName(1) or "").strip()
     style = (name.getDebugName(17) or name.getDebugName(2) or "").strip()
     hhea = font["hhea"]
     face = Face(path, source, font_number, family or path.stem, style, int(font["head"].unitsPerEm),
-                int(hhea.ascent), int(hhea.descent), overlaps="removed" if remove_overlaps else "kept")
+                int(hhea.ascent), int(hhea.descent), overlaps="removed" if pathops is not None else "kept")
 
     cmap_table = font["cmap"]
     if any(t.platformID == 3 and t.platEncID == 0 for t in cmap_table.tables):
@@ -453,7 +452,7 @@ def _read_face(font, path: Path, source: str, font_number: int | None, chars: st
             face.glyphs = []
             return face
         try:
-            path_data = _outline(glyph_set, g, flip, remove_overlaps)
+            path_data = _outline(glyph_set, g, flip, pathops)
         except union_failed as e:  # a face is used whole, so it goes
             face.problem = (f"the overlaps of {c!r} cannot be removed ({type(e).__name__}: {e}); "
                             f"--keep-overlaps writes the contours as drawn")
@@ -493,8 +492,7 @@ def read_faces(font_path: str | os.PathLike, chars: str = DEFAULT_CHARS, remove_
     OSError : the file cannot be opened.
     """
     require("fontTools", "fonts")
-    if remove_overlaps:
-        require("pathops", "fonts", load=False)
+    pathops = require("pathops", "fonts") if remove_overlaps else None
     from fontTools.ttLib import TTCollection, TTFont, TTLibError
 
     # fontTools logs harmless oddities (an old 'created' timestamp in head) without naming the
@@ -508,10 +506,10 @@ def read_faces(font_path: str | os.PathLike, chars: str = DEFAULT_CHARS, remove_
     try:
         if head == b"ttcf":
             with TTCollection(path, lazy=True) as coll:
-                return [_read_face(font, path, f"{path}#{i}", i, chars, remove_overlaps)
+                return [_read_face(font, path, f"{path}#{i}", i, chars, pathops)
                         for i, font in enumerate(coll.fonts)]
         with TTFont(path, lazy=True) as font:
-            return [_read_face(font, path, str(path), None, chars, remove_overlaps)]
+            return [_read_face(font, path, str(path), None, chars, pathops)]
     except TTLibError as e:
         raise FontError(f"{path}: not a readable font: {e}") from e
     except Exception as e:
