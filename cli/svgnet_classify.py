@@ -49,6 +49,9 @@ def classify() -> None:
                    "validation accuracy or, at equal accuracy, a lower validation loss.")
 @click.option("--lr-decay-every", type=float, default=10.0, show_default=True, metavar="EPOCHS",
               help="lr x 0.9 every this many epochs.")
+@click.option("--max-paths", type=int, default=32, show_default=True, metavar="ROWS",
+              help="Rows of each glyph's outline kept (a contour of more than 16 commands takes several); a glyph "
+                   "with more has its last contours left out of the outline, and a warning counts them.")
 @click.option("--resample", type=int, default=32, show_default=True, metavar="N",
               help="svgnet: read each outline redrawn in about N evenly spaced cubics in all, one row per contour "
                    "(the font's own segments removed; eval does the same); 0: the outline's own commands.")
@@ -91,7 +94,7 @@ def classify() -> None:
 def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: str, epochs: int | None,
           batch_size: int,
           lr: float, max_minutes: float | None, seed: int, raster: int, canonical: bool, augment: bool, patience: int, lr_decay_every: float,
-          resample: int, resample_start: str | None, resample_smooth: float | None,
+          max_paths: int, resample: int, resample_start: str | None, resample_smooth: float | None,
           resample_smooth_jitter: float | None, resample_weight_jitter: float | None, frame: str | None, split_by: str, init_encoder: str | None,
           arg_embedding: str | None,
           resume: bool, overwrite: bool,
@@ -108,7 +111,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
         result = train_classifier(glyphs, out, model=model, classes=classes, preset=preset, epochs=epochs,
                                   batch_size=batch_size, lr=lr, max_minutes=max_minutes, seed=seed, raster=raster,
                                   canonical=canonical, augment=augment, patience=patience, lr_decay_every=lr_decay_every,
-                                  resample=resample, resample_start=resample_start,
+                                  max_paths=max_paths, resample=resample, resample_start=resample_start,
                                   resample_smooth=resample_smooth, resample_smooth_jitter=resample_smooth_jitter,
                                   resample_weight_jitter=resample_weight_jitter,
                                   frame=frame, split_by=split_by,

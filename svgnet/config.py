@@ -79,7 +79,10 @@ class SvgConfig:
     canonical: bool = False
 
     def cache_key(self) -> str:
-        return "svg-" + hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[:12]
+        # "about": 2 since the reader records the paths each drawing had beyond max_paths rows;
+        # a cache built before cannot say which drawings lost contours, so it is rebuilt.
+        d = {**asdict(self), "about": 2}
+        return "svg-" + hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:12]
 
 
 @dataclass(frozen=True)

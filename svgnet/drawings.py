@@ -80,8 +80,11 @@ def normalize(d: svgkit.Drawing, cfg: SvgConfig) -> svgkit.Drawing:
     return n.transformed(svgkit.Affine(1.0, 0.0, 0.0, 1.0, -h, -h), (-h, -h, cfg.box, cfg.box))
 
 
-def read_svg(path: str | os.PathLike, cfg: SvgConfig) -> tuple[dict[str, np.ndarray], dict[str, str]]:
-    """One SVG file -> (sample arrays, the root's ``data-*`` attributes).
+def read_svg(path: str | os.PathLike, cfg: SvgConfig) -> tuple[dict[str, np.ndarray], dict[str, str], dict]:
+    """One SVG file -> (sample arrays, the root's ``data-*`` attributes, its size: ``{}``, or
+    when it does not fit ``cfg.max_paths`` one contour per row, ``contours`` (its number of
+    subpaths) and ``dropped_paths`` (``Tensors.dropped_paths``: paths whose last rows the arrays
+    leave out, when there are any)).
 
     Raises svgkit.InputError naming the file: not SVG, or no geometry to encode.
     """
@@ -98,7 +101,9 @@ def read_svg(path: str | os.PathLike, cfg: SvgConfig) -> tuple[dict[str, np.ndar
         ink = replace(n, width=cfg.raster, height=cfg.raster, preserve_aspect_ratio=None,
                       paths=[replace(p, style=_ink(p.style)) for p in n.paths])
         out["raster"] = svgkit.rasterize(ink.to_svg(precision=3), cfg.raster, gray=True)[None]
-    return out, dict(d.data)
+    contours = sum(len(p.subpaths) for p in n.paths)
+    size = {"contours": contours, **({"dropped_paths": int(t.dropped_paths)} if t.dropped_paths else {})}
+    return out, dict(d.data), size if contours > cfg.max_paths or t.dropped_paths else {}
 
 
 def _ink(style: svgkit.PathStyle) -> svgkit.PathStyle:
@@ -108,8 +113,24 @@ def _ink(style: svgkit.PathStyle) -> svgkit.PathStyle:
 
 
 def _read_entry(path: str, cfg: SvgConfig) -> tuple[dict[str, np.ndarray], dict]:
-    arrays, info = read_svg(path, cfg)
-    return arrays, {"info": info}
+    arrays, info, size = read_svg(path, cfg)
+    return arrays, {"info": info, **size}
+
+
+def outline_cut(about: dict, max_paths: int, one_row_per_contour: bool = False) -> bool:
+    """Whether a cached drawing's outline lost contours to its ``max_paths`` rows: paths cut
+    short in the arrays, or (``one_row_per_contour``: read resampled, one row per contour,
+    :mod:`svgnet.glyphs.resample`) more contours than rows."""
+    return bool(about.get("dropped_paths")) or (one_row_per_contour and about.get("contours", 0) > max_paths)
+
+
+def cut_warning(cut: list[str], total: int, what: str, max_paths: int, hint: str) -> str | None:
+    """One warning line for the ``cut`` files of ``total`` whose outline did not fit
+    ``max_paths`` rows, or None when none was cut. ``hint`` says how to keep more."""
+    if not cut:
+        return None
+    return (f"warning: {len(cut):,} of {total:,} {what} have more contours than {max_paths} rows hold: the rest "
+            f"of each outline is left out of what the model reads (e.g. {cut[0]}); {hint}")
 
 
 #: Any SVG files in the cache (:class:`svgnet.cache.CachedSamples`): icons, glyphs.

@@ -310,6 +310,41 @@ def test_corrupt_and_empty_files_are_reported_and_the_rest_trains(tmp_path):
     assert r.exit_code == 0 and "corrupt.svg" in r.stderr
 
 
+def _dots(n: int) -> str:
+    """A glyph of n small squares (a dot-matrix letter): n contours of 5 commands."""
+    return " ".join(f"M{10 + 4 * (i % 20)} {10 + 4 * (i // 20)} h2 v2 h-2 Z" for i in range(n))
+
+
+def test_a_glyph_with_more_contours_than_rows_is_counted_named_and_kept_with_more_rows(tmp_path):
+    data = make_glyphs(tmp_path / "glyphs", families=3, styles=("Regular",))
+    dense, dotted = (data / "fake-family-0-regular" / f"upper-{c}.svg" for c in "AB")
+    dense.write_text(GLYPH.format(c="A", cp=65, fam="Fake0 Sans", style="Regular", file="F.ttf", d=_dots(120)))
+    dotted.write_text(GLYPH.format(c="B", cp=66, fam="Fake0 Sans", style="Regular", file="F.ttf", d=_dots(40)))
+    g = load_glyphs(data, SvgConfig(max_paths=32), CLASS_SETS["all"])
+    files = g.dataset.index.files
+    # 600 commands do not fit 32 rows of 16; 40 contours of 5 fit 13 rows, but not 32 rows of one contour each.
+    assert g.cut(resampled=False) == [str(dense.resolve())]
+    assert sorted(g.cut(resampled=True)) == sorted(str(f.resolve()) for f in (dense, dotted))
+    assert int(g.dataset[files.index(str(dense.resolve()))]["path_mask"].sum()) == 32
+    r = run("train", data, "--out", tmp_path / "run", "--epochs", 1)
+    assert r.exit_code == 0, r.stderr
+    assert "warning: 2 of 9 glyphs have more contours than 32 rows hold" in r.stderr and "upper-A.svg" in r.stderr
+    assert "--max-paths 64 keeps more" in r.stderr
+    r = run("eval", data, "--checkpoint", tmp_path / "run" / "best.pt", "--split", "train")
+    assert r.exit_code == 0 and "2 of 9 glyphs have more contours than 32 rows hold" in r.stderr
+    r = run("train", data, "--out", tmp_path / "own", "--epochs", 1, "--resample", 0)
+    assert r.exit_code == 0 and "warning: 1 of 9 glyphs have more contours" in r.stderr
+    r = run("train", data, "--out", tmp_path / "run128", "--epochs", 1, "--max-paths", 128)
+    assert r.exit_code == 0 and "rows hold" not in r.stderr
+    g = load_glyphs(data, SvgConfig(max_paths=128), CLASS_SETS["all"])
+    assert g.cut(resampled=True) == []
+    assert int(g.dataset[g.dataset.index.files.index(str(dense.resolve()))]["path_mask"].sum()) > 32
+    r = run("train", data, "--out", tmp_path / "raster", "--epochs", 1, "--model", "resnet18", "--raster", 16)
+    assert r.exit_code == 0 and "rows hold" not in r.stderr  # the raster is drawn from the whole outline
+    r = run("train", data, "--out", tmp_path / "bad", "--max-paths", 0)
+    assert r.exit_code != 0 and "max paths 0: between 1 and 256 rows" in r.output
+
+
 def test_empty_folder_no_glyphs_and_too_few_families_are_clear_errors(tmp_path):
     empty = tmp_path / "empty"
     empty.mkdir()

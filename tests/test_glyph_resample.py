@@ -26,7 +26,7 @@ CIRCLE_4 = (f"M90 50 C90 {50 + K} {50 + K} 90 50 90 C{50 - K} 90 10 {50 + K} 10 
 def _item(tmp_path, d: str, name: str, canonical: bool = True) -> dict[str, torch.Tensor]:
     f = tmp_path / f"{name}.svg"
     f.write_text(GLYPH.format(c="A", cp=65, fam="F", style="Regular", file="f.ttf", d=d))
-    arrays, _ = read_svg(f, SvgConfig(max_paths=32, max_commands=16, canonical=canonical))
+    arrays, _, _ = read_svg(f, SvgConfig(max_paths=32, max_commands=16, canonical=canonical))
     return {k: torch.from_numpy(v) for k, v in arrays.items()}
 
 

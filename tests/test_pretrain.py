@@ -209,7 +209,7 @@ def test_input_geometry_from_tensors_is_the_drawing_also_across_split_rows(tmp_p
     f.write_text(f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><path d="M{pts} Z"/>'
                  '<path d="M2 2 C2 8 8 8 8 2" fill="none"/></svg>')
     cfg = SvgConfig()
-    arrays, _ = read_svg(f, cfg)
+    arrays, _, _ = read_svg(f, cfg)
     assert arrays["path_mask"].sum() == 4  # 3 rows for the 40-gon, 1 for the cubic
     got = sample_points(icon_geometry(arrays["path_cmd"], arrays["path_args"], arrays["path_mask"]))
     want = sample_points([s for p in normalize(svgkit.load(f), cfg).paths for s in p.subpaths])
@@ -275,6 +275,20 @@ def test_cli_pretrains_and_reports_bad_folders(tmp_path):
     assert r.exit_code != 0 and "no usable SVG among 2 files" in r.output, r.output
     r = runner.invoke(main, ["pretrain", str(icons), "--out", str(tmp_path / "r"), "--val-fraction", "1.5"])
     assert r.exit_code != 0 and "val_fraction" in r.output
+
+
+def test_an_icon_whose_paths_do_not_fit_the_rows_is_counted_and_named(tmp_path):
+    icons = write_icons(tmp_path / "icons", n=6)
+    dense = " ".join(f"M{1 + i % 20} {1 + i // 20} h0.5 v0.5 h-0.5 Z" for i in range(120))  # 600 commands
+    (icons / "dense.svg").write_text(
+        f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><path d="{dense}"/></svg>')
+    args = ["pretrain", str(icons), "--epochs", "1", "--reconstructions", "0", "--val-fraction", "0.2"]
+    r = CliRunner().invoke(main, [*args, "--out", str(tmp_path / "run")])
+    assert r.exit_code == 0, r.output
+    assert "warning: 1 of 7 icons have more contours than 32 rows hold" in r.output and "dense.svg" in r.output
+    assert "--max-paths 64 keeps more" in r.output
+    r = CliRunner().invoke(main, [*args, "--out", str(tmp_path / "run64"), "--max-paths", "64"])
+    assert r.exit_code == 0 and "rows hold" not in r.output
 
 
 def test_trajectory_commands_refuse_a_pretraining_checkpoint(tmp_path):

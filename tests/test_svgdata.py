@@ -23,7 +23,7 @@ def test_read_svg_shapes_range_and_info(tmp_path):
     cfg = SvgConfig()
     f = tmp_path / "a.svg"
     f.write_text(GLYPH.format(c="A", fam="Test Sans"))
-    arrays, info = read_svg(f, cfg)
+    arrays, info, _ = read_svg(f, cfg)
     fields = svg_fields(cfg)
     assert set(arrays) == set(fields)
     for k, (shape, dt) in fields.items():
@@ -39,7 +39,7 @@ def test_read_svg_shapes_range_and_info(tmp_path):
 
 def test_read_svg_matches_svgkit_tensors_of_the_normalized_drawing():
     cfg = SvgConfig(max_paths=16, max_commands=16)
-    arrays, _ = read_svg(ICON, cfg)
+    arrays, _, _ = read_svg(ICON, cfg)
     d = svgkit.load(ICON).normalized(box=cfg.box)
     t = d.to_tensors(max_paths=16, max_commands=16)
     assert np.array_equal(arrays["path_cmd"], t.commands.astype(np.int64))
@@ -51,7 +51,7 @@ def test_raster_is_ink_of_the_shape(tmp_path):
     f = tmp_path / "sq.svg"
     f.write_text('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10">'
                  '<rect x="0" y="0" width="5" height="10" fill="red" opacity="0.3"/></svg>')
-    arrays, _ = read_svg(f, SvgConfig(raster=16))
+    arrays, _, _ = read_svg(f, SvgConfig(raster=16))
     r = arrays["raster"]
     assert r.shape == (1, 16, 16) and r.dtype == np.uint8
     assert r[0, :, :8].min() > 200 and r[0, :, 8:].max() < 20  # full ink whatever the colour
@@ -105,3 +105,12 @@ def test_canonical_option_gives_one_sequence_for_two_drawing_orders(tmp_path):
     assert np.array_equal(canon[0]["path_cmd"], canon[1]["path_cmd"])
     assert np.allclose(canon[0]["path_args"], canon[1]["path_args"])
     assert SvgConfig().cache_key() != SvgConfig(canonical=True).cache_key()
+
+
+def test_caches_built_before_the_size_notes_are_not_reused():
+    """Their manifests cannot say which drawings lost contours to the rows, so the key moved on."""
+    import hashlib
+    import json
+    from dataclasses import asdict
+    before = "svg-" + hashlib.sha256(json.dumps(asdict(SvgConfig()), sort_keys=True).encode()).hexdigest()[:12]
+    assert SvgConfig().cache_key() != before and SvgConfig().cache_key().startswith("svg-")

@@ -34,6 +34,7 @@ import svgkit
 from svgkit import InputError
 
 from ..config import ARG_EMBEDDINGS, PRESETS, SvgConfig, TrainConfig, sized
+from ..drawings import cut_warning
 from ..engine import checkpoint
 from ..engine.device import pick_device
 from ..engine.loop import Task, fit, seed_everything, to_device
@@ -64,7 +65,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      preset: str = "cpu", epochs: int | None = None, batch_size: int = 64, lr: float = 1e-3,
                      max_minutes: float | None = None, seed: int = 0, raster: int = 64,
                      canonical: bool = True, augment: bool = True, patience: int = 100, lr_decay_every: float = 10.0,
-                     init_encoder: str | os.PathLike | None = None, resample: int | None = 32,
+                     init_encoder: str | os.PathLike | None = None, max_paths: int = 32, resample: int | None = 32,
                      resample_start: str | None = None, resample_smooth: float | None = None,
                      resample_smooth_jitter: float | None = None, resample_weight_jitter: float | None = None,
                      arg_embedding: str | None = None,
@@ -91,6 +92,10 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         is picked the same way).
     lr_decay_every : lr x 0.9 every this many epochs (the paper: 2.5 epochs of a far larger
         data set; 2,480 glyphs make an epoch of 38 steps).
+    max_paths : rows of each glyph's outline kept in the cache (``SvgConfig.max_paths``; a
+        contour longer than 16 commands takes several). A glyph with more has its last contours
+        left out of the outline (a warning counts them; the raster has them all). Stored in the
+        checkpoint; ``eval`` does the same.
     resample : the svgnet model reads the outlines redrawn as polygons of this many evenly
         spaced points (:mod:`svgnet.glyphs.resample`: the font's own segments removed); None
         or 0: the outlines' own commands. Stored in the checkpoint; ``eval`` does the same.
@@ -162,12 +167,15 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         raise InputError(f"resample weight jitter {resample_weight_jitter}: between 0 and {MAX_WEIGHT} box units")
     if resample is not None and not 8 <= resample <= 256:
         raise InputError(f"resample {resample}: between 8 and 256 points, or 0 (off)")
+    if not 1 <= max_paths <= 256:
+        raise InputError(f"max paths {max_paths}: between 1 and 256 rows")
     if (epochs is not None and epochs < 1) or batch_size < 1 or patience < 1 or lr <= 0 or lr_decay_every <= 0:
         raise InputError("epochs, batch size and patience must be at least 1, lr and lr decay period positive")
     chars = CLASS_SETS[classes]
     out = Path(out)
     checkpoint.claim_run_folder(out, resume=resume, overwrite=overwrite)
-    dc = SvgConfig(fit="viewbox", raster=raster if model == "resnet18" else 0, canonical=canonical and model == "svgnet")
+    dc = SvgConfig(max_paths=max_paths, fit="viewbox", raster=raster if model == "resnet18" else 0,
+                   canonical=canonical and model == "svgnet")
     tc = TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed, max_minutes=max_minutes,
                      patience=patience, lr_decay_every=lr_decay_every, schedule=schedule, ema=ema)
     jitter = AffineJitter() if augment else None
@@ -178,6 +186,11 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     for _, reason in g.failures:
         log(f"warning: {reason} (skipped)")
     _log_left_out(g, classes, log)
+    if model == "svgnet":  # the raster is drawn from the whole outline
+        cut = cut_warning(g.cut(resample is not None), len(g), "glyphs", max_paths,
+                          f"--max-paths {2 * max_paths} keeps more")
+        if cut is not None:
+            log(cut)
 
     def fits(state: dict) -> str | None:
         x = state["extra"]
@@ -343,6 +356,11 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
     g = load_glyphs(glyphs, state["data_config"], chars, cache_dir)
     for _, reason in g.failures:
         log(f"warning: {reason} (skipped)")
+    if x["model"] == "svgnet":
+        cut = cut_warning(g.cut(Resampling.stored(x) is not None), len(g), "glyphs", state["data_config"].max_paths,
+                          "a classifier trained with a larger --max-paths keeps more")
+        if cut is not None:
+            log(cut)
     present = set(g.families)
     trained = set(x["split"]["train"])
     if x.get("split_by", "family") == "root":  # a near relative of a trained family is not unseen

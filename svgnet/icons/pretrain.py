@@ -60,7 +60,7 @@ from svgkit import InputError
 
 from ..cache import CachedSamples, sample_files
 from ..config import PRESETS, ModelConfig, SvgConfig, TrainConfig, sized
-from ..drawings import DRAWINGS
+from ..drawings import DRAWINGS, cut_warning, outline_cut
 from ..engine import checkpoint
 from ..engine.device import pick_device
 from ..engine.loop import Task, collate, fit, seed_everything, to_device
@@ -195,6 +195,10 @@ def pretrain(icons, out: str | os.PathLike, *, preset: str = "cpu", svg_config: 
     bar.close()
     if ds.failures:
         log(f"{len(ds.failures):,} of {files:,} files skipped, e.g. {ds.failures[0][1]}")
+    lost = [ds.index.files[i] for i in range(len(ds)) if outline_cut(ds.about(i), svg_config.max_paths)]
+    warning = cut_warning(lost, len(ds), "icons", svg_config.max_paths, f"--max-paths {2 * svg_config.max_paths} keeps more")
+    if warning is not None:
+        log(warning)
     if len(ds) == 0:
         raise InputError(f"{', '.join(map(str, items))}: no usable SVG among {files:,} files"
                          + (f" (e.g. {ds.failures[0][1]})" if ds.failures else ""))
