@@ -11,6 +11,7 @@ unpacked with ``dpkg-deb -x`` into ``.cache/fonts/<package>/`` at the repository
     python scripts/fetch_fonts.py --force         # fetch again even if present
     python scripts/fetch_fonts.py --extra         # also EXTRA_PACKAGES: 14 more Latin font packages
     python scripts/fetch_fonts.py --fontsource 500  # also 500 Google Fonts families from npm (@fontsource/*)
+    python scripts/fetch_fonts.py --no-debian --fontsource 1000 --categories sans-serif,serif,monospace,display
     svgkit fonts .cache/fonts -o .cache/glyphs    # then extract the glyphs
 
 Idempotent: a package whose folder holds a ``.version`` stamp is left alone. Each package is
@@ -269,8 +270,8 @@ def write_lock(entries: Iterable[dict], path: Path = FONTSOURCE_LOCK) -> None:
     """One JSON object per line, in selection order, written atomically."""
     lines = [f"# @fontsource/* packages fetched by scripts/fetch_fonts.py --fontsource, chosen from "
              f"{METADATA_PACKAGE}@{METADATA_VERSION}",
-             "# (eligible(): Latin default subset, 400 normal, text categories; seeded shuffle). "
-             "One package per line: id, version, tarball integrity, files taken."]
+             "# (eligible(): Latin default subset, 400 normal, the categories asked for (text by default); "
+             "seeded shuffle). One package per line: id, version, tarball integrity, files taken."]
     lines += [json.dumps(e, sort_keys=True) for e in entries]
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text("\n".join(lines) + "\n")
@@ -348,8 +349,9 @@ def run_fontsource(n: int, dest: Path, categories: Iterable[str] = TEXT_CATEGORI
             fetched += action == "fetched"
             present += action == "present"
             nbytes += size
-    # The lock keeps every family it knew (a smaller n does not forget the rest), in selection order.
-    order = ids + [i for i in lock if i not in ids]
+    # The lock keeps every family it knew, in its order (a smaller n or other categories neither
+    # forget nor reorder them); families new to it follow in selection order.
+    order = list(lock) + [i for i in ids if i not in lock]
     merged = [entries.get(i) or lock[i] for i in order if i in entries or i in lock]
     if merged != [lock[i] for i in lock]:
         write_lock(merged, lock_path)

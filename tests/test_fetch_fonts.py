@@ -146,6 +146,19 @@ def test_fetch_unpacks_the_wanted_woff2_pins_them_and_is_idempotent(tmp_path, re
     assert len(report.done) == 5 and report.families == 3 and not report.failed
 
 
+def test_more_categories_append_to_the_lock_and_keep_its_order(tmp_path, registry):
+    registry.add("@fontsource/fancy", "5.1.0",
+                 _tgz({k.replace("plain-serif", "fancy"): v for k, v in registry.fonts["plain-serif"].items()}))
+    assert _run(tmp_path, n=2)[0] == 0
+    first = list(ff.read_lock(tmp_path / "fontsource.lock"))
+    status, lines = _run(tmp_path, categories=("sans-serif", "serif", "monospace", "display"))
+    lock = list(ff.read_lock(tmp_path / "fontsource.lock"))
+    assert status == 0, lines
+    assert lock[:2] == first and sorted(lock[2:]) == sorted({"broken-mono", "fancy", "good-sans", "plain-serif"}
+                                                            - set(first))
+    assert _run(tmp_path, n=1)[0] == 0 and list(ff.read_lock(tmp_path / "fontsource.lock")) == lock
+
+
 def test_locked_version_is_fetched_not_the_latest(tmp_path, registry):
     _run(tmp_path)
     good = registry.fonts["good-sans"]
