@@ -98,7 +98,7 @@ def test_ctrl_c_stops_convert_and_a_rerun_resumes(tmp_path, workers):
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
     text = log.read_text()
-    assert elapsed < 5, f"took {elapsed:.1f} s to stop"
+    assert elapsed < 5, f"took {elapsed:.1f} s to stop (status {rc}): {text[-2000:]}"
     assert rc == 130, text
     assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
     assert "error: interrupted" in text
@@ -208,3 +208,45 @@ def test_convert_killed_at_a_random_point_leaves_only_whole_files_and_a_rerun_co
     assert skipped == len(done) and converted + skipped == total
     assert len(list(out.rglob("*.svg"))) == total
     assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")], "temporary files left"
+
+
+_SIGNALS_DURING_READS = r"""
+import os, signal, sys, threading, time
+from svgkit.datasets.argoverse1 import _read_arrow
+from svgkit.errors import InputError
+
+got, errors, sent = [], [], [0]
+signal.signal(signal.SIGINT, lambda signum, frame: got.append(signum))
+stop = threading.Event()
+
+def send():
+    while not stop.wait(0.004):
+        os.kill(os.getpid(), signal.SIGINT)
+        sent[0] += 1
+
+threading.Thread(target=send, daemon=True).start()
+t0 = time.monotonic()
+while time.monotonic() - t0 < 1.5:
+    try:
+        _read_arrow(sys.argv[1])
+    except InputError as e:
+        errors.append(str(e))
+stop.set()
+time.sleep(0.05)
+print(sent[0], len(got), len(errors), errors[:1])
+"""
+
+
+def test_ctrl_c_during_pyarrow_reads_is_never_lost_nor_blamed_on_the_file(tmp_path):
+    """pyarrow's own SIGINT handling (a handler swapped in around each read) lost about 1 in 8
+    interrupts of a loop of small reads, which let a batch run on to its end (the flake of the
+    test above in the pure-Python pass, where every CSV goes through pyarrow), and turned others
+    into ArrowCancelled, which the reader reported as a damaged file. svgkit turns it off."""
+    csv = next(iter(sorted(AV1.glob("forecasting_sample/data/*.csv"))))
+    run = subprocess.run([sys.executable, "-c", _SIGNALS_DURING_READS, str(csv)], cwd=ROOT,
+                         capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    sent, got, errors, first = run.stdout.split(maxsplit=3)
+    assert int(errors) == 0, f"{errors} good reads failed by an interrupt, e.g. {first}"
+    # Two signals within one read coalesce into one; a lost one is never delivered at all.
+    assert int(sent) > 50 and int(got) >= 0.9 * int(sent), (sent, got)

@@ -23,7 +23,15 @@ def require(module: str, extra: str, load: bool = True) -> ModuleType | None:
             if importlib.util.find_spec(module.split(".")[0]) is None:
                 raise ImportError(module)
             return None
-        return importlib.import_module(module)
+        mod = importlib.import_module(module)
     except ImportError:
         raise UnsupportedError(f"{module} is not installed: install the {extra} extra: "
                                f"pip install 'svgnet[{extra}]'") from None
+    if module.split(".")[0] == "pyarrow":
+        # pyarrow swaps in a SIGINT handler of its own around each read and re-raises the signal
+        # after it; a Ctrl-C that lands near the end of a read is lost in that hand-over (about
+        # 1 in 8 in a loop of small reads, measured), so the batch runs on to its end, and one
+        # that lands inside it fails a good file as damaged (ArrowCancelled). Our files are small:
+        # Python's own handler, run as each read returns, stops a job just as promptly.
+        importlib.import_module("pyarrow").enable_signal_handlers(False)
+    return mod
