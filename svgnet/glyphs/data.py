@@ -84,9 +84,7 @@ class Glyphs:
         each kept row. families, styles : of each kept row. chars : the class set.
     failures : (file, reason) of files that could not be read. left_out : files read
         but not used, with the reason (no ``data-char``/``data-font-family``, or a
-        character outside the class set), as (file, reason). sizes : ``{position: the
-        cache's size note}`` of the kept glyphs too large for the config's ``max_paths`` rows
-        in some reading (:meth:`cut`).
+        character outside the class set), as (file, reason).
     """
 
     dataset: CachedSamples
@@ -97,14 +95,12 @@ class Glyphs:
     styles: list[str]
     failures: list[tuple[str, str]]
     left_out: list[tuple[str, str]]
-    sizes: dict[int, dict]
 
     def cut(self, resampled: bool) -> list[str]:
         """Files of the kept glyphs whose outline lost contours to the ``max_paths`` rows, read
         as cached or ``resampled`` (one row per contour); the raster has every contour."""
-        p = self.dataset.cfg.max_paths
-        return [self.dataset.index.files[self.index[i]] for i, about in self.sizes.items()
-                if outline_cut(about, p, resampled)]
+        p, ds = self.dataset.cfg.max_paths, self.dataset
+        return [ds.index.files[i] for i in self.index if outline_cut(ds.about(i), p, resampled)]
 
     def __len__(self) -> int:
         return len(self.index)
@@ -138,7 +134,7 @@ def load_glyphs(glyphs, cfg: SvgConfig, chars: str, cache_dir: str | os.PathLike
         raise InputError("no glyph files or folders given")
     ds = CachedSamples(items, DRAWINGS, cfg, cache_dir=cache_dir, progress=progress)
     lookup = {c: i for i, c in enumerate(chars)}
-    index, labels, families, styles, left_out, sizes = [], [], [], [], [], {}
+    index, labels, families, styles, left_out = [], [], [], [], []
     for i in range(len(ds)):
         about = ds.about(i)
         info = about["info"]
@@ -152,10 +148,8 @@ def load_glyphs(glyphs, cfg: SvgConfig, chars: str, cache_dir: str | os.PathLike
             labels.append(lookup[c])
             families.append(fam)
             styles.append(info.get("font-style", ""))
-            if "contours" in about:
-                sizes[len(index) - 1] = about
     g = Glyphs(ds, chars, np.array(index, dtype=np.int64), np.array(labels, dtype=np.int64), families, styles,
-               list(ds.failures), left_out, sizes)
+               list(ds.failures), left_out)
     if not len(g):
         reasons = [r for _, r in (g.failures + g.left_out)[:3]]
         raise InputError(f"{', '.join(map(str, items))}: no usable glyphs ({len(ds.failures)} unreadable, "
