@@ -67,6 +67,22 @@ def data_options(f):
     return f
 
 
+def future_options(f):
+    """--future and --future-segments (ModelConfig.future, .future_segments) of train and ablate."""
+    f = click.option("--future-segments", type=click.IntRange(min=1), default=2, show_default=True,
+                     help="Bézier segments of a bezier future.")(f)
+    return click.option("--future", type=RegistryChoice("svgnet.config", "FUTURES"), default=None,
+                        help="points: H x 2 free coordinates per mode; bezier: a C2 cubic spline of "
+                             "--future-segments Bézier segments from the current position, sampled at 10 Hz "
+                             "[default: bezier for svgnet, points for the lstm and mlp baselines; with "
+                             "--resume, the run's own].")(f)
+
+
+def _future(future: str | None, future_segments: int) -> dict:
+    """ModelConfig overrides; no ``future`` when none was given: training picks it (default_future)."""
+    return {"future_segments": future_segments, **({"future": future} if future else {})}
+
+
 @main.command()
 @click.argument("data", type=_PATH, metavar="DATA")
 @data_options
@@ -109,12 +125,7 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
 @click.option("--modes", type=click.IntRange(1, 64), default=1, show_default=True, help="K predicted trajectories.")
 @click.option("--inputs", type=RegistryChoice("svgnet.model", "INPUTS"),
               default="history+scene+agents", show_default=True, help="Input ablation.")
-@click.option("--future", type=RegistryChoice("svgnet.config", "FUTURES"), default=None,
-              help="points: H x 2 free coordinates per mode; bezier: a C2 cubic spline of --future-segments "
-                   "Bézier segments from the current position, sampled at 10 Hz [default: bezier for svgnet, "
-                   "points for the lstm and mlp baselines; with --resume, the run's own].")
-@click.option("--future-segments", type=click.IntRange(min=1), default=2, show_default=True,
-              help="Bézier segments of a bezier future.")
+@future_options
 @click.option("--epochs", type=click.IntRange(min=1), default=None,
               help="[default: 20; with --max-minutes, until the budget runs out or the validation score "
                    "stops improving for 5 epochs]")
@@ -150,13 +161,11 @@ def train(data: str, val: str | None, out: str, model_kind: str, preset: str, mo
     Multi-GPU / multi-node: torchrun --nproc_per_node=N -m cli.svgnet train ...
     """
     from svgnet.config import TrainConfig
-    from svgnet.trajectories.train import default_future, train as run
+    from svgnet.trajectories.train import train as run
 
     with library_errors():
         result = run(data, out, val=val, model_kind=model_kind, preset=preset,
-                     model_overrides={"modes": modes, "inputs": inputs,
-                                      "future": future or default_future(model_kind, out, resume),
-                                      "future_segments": future_segments},
+                     model_overrides={"modes": modes, "inputs": inputs, **_future(future, future_segments)},
                      data_config=_data_config(t_obs, t_pred, max_paths, max_agents),
                      train_config=TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed,
                                               max_minutes=max_minutes, schedule=schedule, ema=ema),
@@ -227,10 +236,12 @@ def evaluate(ctx: click.Context, data: str, checkpoints: tuple[str, ...], baseli
 @click.option("--batch-size", type=int, default=32, show_default=True)
 @click.option("--lr", type=float, default=1e-4, show_default=True)
 @click.option("--max-minutes", type=float, default=None, help="Training time budget per row.")
+@future_options
 @overwrite
 @data_options
 def ablate(data: str, val: str, out: str, rows: str, preset: str, epochs: int | None, batch_size: int, lr: float,
-           max_minutes: float | None, overwrite: bool, t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
+           max_minutes: float | None, future: str | None, future_segments: int, overwrite: bool, t_obs: int,
+           t_pred: int, max_paths: int, max_agents: int) -> None:
     """Train and evaluate the paper's ablation rows on the same data and budget; writes DIR/ablation.md."""
     from svgnet.config import TrainConfig
     from svgnet.trajectories.ablate import ablate as run
@@ -238,7 +249,7 @@ def ablate(data: str, val: str, out: str, rows: str, preset: str, epochs: int | 
 
     with library_errors():
         results = run(data, val, out, rows=tuple(r.strip() for r in rows.split(",") if r.strip()), preset=preset,
-                      data_config=_data_config(t_obs, t_pred, max_paths, max_agents),
+                      model_overrides=_future(future, future_segments), data_config=_data_config(t_obs, t_pred, max_paths, max_agents),
                       train_config=TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, max_minutes=max_minutes),
                       overwrite=overwrite, log=lambda m: click.echo(m, err=True))
     click.echo(markdown(results))

@@ -208,20 +208,19 @@ def test_a_checkpoint_without_the_future_field_loads_as_points(tmp_path):
 @pytest.mark.parametrize("model,given,expected", [("svgnet", None, "bezier"), ("lstm", None, "points"),
                                                   ("mlp", None, "points"), ("svgnet", "points", "points"),
                                                   ("mlp", "bezier", "bezier")])
-def test_svgnet_train_predicts_bezier_futures_by_default(model, given, expected, tmp_path, monkeypatch):
+def test_svgnet_train_predicts_bezier_futures_by_default(model, given, expected, tmp_path):
     """SVG-Net's default future is the Bézier spline (smooth and, in 40 CPU minutes on six towns,
-    more accurate: README, issue 13); the baselines keep the points they were measured with."""
-    got = {}
+    more accurate: README, issue 13); the baselines keep the points they were measured with. The
+    library's train() decides, so `svgnet ablate` and library callers get the same (test_svgnet_cli)."""
+    import shutil
 
-    def fake_train(*args, model_overrides, **kw):
-        got.update(model_overrides)
-        return {"best": 0.0}
-
-    monkeypatch.setattr("svgnet.trajectories.train.train", fake_train)
+    scenes = tmp_path / "scenes"
+    shutil.copytree(ROOT / "examples" / "scenes", scenes, ignore=shutil.ignore_patterns(".svgnet-cache"))
     extra = ["--future", given] if given else []
-    r = CliRunner().invoke(main, ["train", str(tmp_path), "--out", str(tmp_path / "r"), "--model", model, *extra])
+    r = CliRunner().invoke(main, ["train", str(scenes), "--out", str(tmp_path / "r"), "--model", model, "--preset",
+                                  "cpu", "--epochs", "1", "--batch-size", "4", "--device", "cpu", *extra])
     assert r.exit_code == 0, r.output
-    assert got["future"] == expected
+    assert checkpoint.load(tmp_path / "r" / "best.pt")["model_config"].future == expected
 
 
 def test_a_resumed_run_keeps_its_own_future(tmp_path):
@@ -233,8 +232,8 @@ def test_a_resumed_run_keeps_its_own_future(tmp_path):
 
     scenes, run = tmp_path / "scenes", tmp_path / "run"
     shutil.copytree(ROOT / "examples" / "scenes", scenes, ignore=shutil.ignore_patterns(".svgnet-cache"))
-    train(scenes, run, preset="cpu", train_config=TrainConfig(epochs=1, batch_size=4), device="cpu",
-          log=lambda m: None)
+    train(scenes, run, preset="cpu", model_overrides={"future": "points"},
+          train_config=TrainConfig(epochs=1, batch_size=4), device="cpu", log=lambda m: None)
     assert checkpoint.load(run / "last.pt")["model_config"].future == "points"
     assert default_future("svgnet", run, resume=True) == "points"
     assert default_future("svgnet", run, resume=False) == "bezier"

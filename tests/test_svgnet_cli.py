@@ -108,6 +108,21 @@ def test_ablate_writes_a_table(scenes, tmp_path):
     assert r.exit_code == 1 and "unknown ablation rows" in r.output
 
 
+def test_ablate_rows_predict_what_train_predicts(scenes, tmp_path):
+    """Each row is the model `svgnet train` trains with the same options: Bézier futures by
+    default (the rows were points models while train's default was Bézier), --future for both."""
+    from svgnet.engine import checkpoint
+
+    for args, future, segments in (((), "bezier", 2), (("--future", "points"), "points", 2),
+                                   (("--future-segments", 3), "bezier", 3)):
+        out = tmp_path / "-".join(map(str, args or ("default",)))
+        r = invoke("ablate", scenes, "--val", scenes, "--out", out, "--rows", "history", "--epochs", 1,
+                   "--batch-size", 5, *args)
+        assert r.exit_code == 0, r.output
+        mc = checkpoint.load(out / "history" / "best.pt")["model_config"]
+        assert (mc.future, mc.future_segments, mc.inputs) == (future, segments, "history")
+
+
 def test_bundled_model_predicts_the_bundled_scenes(tmp_path):
     """The README's first command: the default checkpoint on examples/scenes."""
     from svgkit.scenes import scene

@@ -12,7 +12,7 @@ import json
 import os
 from pathlib import Path
 
-from svgkit import InputError
+from svgkit import InputError, write_atomic
 
 from ..config import DataConfig, TrainConfig
 from ..engine.checkpoint import claim_run_folder
@@ -35,10 +35,15 @@ DEFAULT_ROWS = ("history", "history+scene", "history+scene+agents")
 
 
 def ablate(data: str | os.PathLike, val: str | os.PathLike, out: str | os.PathLike, *,
-           rows: tuple[str, ...] = DEFAULT_ROWS, preset: str = "cpu", data_config: DataConfig | None = None,
-           train_config: TrainConfig | None = None, overwrite: bool = False, log=print) -> list[dict]:
+           rows: tuple[str, ...] = DEFAULT_ROWS, preset: str = "cpu", model_overrides: dict | None = None,
+           data_config: DataConfig | None = None, train_config: TrainConfig | None = None,
+           overwrite: bool = False, log=print) -> list[dict]:
     """Train and evaluate each row; returns the result rows (also written under ``out``).
-    A row folder that holds a run is refused before any row trains, unless ``overwrite``."""
+
+    ``model_overrides`` apply to every row under the row's own (a row's choice wins); what
+    neither sets is what :func:`~svgnet.trajectories.train.train` gives an SVG-Net (its
+    future: Bézier). A row folder that holds a run is refused before any row trains, unless
+    ``overwrite``."""
     unknown = [r for r in rows if r not in ROWS]
     if unknown:
         raise InputError(f"unknown ablation rows {unknown}; choose from {', '.join(ROWS)}")
@@ -49,12 +54,12 @@ def ablate(data: str | os.PathLike, val: str | os.PathLike, out: str | os.PathLi
     results = []
     for name, run in runs.items():
         log(f"== {name}")
-        train(data, run, val=val, preset=preset, model_overrides=ROWS[name], data_config=data_config,
-              train_config=train_config, overwrite=overwrite, log=log)
+        train(data, run, val=val, preset=preset, model_overrides={**(model_overrides or {}), **ROWS[name]},
+              data_config=data_config, train_config=train_config, overwrite=overwrite, log=log)
         r = evaluate(val, checkpoint_path=run / "best.pt")
         r["model"] = name
         results.append(r)
         out.mkdir(parents=True, exist_ok=True)
-        (out / "ablation.md").write_text(markdown(results) + "\n")
-        (out / "ablation.json").write_text(json.dumps(results, indent=1))
+        write_atomic(out / "ablation.md", markdown(results) + "\n")
+        write_atomic(out / "ablation.json", json.dumps(results, indent=1))
     return results

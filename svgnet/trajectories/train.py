@@ -109,6 +109,9 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
           cache_dir: str | os.PathLike | None = None, cache: bool = True, log=print) -> dict:
     """Train a model; returns the best score (``score`` names it). See the module docstring.
 
+    ``model_overrides`` without ``future``: :func:`default_future` (Bézier for SVG-Net, a
+    resumed run's own), the same for ``svgnet train``, ``svgnet ablate`` and library callers.
+
     Raises
     ------
     svgkit.InputError : a bad config or input (the message names it); ``out`` holds a run and
@@ -123,8 +126,9 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
         raise InputError(f"unknown preset {preset!r} (one of {', '.join(PRESETS)})")
     check_config(dc, "svgnet train")
     check_config(tc, "svgnet train")
+    overrides = {"future": default_future(model_kind, out, resume), **(model_overrides or {})}
     try:
-        mc = sized(preset, t_obs=dc.t_obs, t_pred=dc.t_pred, max_commands=dc.max_commands, **(model_overrides or {}))
+        mc = sized(preset, t_obs=dc.t_obs, t_pred=dc.t_pred, max_commands=dc.max_commands, **overrides)
     except TypeError as e:
         raise InputError(f"svgnet train: {e}") from None
     check_config(mc, "svgnet train")
