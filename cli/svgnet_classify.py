@@ -128,11 +128,14 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
               help="Evaluate on the glyphs of this stored family split of the checkpoint instead "
                    "[default: every family in GLYPHS that the checkpoint did not train on].")
 @click.option("--json", "as_json", is_flag=True, help="One JSON object (accuracy 0..1, per-class figures).")
+@click.option("--views", "n_views", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Average each glyph's class probabilities over this many test-time views (as it is, "
+                   "slanted both ways, widened, narrowed, slanted twice as far; at most 7).")
 @click.option("--device", default=None)
 @click.option("--cache-dir", type=click.Path(path_type=str), default=None, metavar="DIR",
               help="Where the tensor cache goes (default: GLYPHS/.svgnet-cache).")
-def evaluate(glyphs: tuple[str, ...], checkpoint: str, split: str | None, as_json: bool, device: str | None,
-             cache_dir: str | None) -> None:
+def evaluate(glyphs: tuple[str, ...], checkpoint: str, split: str | None, as_json: bool, n_views: int,
+             device: str | None, cache_dir: str | None) -> None:
     """Accuracy of a classifier on the font families of GLYPHS it did not train on.
 
     GLYPHS may be any svgkit fonts output: families the checkpoint trained on are left out
@@ -144,5 +147,6 @@ def evaluate(glyphs: tuple[str, ...], checkpoint: str, split: str | None, as_jso
     from svgnet.glyphs.report import markdown
 
     with library_errors():
-        result = evaluate_classifier(glyphs, checkpoint, split, device=device, cache_dir=cache_dir, log=_warn)
+        result = evaluate_classifier(glyphs, checkpoint, split, n_views=n_views, device=device, cache_dir=cache_dir,
+                                     log=_warn)
     click.echo(json.dumps(result) if as_json else markdown(result))

@@ -460,3 +460,17 @@ def test_the_argument_embedding_is_chosen_stored_and_used_by_eval(tmp_path):
     assert load_classifier(out / "last.pt")[1]["model_config"].arg_embedding == "quantized"
     r = run("train", data, "--out", tmp_path / "bad", "--arg-embedding", "cubic", "--epochs", 1)
     assert r.exit_code == 2 and "cubic" in r.stderr
+
+
+def test_eval_averages_test_time_views(tiny_run):
+    data, ckpt, split = tiny_run
+    one = json.loads(run("eval", data, "--checkpoint", ckpt, "--split", "test", "--json").stdout)
+    r = run("eval", data, "--checkpoint", ckpt, "--split", "test", "--json", "--views", 5)
+    assert r.exit_code == 0, r.stderr
+    five = json.loads(r.stdout)
+    assert (one["views"], five["views"]) == (1, 5) and five["n"] == one["n"]
+    assert five["loss"] != one["loss"]  # the probabilities were averaged over other inputs
+    r = run("eval", data, "--checkpoint", ckpt, "--split", "test", "--views", 5)
+    assert r.exit_code == 0 and "| accuracy (5 views) |" in r.stdout
+    r = run("eval", data, "--checkpoint", ckpt, "--views", 8)
+    assert r.exit_code == 1 and "views: 8; 1 to 7" in r.stderr

@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from svgnet.config import SvgConfig
-from svgnet.glyphs.data import CLASS_SETS, AffineJitter, load_glyphs, loader, map_item, model_keys
+from svgnet.glyphs.data import MAX_VIEWS, CLASS_SETS, AffineJitter, load_glyphs, loader, map_item, model_keys, views
 from test_classify import make_glyphs, run
 
 
@@ -119,3 +119,37 @@ def test_train_with_augment_records_it_and_a_resume_must_match(tmp_path, model):
     r = run("eval", data, "--checkpoint", out / "best.pt", "--json")  # evaluation is never augmented
     assert r.exit_code == 0 and json.loads(r.stdout) == json.loads(
         run("eval", data, "--checkpoint", out / "best.pt", "--json").stdout)
+
+
+# -- test-time views (svgnet classify eval --views) -------------------------------------------
+
+def test_views_start_with_the_glyph_as_it_is_and_never_reflect():
+    vs = views(MAX_VIEWS)
+    assert torch.equal(vs[0].matrix(), torch.eye(2)) and [v.m for v in views(3)] == [v.m for v in vs[:3]]
+    assert len({v.m for v in vs}) == MAX_VIEWS
+    for v in vs:
+        assert float(torch.linalg.det(v.matrix())) == pytest.approx(1.0)  # slant and stretch keep the area
+    # Half the training jitter's largest slant: x' = x - 0.125 y, the top to the right (as italics lean).
+    assert vs[1].m == ((1.0, -0.125), (0.0, 1.0)) and vs[2].m == ((1.0, 0.125), (0.0, 1.0))
+    for n in (0, MAX_VIEWS + 1):
+        with pytest.raises(ValueError):
+            views(n)
+
+
+@pytest.mark.parametrize("kind,frame", [("svgnet", "viewbox"), ("svgnet", "em"), ("resnet18", "em")])
+def test_a_view_moves_the_loaders_glyphs_and_the_first_view_leaves_them(tmp_path, kind, frame):
+    cfg = SvgConfig(canonical=True, raster=32 if kind == "resnet18" else 0)
+    g = load_glyphs(make_glyphs(tmp_path, families=1, styles=("Regular",)), cfg, CLASS_SETS["all"])
+    pos = np.arange(len(g))
+    key = "raster" if kind == "resnet18" else "path_args"
+
+    def batch(view=None):
+        return next(iter(loader(g, pos, model_keys(kind), 8, shuffle=False, augment=view, frame=frame)))
+
+    plain, first, slanted = batch(), batch(views(1)[0]), batch(views(2)[1])
+    assert torch.equal(plain[key], first[key]) and torch.equal(plain["label"], slanted["label"])
+    assert not torch.equal(plain[key], slanted[key])
+    if kind == "svgnet":  # the outline moves exactly: x' = x - 0.125 y
+        used = plain["path_arg_mask"]
+        assert torch.allclose(slanted["path_args"][used], plain["path_args"][used] @ views(2)[1].matrix().T,
+                              atol=1e-5)

@@ -39,8 +39,8 @@ from ..engine import checkpoint
 from ..engine.device import pick_device
 from ..engine.loop import Task, fit, seed_everything, to_device
 from ..model.classifier import CLASSIFIERS, build_classifier
-from .data import (CLASS_SETS, FRAMES, SPLIT_BY, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs, family_root,
-                   load_glyphs, loader, model_keys, split_families)
+from .data import (CLASS_SETS, FRAMES, SPLIT_BY, SPLITS, TEST_SHARE, VAL_SHARE, MAX_VIEWS, AffineJitter, Glyphs, family_root,
+                   load_glyphs, loader, model_keys, split_families, views)
 from .report import confusions
 from .resample import MAX_WEIGHT, SMOOTH, STARTS, Resampling, default_jitter
 
@@ -59,6 +59,28 @@ def predict(model: torch.nn.Module, loader, device: torch.device) -> tuple[np.nd
     y = np.concatenate(ys) if ys else np.zeros(0, dtype=np.int64)
     p = np.concatenate(ps) if ps else np.zeros(0, dtype=np.int64)
     return y, p, total / max(len(y), 1)
+
+
+@torch.no_grad()
+def view_probabilities(model: torch.nn.Module, make_loader, n_views: int, device: torch.device
+                       ) -> tuple[np.ndarray, np.ndarray, float]:
+    """(true labels, predicted labels, mean cross-entropy) from the class probabilities averaged
+    over ``n_views`` test-time views (:func:`~svgnet.glyphs.data.views`); ``make_loader(view)``
+    gives the loader of the same glyphs, in the same order, seen through that view."""
+    model.eval()
+    total, y = None, None
+    for view in views(n_views):
+        ys, probs = [], []
+        for batch in make_loader(view):
+            batch = to_device(batch, device)
+            probs.append(model(batch).float().softmax(-1).cpu())               # [B, C]
+            ys.append(batch["label"].cpu())
+        pr = torch.cat(probs) if probs else torch.zeros(0, 1)
+        total = pr if total is None else total + pr
+        y = torch.cat(ys) if ys else torch.zeros(0, dtype=torch.long)
+    mean = total / n_views                                                     # [n, C]
+    loss = float(-mean.gather(1, y[:, None]).clamp_min(1e-12).log().mean()) if len(y) else 0.0
+    return y.numpy(), mean.argmax(-1).numpy(), loss
 
 
 def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", classes: str = "all",
@@ -322,7 +344,7 @@ def load_classifier(path: str | os.PathLike, device: str | torch.device = "cpu")
 
 
 def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str | None = None, *,
-                        device: str | None = None, batch_size: int = 256,
+                        n_views: int = 1, device: str | None = None, batch_size: int = 256,
                         cache_dir: str | os.PathLike | None = None, log=print) -> dict:
     """Accuracy of a classifier checkpoint on any glyph folder, or on one of its stored splits.
 
@@ -332,6 +354,9 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
         on (fonts it never saw; a warning names the trained families skipped, a note the
         ones that are its validation families, which picked ``best.pt``). "test", "val" or
         "train": the families of that split stored in the checkpoint.
+    n_views : 1 (the default): each glyph as it is. 2..7: its class probabilities averaged
+        over that many test-time views (:func:`~svgnet.glyphs.data.views`: slanted, widened,
+        narrowed; the outline moved exactly, the raster warped once with its frame).
 
     Returns
     -------
@@ -349,6 +374,8 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
     """
     if split is not None and split not in SPLITS:
         raise InputError(f"unknown split {split!r} (one of {', '.join(SPLITS)})")
+    if not 1 <= n_views <= MAX_VIEWS:
+        raise InputError(f"views: {n_views}; 1 to {MAX_VIEWS}")
     dev = pick_device(device)
     net, state = load_classifier(checkpoint_path, dev)
     x = state["extra"]
@@ -394,8 +421,15 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
             log(f"warning: {split} families not in GLYPHS: {', '.join(missing)}")
         chosen = stored & present
     pos = g.select(chosen)
-    y, p, loss = predict(net, loader(g, pos, model_keys(x["model"]), batch_size, shuffle=False,
-                                     resample=Resampling.stored(x), frame=x.get("frame", "viewbox")), dev)
+
+    def glyph_loader(view=None):
+        return loader(g, pos, model_keys(x["model"]), batch_size, shuffle=False, augment=view,
+                      resample=Resampling.stored(x), frame=x.get("frame", "viewbox"))
+
+    if n_views == 1:  # the glyphs as they are: what validation measured in training
+        y, p, loss = predict(net, glyph_loader(), dev)
+    else:
+        y, p, loss = view_probabilities(net, glyph_loader, n_views, dev)
     per_class = {}
     for c_idx, c in enumerate(chars):
         m = y == c_idx
@@ -409,7 +443,7 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
     size = g.describe(pos)
     out = {"model": x["model"], "checkpoint": str(checkpoint_path), "epoch": state["epoch"],
            "classes": x["classes"], "n_classes": len(chars), "split": split or "unseen",
-           "accuracy": float((y == p).mean()), "n": int(len(y)), "loss": loss,
+           "accuracy": float((y == p).mean()), "n": int(len(y)), "loss": loss, "views": n_views,
            "families": size["families"], "fonts": size["fonts"], "family_names": sorted(chosen),
            "per_class": per_class, "per_family": per_family, "confusions": confusions(y, p, chars),
            "failures": len(g.failures)}

@@ -301,6 +301,36 @@ class AffineJitter:
         return asdict(self)
 
 
+@dataclass(frozen=True)
+class View:
+    """One fixed map for every item (test-time views, :func:`views`), in the place of an
+    :class:`AffineJitter`'s random one: the same path through :class:`Augmented`, so a raster
+    is still warped once, by its frame and the view together."""
+
+    m: tuple[tuple[float, float], tuple[float, float]] = ((1.0, 0.0), (0.0, 1.0))
+
+    def matrix(self, gen: torch.Generator | None = None) -> torch.Tensor:
+        return torch.tensor(self.m)
+
+
+#: The most test-time views :func:`views` gives.
+MAX_VIEWS = 7
+
+
+def views(n: int, jitter: AffineJitter | None = None) -> list[View]:
+    """``n`` test-time views: the glyph as it is, then slanted both ways, then widened and
+    narrowed, then both slants again at twice the angle; each at half the training jitter's
+    largest slant and stretch (the middle of what training showed). 1 <= n <= MAX_VIEWS."""
+    if not 1 <= n <= MAX_VIEWS:
+        raise ValueError(f"views: {n}; 1 to {MAX_VIEWS}")
+    j = jitter or AffineJitter()
+    sh, a = j.shear / 2, math.sqrt(1 + j.aspect)
+    maps = [((1.0, 0.0), (0.0, 1.0)), ((1.0, -sh), (0.0, 1.0)), ((1.0, sh), (0.0, 1.0)),
+            ((a, 0.0), (0.0, 1 / a)), ((1 / a, 0.0), (0.0, a)), ((1.0, -2 * sh), (0.0, 1.0)),
+            ((1.0, 2 * sh), (0.0, 1.0))]
+    return [View(m) for m in maps[:n]]
+
+
 def map_item(item: dict[str, torch.Tensor], m: torch.Tensor, t: torch.Tensor) -> dict[str, torch.Tensor]:
     """``item`` (a sample's tensors, not modified) moved by ``x -> m x + t`` (``m`` [2, 2], ``t``
     [2] box units): the outline's used argument slots exactly (padding stays zero), the raster
@@ -431,14 +461,14 @@ class Framed(torch.utils.data.Dataset):
 
 
 def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: bool, gen=None,
-           augment: AffineJitter | None = None, resample: Resampling | None = None, remember: bool = False,
+           augment: AffineJitter | View | None = None, resample: Resampling | None = None, remember: bool = False,
            frame: str = "viewbox", smooth_jitter: float = 0.0, weight_jitter: float = 0.0):
     """A DataLoader of the glyphs at ``positions`` (into ``g.index``) with the keys a model reads
     and ``label``; ``resample``: outlines redrawn in evenly spaced cubics by that rule
     (:class:`svgnet.glyphs.resample.Resampling`; kept in memory when ``remember``: data read
     every epoch); ``augment``: then each item through its own random map (for training), and
     its smoothing spread by ``smooth_jitter`` and its weight by ``weight_jitter`` box units
-    (:class:`~svgnet.glyphs.resample.Resampled`);
+    (:class:`~svgnet.glyphs.resample.Resampled`), or a :class:`View`'s fixed map;
     ``frame``: the outlines in that frame (``FRAMES``)."""
     items = LabelledRows(g.dataset, g.index[positions], g.labels[positions], keys)
     frames = em_maps(g, positions) if frame == "em" else None

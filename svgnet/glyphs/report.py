@@ -56,7 +56,9 @@ def confusions(y: np.ndarray, p: np.ndarray, chars: str) -> dict:
 
 def markdown(r: dict, worst: int = 10) -> str:
     """An evaluation result as Markdown: accuracy, the look-alike confusions, the worst classes."""
-    lines = ["| model | classes | split | families | fonts | glyphs | accuracy |",
+    views = r.get("views", 1)
+    acc = f"accuracy ({views} views)" if views > 1 else "accuracy"
+    lines = [f"| model | classes | split | families | fonts | glyphs | {acc} |",
              "|---|---:|---|---:|---:|---:|---:|",
              f"| {r['model']} | {r['n_classes']} | {r['split']} | {r['families']} | {r['fonts']} | {r['n']:,} "
              f"| {r['accuracy']:.1%} |", ""]
