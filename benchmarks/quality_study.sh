@@ -78,8 +78,18 @@ if has references; then
     $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/lstm" --model lstm --epochs 50 --max-minutes 10
     $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/mlp" --model mlp --epochs 50 --max-minutes 10
 fi
-has ablate && $SVGNET ablate "$S/train" --val "$S/val" --out "$R/ablate" --preset cpu --lr 1e-3 --epochs 4 \
-    --max-minutes 5 --rows history,history+scene,history+scene+agents,raster-resnet18,mlp-path-encoder,transformer-history,shared-layers
+# The ablation table: two ablations side by side (one thread each), then the paper's row with
+# points futures beside the first one's last row.
+if has ablate; then
+    ABL=(--val "$S/val" --preset cpu --lr 1e-3 --epochs 4 --max-minutes 5)
+    $SVGNET ablate "$S/train" "${ABL[@]}" --out "$R/ablate/a" \
+        --rows history,history+scene,history+scene+agents,raster-resnet18 >"$W/ablate-a.log" 2>&1 &
+    { $SVGNET ablate "$S/train" "${ABL[@]}" --out "$R/ablate/b" --rows mlp-path-encoder,transformer-history,shared-layers
+      $SVGNET ablate "$S/train" "${ABL[@]}" --out "$R/ablate/c" --rows history+scene+agents --future points
+    } >"$W/ablate-b.log" 2>&1 &
+    wait
+    cat "$R/ablate/a/ablation.md" "$R/ablate/b/ablation.md" "$R/ablate/c/ablation.md"
+fi
 
 if has eval; then
     for split in val spider val-rand; do

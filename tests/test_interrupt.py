@@ -70,22 +70,21 @@ def _group_alive(pgid: int) -> list[str]:
     return alive
 
 
-@pytest.mark.parametrize("workers", [2, 1])
-def test_ctrl_c_stops_convert_and_a_rerun_resumes(tmp_path, workers):
-    src, total = _sources(tmp_path)
-    out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "cli.svgkit", "convert", "argoverse", str(src), str(out), "--workers", str(workers)]
-    log = tmp_path / "log.txt"
+def _ctrl_c(cmd: list[str], log: Path, ready, settle: float, what: str) -> tuple[int, float, str]:
+    """Run ``cmd`` in its own process group (as under a terminal), wait until ``ready()``
+    (then ``settle`` seconds more), send the group SIGINT as Ctrl-C does; (status, seconds it
+    took to stop, its output). Failed if it outlives the signal by 30 s or leaves a process of
+    its group running."""
     with open(log, "wb") as fh:
         proc = subprocess.Popen(cmd, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True,
                                 preexec_fn=_default_sigint)
         try:
             deadline = time.monotonic() + 120
-            while not any(out.rglob("*.svg")):
+            while not ready(proc):
                 assert proc.poll() is None, log.read_text()
-                assert time.monotonic() < deadline, "no output within 120 s"
+                assert time.monotonic() < deadline, f"no {what} within 120 s"
                 time.sleep(0.01)
-            time.sleep(0.1)
+            time.sleep(settle)
             os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
             t0 = time.monotonic()
             try:
@@ -97,16 +96,24 @@ def test_ctrl_c_stops_convert_and_a_rerun_resumes(tmp_path, workers):
             if proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
-    text = log.read_text()
+    if Path("/proc/self/stat").exists():  # no worker (nor SUMO) outlives the command
+        deadline = time.monotonic() + 5
+        while _group_alive(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _group_alive(proc.pid), f"left running: {_group_alive(proc.pid)}"
+    return rc, elapsed, log.read_text()
+
+
+@pytest.mark.parametrize("workers", [2, 1])
+def test_ctrl_c_stops_convert_and_a_rerun_resumes(tmp_path, workers):
+    src, total = _sources(tmp_path)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "cli.svgkit", "convert", "argoverse", str(src), str(out), "--workers", str(workers)]
+    rc, elapsed, text = _ctrl_c(cmd, tmp_path / "log.txt", lambda proc: any(out.rglob("*.svg")), 0.1, "output")
     assert elapsed < 5, f"took {elapsed:.1f} s to stop (status {rc}): {text[-2000:]}"
     assert rc == 130, text
     assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
     assert "error: interrupted" in text
-    if Path("/proc/self/stat").exists():
-        deadline = time.monotonic() + 5
-        while _group_alive(proc.pid) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert not _group_alive(proc.pid), "workers left running"
     assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")], "temporary files left"
     done = sorted(out.rglob("*.svg"))
     assert 0 < len(done) < total, f"{len(done)} of {total}: the interrupt came too late to test anything"
@@ -133,43 +140,15 @@ def test_ctrl_c_stops_simulate_with_workers(tmp_path):
         pytest.skip("SUMO is not installed")
     out = tmp_path / "sim"
     cmd = [sys.executable, "-m", "cli.svgkit", "simulate", "sumo", str(out), "--scenes", "2000", "--workers", "2"]
-    log = tmp_path / "log.txt"
-    with open(log, "wb") as fh:
-        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True,
-                                preexec_fn=_default_sigint)
-        try:
-            deadline = time.monotonic() + 120
-            while not (out / "simulation.json").exists():  # written once the runs are about to start
-                assert proc.poll() is None, log.read_text()
-                assert time.monotonic() < deadline
-                time.sleep(0.05)
-            # Interrupt once the workers are simulating: a SUMO process runs in the group (the
-            # fixed 2 s wait this replaces could fall into the pool's start-up).
-            while Path("/proc/self/stat").exists() and not any(
-                    "sumo" in p.split("(", 1)[1].split(")", 1)[0] for p in _group_alive(proc.pid)):
-                assert proc.poll() is None, log.read_text()
-                assert time.monotonic() < deadline, "no SUMO process within 120 s"
-                time.sleep(0.05)
-            time.sleep(0.5)
-            os.killpg(proc.pid, signal.SIGINT)
-            t0 = time.monotonic()
-            try:
-                rc = proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                pytest.fail(f"still running 30 s after SIGINT: {log.read_text()[-2000:]}")
-            elapsed = time.monotonic() - t0
-        finally:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
-    text = log.read_text()
+    def simulating(proc) -> bool:
+        # Interrupt once the workers are simulating: a SUMO process runs in the group (a fixed
+        # wait could fall into the pool's start-up). simulation.json is written just before.
+        return (out / "simulation.json").exists() and (not Path("/proc/self/stat").exists() or any(
+            "sumo" in p.split("(", 1)[1].split(")", 1)[0] for p in _group_alive(proc.pid)))
+
+    rc, elapsed, text = _ctrl_c(cmd, tmp_path / "log.txt", simulating, 0.5, "SUMO process")
     assert elapsed < 5 and rc == 130, (elapsed, rc, text)
     assert "Traceback" not in text and "error: interrupted" in text, text
-    if Path("/proc/self/stat").exists():
-        deadline = time.monotonic() + 5
-        while _group_alive(proc.pid) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert not _group_alive(proc.pid), "workers or SUMO left running"
     assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")], "temporary files left"
 
 
