@@ -330,8 +330,13 @@ def test_a_glyph_with_more_contours_than_rows_is_counted_named_and_kept_with_mor
     assert r.exit_code == 0, r.stderr
     assert "warning: 2 of 9 glyphs have more contours than 32 rows hold" in r.stderr and "upper-A.svg" in r.stderr
     assert "--max-paths 64 keeps more" in r.stderr
-    r = run("eval", data, "--checkpoint", tmp_path / "run" / "best.pt", "--split", "train")
-    assert r.exit_code == 0 and "2 of 9 glyphs have more contours than 32 rows hold" in r.stderr
+    split = json.loads((tmp_path / "run" / "split.json").read_text())["split"]
+    assert ["Fake0 Sans"] in split.values()
+    for name, families in split.items():  # counted among the glyphs evaluated: Fake0 Sans's split only
+        r = run("eval", data, "--checkpoint", tmp_path / "run" / "best.pt", "--split", name)
+        assert r.exit_code == 0, r.stderr
+        assert ("2 of 3 glyphs have more contours than 32 rows hold" in r.stderr) == (families == ["Fake0 Sans"])
+        assert ("rows hold" in r.stderr) == (families == ["Fake0 Sans"])
     r = run("train", data, "--out", tmp_path / "own", "--epochs", 1, "--resample", 0)
     assert r.exit_code == 0 and "warning: 1 of 9 glyphs have more contours" in r.stderr
     r = run("train", data, "--out", tmp_path / "run128", "--epochs", 1, "--max-paths", 128)

@@ -383,11 +383,6 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
     g = load_glyphs(glyphs, state["data_config"], chars, cache_dir)
     for _, reason in g.failures:
         log(f"warning: {reason} (skipped)")
-    if x["model"] == "svgnet":
-        cut = cut_warning(g.cut(Resampling.stored(x) is not None), len(g), "glyphs", state["data_config"].max_paths,
-                          "a classifier trained with a larger --max-paths keeps more")
-        if cut is not None:
-            log(cut)
     present = set(g.families)
     trained = set(x["split"]["train"])
     if x.get("split_by", "family") == "root":  # a near relative of a trained family is not unseen
@@ -421,6 +416,11 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
             log(f"warning: {split} families not in GLYPHS: {', '.join(missing)}")
         chosen = stored & present
     pos = g.select(chosen)
+    if x["model"] == "svgnet":  # of the glyphs evaluated, not of the whole folder
+        cut = cut_warning(g.cut(Resampling.stored(x) is not None, pos), len(pos), "glyphs",
+                          state["data_config"].max_paths, "a classifier trained with a larger --max-paths keeps more")
+        if cut is not None:
+            log(cut)
 
     def glyph_loader(view=None):
         return loader(g, pos, model_keys(x["model"]), batch_size, shuffle=False, augment=view,

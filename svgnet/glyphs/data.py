@@ -96,11 +96,13 @@ class Glyphs:
     failures: list[tuple[str, str]]
     left_out: list[tuple[str, str]]
 
-    def cut(self, resampled: bool) -> list[str]:
-        """Files of the kept glyphs whose outline lost contours to the ``max_paths`` rows, read
-        as cached or ``resampled`` (one row per contour); the raster has every contour."""
+    def cut(self, resampled: bool, positions: np.ndarray | None = None) -> list[str]:
+        """Files of the kept glyphs (those at ``positions``; default: all) whose outline lost
+        contours to the ``max_paths`` rows, read as cached or ``resampled`` (one row per
+        contour); the raster has every contour."""
         p, ds = self.dataset.cfg.max_paths, self.dataset
-        return [ds.index.files[i] for i in self.index if outline_cut(ds.about(i), p, resampled)]
+        rows = self.index if positions is None else self.index[positions]
+        return [ds.index.files[i] for i in rows if outline_cut(ds.about(i), p, resampled)]
 
     def __len__(self) -> int:
         return len(self.index)
