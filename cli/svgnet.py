@@ -249,7 +249,8 @@ def ablate(data: str, val: str, out: str, rows: str, preset: str, epochs: int | 
 
     with library_errors():
         results = run(data, val, out, rows=tuple(r.strip() for r in rows.split(",") if r.strip()), preset=preset,
-                      model_overrides=_future(future, future_segments), data_config=_data_config(t_obs, t_pred, max_paths, max_agents),
+                      model_overrides=_future(future, future_segments),
+                      data_config=_data_config(t_obs, t_pred, max_paths, max_agents),
                       train_config=TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, max_minutes=max_minutes),
                       overwrite=overwrite, log=lambda m: click.echo(m, err=True))
     click.echo(markdown(results))

@@ -126,7 +126,9 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
         raise InputError(f"unknown preset {preset!r} (one of {', '.join(PRESETS)})")
     check_config(dc, "svgnet train")
     check_config(tc, "svgnet train")
-    overrides = {"future": default_future(model_kind, out, resume), **(model_overrides or {})}
+    overrides = dict(model_overrides or {})
+    if "future" not in overrides:  # (default_future reads a resumed run's last.pt)
+        overrides["future"] = default_future(model_kind, out, resume)
     try:
         mc = sized(preset, t_obs=dc.t_obs, t_pred=dc.t_pred, max_commands=dc.max_commands, **overrides)
     except TypeError as e:
