@@ -39,22 +39,27 @@ from ..engine import checkpoint
 from ..engine.device import pick_device
 from ..engine.loop import Task, fit, seed_everything, to_device
 from ..model.classifier import CLASSIFIERS, build_classifier
-from .data import (CLASS_SETS, FRAMES, SPLIT_BY, SPLITS, TEST_SHARE, VAL_SHARE, MAX_VIEWS, AffineJitter, Glyphs, family_root,
-                   load_glyphs, loader, model_keys, split_families, views)
+from .data import (CLASS_SETS, FRAMES, SPLIT_BY, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs, View,
+                   family_root, load_glyphs, loader, model_keys, split_families, views)
 from .report import confusions
 from .resample import MAX_WEIGHT, SMOOTH, STARTS, Resampling, default_jitter
+
+
+def _forward(model: torch.nn.Module, loader, device: torch.device):
+    """(labels [B], logits [B, C] float) of each batch of a loader, the model in eval mode."""
+    model.eval()
+    for batch in loader:
+        batch = to_device(batch, device)
+        yield batch["label"], model(batch).float()
 
 
 @torch.no_grad()
 def predict(model: torch.nn.Module, loader, device: torch.device) -> tuple[np.ndarray, np.ndarray, float]:
     """(true labels, predicted labels, mean cross-entropy) over a loader."""
-    model.eval()
     ys, ps, total = [], [], 0.0
-    for batch in loader:
-        batch = to_device(batch, device)
-        logits = model(batch).float()                                         # [B, C]
-        total += float(torch.nn.functional.cross_entropy(logits, batch["label"], reduction="sum"))
-        ys.append(batch["label"].cpu().numpy())
+    for label, logits in _forward(model, loader, device):                    # [B], [B, C]
+        total += float(torch.nn.functional.cross_entropy(logits, label, reduction="sum"))
+        ys.append(label.cpu().numpy())
         ps.append(logits.argmax(-1).cpu().numpy())
     y = np.concatenate(ys) if ys else np.zeros(0, dtype=np.int64)
     p = np.concatenate(ps) if ps else np.zeros(0, dtype=np.int64)
@@ -62,24 +67,19 @@ def predict(model: torch.nn.Module, loader, device: torch.device) -> tuple[np.nd
 
 
 @torch.no_grad()
-def view_probabilities(model: torch.nn.Module, make_loader, n_views: int, device: torch.device
+def view_probabilities(model: torch.nn.Module, make_loader, views: list[View], device: torch.device
                        ) -> tuple[np.ndarray, np.ndarray, float]:
     """(true labels, predicted labels, mean cross-entropy) from the class probabilities averaged
-    over ``n_views`` test-time views (:func:`~svgnet.glyphs.data.views`); ``make_loader(view)``
-    gives the loader of the same glyphs, in the same order, seen through that view."""
-    model.eval()
-    total, y = None, None
-    for view in views(n_views):
-        ys, probs = [], []
-        for batch in make_loader(view):
-            batch = to_device(batch, device)
-            probs.append(model(batch).float().softmax(-1).cpu())               # [B, C]
-            ys.append(batch["label"].cpu())
-        pr = torch.cat(probs) if probs else torch.zeros(0, 1)
-        total = pr if total is None else total + pr
-        y = torch.cat(ys) if ys else torch.zeros(0, dtype=torch.long)
-    mean = total / n_views                                                     # [n, C]
-    loss = float(-mean.gather(1, y[:, None]).clamp_min(1e-12).log().mean()) if len(y) else 0.0
+    over test-time ``views`` (:func:`~svgnet.glyphs.data.views`); ``make_loader(view)`` gives
+    the loader of the same (at least one) glyphs, in the same order, seen through that view."""
+    total = 0.0
+    for view in views:
+        out = [(label.cpu(), logits.softmax(-1).cpu())
+               for label, logits in _forward(model, make_loader(view), device)]
+        y = torch.cat([label for label, _ in out])                            # [n], the same in every view
+        total = total + torch.cat([probs for _, probs in out])                # [n, C]
+    mean = total / len(views)
+    loss = float(-mean.gather(1, y[:, None]).clamp_min(1e-12).log().mean())
     return y.numpy(), mean.argmax(-1).numpy(), loss
 
 
@@ -374,8 +374,10 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
     """
     if split is not None and split not in SPLITS:
         raise InputError(f"unknown split {split!r} (one of {', '.join(SPLITS)})")
-    if not 1 <= n_views <= MAX_VIEWS:
-        raise InputError(f"views: {n_views}; 1 to {MAX_VIEWS}")
+    try:
+        chosen_views = views(n_views)  # before any work: the bound is views'
+    except ValueError as e:
+        raise InputError(str(e)) from None
     dev = pick_device(device)
     net, state = load_classifier(checkpoint_path, dev)
     x = state["extra"]
@@ -429,7 +431,7 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
     if n_views == 1:  # the glyphs as they are: what validation measured in training
         y, p, loss = predict(net, glyph_loader(), dev)
     else:
-        y, p, loss = view_probabilities(net, glyph_loader, n_views, dev)
+        y, p, loss = view_probabilities(net, glyph_loader, chosen_views, dev)
     per_class = {}
     for c_idx, c in enumerate(chars):
         m = y == c_idx

@@ -319,13 +319,13 @@ class View:
 MAX_VIEWS = 7
 
 
-def views(n: int, jitter: AffineJitter | None = None) -> list[View]:
+def views(n: int) -> list[View]:
     """``n`` test-time views: the glyph as it is, then slanted both ways, then widened and
     narrowed, then both slants again at twice the angle; each at half the training jitter's
     largest slant and stretch (the middle of what training showed). 1 <= n <= MAX_VIEWS."""
     if not 1 <= n <= MAX_VIEWS:
         raise ValueError(f"views: {n}; 1 to {MAX_VIEWS}")
-    j = jitter or AffineJitter()
+    j = AffineJitter()
     sh, a = j.shear / 2, math.sqrt(1 + j.aspect)
     maps = [((1.0, 0.0), (0.0, 1.0)), ((1.0, -sh), (0.0, 1.0)), ((1.0, sh), (0.0, 1.0)),
             ((a, 0.0), (0.0, 1 / a)), ((1 / a, 0.0), (0.0, a)), ((1.0, -2 * sh), (0.0, 1.0)),
