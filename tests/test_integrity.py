@@ -154,13 +154,16 @@ SCENE_POISONS = [
     ("data-city-to-svg", "", "nan", "data-city-to-svg"),
     ("data-frame-timestamps", "", "-inf", "data-frame-timestamps"),
     ("d", 'class="map centerline"', "M1e999", "the path data"),
+    # Finite, but the map's frame and the tracks' no longer agree (a hand-edited heading or origin).
+    ("data-heading", "", "0.5", "data-city-to-svg ("),
+    ("data-origin", "", "0.25", "is not the map of data-origin and data-heading"),
 ]
 
 
 @needs_av1
 @pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")  # inf * 0 while mapping 1e999
 @pytest.mark.parametrize("attr,after,value,named", SCENE_POISONS, ids=[f"{a}-{v}" for a, _, v, _ in SCENE_POISONS])
-def test_scene_reader_refuses_non_finite(scenes, tmp_path, attr, after, value, named):
+def test_scene_reader_refuses_non_finite_or_inconsistent(scenes, tmp_path, attr, after, value, named):
     from svgkit.scenes import scene
     from svgkit.errors import InputError
 

@@ -496,16 +496,36 @@ def from_drawing(d, future: bool = False, maps: bool = True, tracks: bool = True
         observed_frames = int(meta["observed-frames"])
         if not future:
             frames = frames[:observed_frames]
+        heading = _finite(float(meta["heading"]), src, "data-heading")
+        _check_frame(t, city_to_svg(origin, heading), src)
         return Scene(
             scene_id=meta["scene-id"], dataset=meta.get("dataset", ""), city=meta.get("city", ""),
             observed_frames=observed_frames, frame_timestamps=frames,
             tracks=list(tracks.values()), map=elements, origin=(origin[0], origin[1]),
-            heading=_finite(float(meta["heading"]), src, "data-heading"),
+            heading=heading,
             radius=_finite(float(meta["radius"]), src, "data-radius"),
             has_future=meta.get("has-future") == "true", predictions=predictions, attention=attention,
         )
     except (KeyError, ValueError, IndexError, ZeroDivisionError) as e:
         raise InputError(f"{src}: broken scene metadata: {type(e).__name__}: {e}") from None
+
+
+#: How far the stored city -> SVG map may be from the one its origin and heading give: the
+#: rotation part (unitless) and the translation (metres); the writer stores both exactly.
+FRAME_TOLERANCE = (1e-6, 1e-3)
+
+
+def _check_frame(stored: Affine, expected: Affine, src) -> None:
+    """Raise InputError unless ``data-city-to-svg`` is the map of ``data-origin`` and
+    ``data-heading``: the map's city coordinates are read through the first, the tracks'
+    focal frame is made from the other two, and where they differ every sample of the scene
+    would put the roads and the agents in different places."""
+    rot, shift = FRAME_TOLERANCE
+    if (max(abs(a - b) for a, b in zip(stored[:4], expected[:4])) > rot
+            or max(abs(a - b) for a, b in zip(stored[4:], expected[4:])) > shift):
+        raise InputError(f"{src}: data-city-to-svg ({' '.join(f'{v:.6g}' for v in stored)}) is not the map of "
+                         f"data-origin and data-heading ({' '.join(f'{v:.6g}' for v in expected)}): the map and "
+                         f"the tracks would disagree")
 
 
 @dataclass
