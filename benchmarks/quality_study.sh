@@ -12,7 +12,7 @@
 # runs can share a 2-core machine. Prints one Markdown table per evaluation split.
 set -euo pipefail
 W=${1:?usage: quality_study.sh WORK}
-STEPS=${STEPS:-"data svgnet k6 goal2 k1-bezier two-threads references ablate eval continue"}
+STEPS=${STEPS:-"data svgnet k6 goal2 k1-bezier two-threads mirror references ablate eval continue"}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 BIN=$(cd "$(dirname "$0")/.." && pwd)/.venv/bin
 SVGKIT=$BIN/svgkit
@@ -71,6 +71,23 @@ if has two-threads; then
         echo "## $split"
         env -u OMP_NUM_THREADS $SVGNET eval "$S/$split" --baseline cv --checkpoint "$R/k1-2t/best.pt" \
             --checkpoint "$R/k1-p32/best.pt" --checkpoint "$R/k6-2t/best.pt" --checkpoint "$R/k6-p32/best.pt"
+    done
+fi
+# Mirrored scenes (--mirror): with and without, side by side, one thread each, 40 minutes, the
+# nearest 32 map paths; K = 6 first, then K = 1.
+if has mirror; then
+    for d in train val spider val-rand; do $SVGNET cache "$S/$d" --workers 2 --max-paths 32; done  # once, not by both runs
+    for k in 6 1; do
+        for m in 0 0.5; do
+            $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/k$k-mirror$m" --preset cpu --modes $k --max-paths 32 \
+                --mirror $m --max-minutes 40 >"$W/k$k-mirror$m.log" 2>&1 &
+        done
+        wait
+    done
+    for split in val spider val-rand; do
+        echo "## $split"
+        $SVGNET eval "$S/$split" --baseline cv --checkpoint "$R/k6-mirror0/best.pt" --checkpoint "$R/k6-mirror0.5/best.pt" \
+            --checkpoint "$R/k1-mirror0/best.pt" --checkpoint "$R/k1-mirror0.5/best.pt"
     done
 fi
 has k6 && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet-k6" --preset cpu --modes 6 --epochs 8 --max-minutes 20 "${OLD[@]}"

@@ -226,7 +226,7 @@ def test_svgnet_train_predicts_bezier_futures_by_default(model, given, expected,
 def test_a_resumed_run_keeps_its_own_future(tmp_path):
     """A points run resumed without --future goes on as points (not the new default)."""
     from svgnet.config import TrainConfig
-    from svgnet.trajectories.train import default_future, train
+    from svgnet.trajectories.train import default_future, resumed_state, train
 
     import shutil
 
@@ -235,10 +235,10 @@ def test_a_resumed_run_keeps_its_own_future(tmp_path):
     train(scenes, run, preset="cpu", model_overrides={"future": "points"},
           train_config=TrainConfig(epochs=1, batch_size=4), device="cpu", log=lambda m: None)
     assert checkpoint.load(run / "last.pt")["model_config"].future == "points"
-    assert default_future("svgnet", run, resume=True) == "points"
-    assert default_future("svgnet", run, resume=False) == "bezier"
+    assert default_future("svgnet", resumed_state(run, resume=True)) == "points"
+    assert default_future("svgnet", resumed_state(run, resume=False)) == "bezier"
     (run / "last.pt").write_bytes(b"damaged")
-    assert default_future("svgnet", run, resume=True) == "bezier"  # train's resume then names the file
+    assert resumed_state(run, resume=True) is None  # train's resume then names the file
     r = CliRunner().invoke(main, ["train", str(scenes), "--out", str(run), "--preset", "cpu",
                                   "--epochs", "2", "--batch-size", "4", "--resume", "--device", "cpu"])
     assert r.exit_code == 1 and "last.pt: not a readable checkpoint" in r.output

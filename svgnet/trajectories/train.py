@@ -39,9 +39,13 @@ from ..engine import checkpoint
 from ..engine.device import pick_device
 from ..engine.loop import NonFiniteOutput, Task, collate, fit, seed_everything, to_device
 from ..model import MODELS, build_model
+from .augment import random_mirror
 from .losses import loss as loss_fn
 from .metrics import MetricSum
 from .scenes import SCENES, SceneFiles
+
+#: The share of training scenes mirrored left-right by default (README: "Mirrored scenes").
+MIRROR = 0.0
 
 
 @torch.no_grad()
@@ -83,22 +87,41 @@ def _first_failures(failures: list[tuple[str, str]], what: str, log, limit: int 
         log(f"warning: {len(failures) - limit} more {what} files could not be read (left out)")
 
 
-def _step(model: torch.nn.Module, batch: dict) -> tuple[torch.Tensor, dict]:
-    return loss_fn(model(batch), batch)
+def _steps(mirror: float):
+    """The training step: the loss of the model on the batch, each scene mirrored with
+    probability ``mirror`` (:func:`svgnet.trajectories.augment.random_mirror`)."""
+    def step(model: torch.nn.Module, batch: dict) -> tuple[torch.Tensor, dict]:
+        batch = random_mirror(batch, mirror)
+        return loss_fn(model(batch), batch)
+    return step
 
 
-def default_future(model_kind: str, out: str | os.PathLike, resume: bool) -> str:
-    """The future ``svgnet train`` predicts when ``--future`` is not given: a resumed run's own
-    (its last.pt's), else "bezier" for SVG-Net (smooth, and in 40 CPU minutes on six towns
-    0.1-2 % more accurate than free points: README, "Quality on simulated data") and "points"
-    for the baselines (as they were measured)."""
+def resumed_state(out: str | os.PathLike, resume: bool) -> dict | None:
+    """A resumed run's last.pt (the settings it trained with), or None: a new run, no last.pt
+    yet, or a damaged one (train's resume then names the file)."""
     last = Path(out) / "last.pt"
     if resume and last.exists():
         try:
-            return checkpoint.load(last)["model_config"].future
+            return checkpoint.load(last)
         except InputError:
-            pass  # train's resume names the damaged file
+            pass
+    return None
+
+
+def default_future(model_kind: str, prior: dict | None) -> str:
+    """The future ``svgnet train`` predicts when ``--future`` is not given: a resumed run's own
+    (``prior``, its last.pt's state), else "bezier" for SVG-Net (smooth, and in 40 CPU minutes
+    on six towns 0.1-2 % more accurate than free points: README, "Quality on simulated data")
+    and "points" for the baselines (as they were measured)."""
+    if prior is not None:
+        return prior["model_config"].future
     return "bezier" if model_kind == "svgnet" else "points"
+
+
+def default_mirror(prior: dict | None) -> float:
+    """The share of training scenes mirrored when ``--mirror`` is not given: a resumed run's
+    own (runs stored without it mirrored none), else :data:`MIRROR`."""
+    return float(prior["extra"].get("mirror", 0.0)) if prior is not None else MIRROR
 
 
 def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.PathLike | None = None,
@@ -106,11 +129,14 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
           data_config: DataConfig | None = None, train_config: TrainConfig | None = None,
           resume: bool = False, overwrite: bool = False, device: str | None = None, workers: int = 0,
           init_scene_encoder: str | None = None, freeze_scene_encoder: bool = False,
-          cache_dir: str | os.PathLike | None = None, cache: bool = True, log=print) -> dict:
+          cache_dir: str | os.PathLike | None = None, cache: bool = True, mirror: float | None = None,
+          log=print) -> dict:
     """Train a model; returns the best score (``score`` names it). See the module docstring.
 
     ``model_overrides`` without ``future``: :func:`default_future` (Bézier for SVG-Net, a
     resumed run's own), the same for ``svgnet train``, ``svgnet ablate`` and library callers.
+    ``mirror``: the probability that a training scene is seen mirrored left-right
+    (:mod:`svgnet.trajectories.augment`); None: :func:`default_mirror`.
 
     Raises
     ------
@@ -126,9 +152,13 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
         raise InputError(f"unknown preset {preset!r} (one of {', '.join(PRESETS)})")
     check_config(dc, "svgnet train")
     check_config(tc, "svgnet train")
+    if mirror is not None and not 0 <= mirror <= 1:
+        raise InputError(f"svgnet train: mirror {mirror}: a probability in [0, 1]")
     overrides = dict(model_overrides or {})
-    if "future" not in overrides:  # (default_future reads a resumed run's last.pt)
-        overrides["future"] = default_future(model_kind, out, resume)
+    prior = resumed_state(out, resume) if "future" not in overrides or mirror is None else None
+    if "future" not in overrides:
+        overrides["future"] = default_future(model_kind, prior)
+    mirror = default_mirror(prior) if mirror is None else float(mirror)
     try:
         mc = sized(preset, t_obs=dc.t_obs, t_pred=dc.t_pred, max_commands=dc.max_commands, **overrides)
     except TypeError as e:
@@ -153,15 +183,15 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
             device = device or f"cuda:{local}"
     try:
         return _train(data, out, val, model_kind, mc, dc, tc, resume, overwrite, device, workers, init_scene_encoder,
-                      freeze_scene_encoder, cache_dir, cache, log, distributed, rank)
+                      freeze_scene_encoder, cache_dir, cache, mirror, log, distributed, rank)
     finally:
         if distributed and dist.is_initialized():
             dist.destroy_process_group()
 
 
 def _train(data, out: Path, val, model_kind: str, mc: ModelConfig, dc: DataConfig, tc: TrainConfig, resume: bool,
-           overwrite: bool, device, workers: int, init_scene_encoder, freeze_scene_encoder: bool, cache_dir, cache: bool, log,
-           distributed: bool, rank: int) -> dict:
+           overwrite: bool, device, workers: int, init_scene_encoder, freeze_scene_encoder: bool, cache_dir, cache: bool,
+           mirror: float, log, distributed: bool, rank: int) -> dict:
     is_main = rank == 0
     dev = pick_device(device)
     gen = seed_everything(tc.seed + rank)
@@ -206,15 +236,18 @@ def _train(data, out: Path, val, model_kind: str, mc: ModelConfig, dc: DataConfi
 
     def fits(state: dict) -> str | None:
         same = state["model_config"] == mc and state["data_config"] == dc and state["model_kind"] == model_kind
-        return None if same else "a checkpoint of another config"
+        if not same:
+            return "a checkpoint of another config"
+        before = state["extra"].get("mirror", 0.0)
+        return None if before == mirror else f"a run that mirrored its scenes with probability {before}, not {mirror}"
 
-    task = Task(model=model, batches=train_loader, step=_step,
+    task = Task(model=model, batches=train_loader, step=_steps(mirror),
                 validate=(lambda m: validate(m, val_loader, dev, mc.modes)) if val_loader is not None else None,
                 score="FDE" if mc.modes == 1 else "minFDE", fits=fits, default_epochs=20,
                 slow_hint=("on a CPU pass --preset cpu --lr 1e-3 --max-paths 32 (this model is sized for a GPU)"
                            if dev.type == "cpu" and model_kind == "svgnet"
                            and any(getattr(mc, k) > v for k, v in PRESETS["cpu"].items()) else None),
-                saved=dict(model_config=mc, data_config=dc, model_kind=model_kind))
+                saved=dict(model_config=mc, data_config=dc, model_kind=model_kind, extra={"mirror": mirror}))
     result = fit(task, out, tc, resume=resume, overwrite=overwrite, log=log)
     return {"best": result.best, "score": result.score, "parameters": n_params}
 
