@@ -12,7 +12,7 @@
 # runs can share a 2-core machine. Prints one Markdown table per evaluation split.
 set -euo pipefail
 W=${1:?usage: quality_study.sh WORK}
-STEPS=${STEPS:-"data svgnet k6 goal2 k1-bezier two-threads mirror references ablate eval continue"}
+STEPS=${STEPS:-"data svgnet k6 goal2 k1-bezier two-threads mirror warp references ablate eval continue"}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 BIN=$(cd "$(dirname "$0")/.." && pwd)/.venv/bin
 SVGKIT=$BIN/svgkit
@@ -88,6 +88,28 @@ if has mirror; then
         echo "## $split"
         $SVGNET eval "$S/$split" --baseline cv --checkpoint "$R/k6-mirror0/best.pt" --checkpoint "$R/k6-mirror0.5/best.pt" \
             --checkpoint "$R/k1-mirror0/best.pt" --checkpoint "$R/k1-mirror0.5/best.pt"
+    done
+fi
+# Warped scenes (--warp 0.2) against the plain K = 6 runs of the mirror step (seeds 0 and 1,
+# the latter run here too): one thread each, side by side, 40 minutes, the nearest 32 map paths.
+if has warp; then
+    for d in train val spider val-rand; do $SVGNET cache "$S/$d" --workers 2 --max-paths 32; done
+    # The plain runs, where the mirror step left none: side by side as they were measured.
+    for seed in 0 1; do
+        base=$R/k6-mirror0$([ $seed = 0 ] || echo "-seed$seed")
+        [ -f "$base/best.pt" ] || $SVGNET train "$S/train" "${TRAIN[@]}" --out "$base" --preset cpu --modes 6 \
+            --max-paths 32 --seed $seed --max-minutes 40 >"$W/$(basename "$base").log" 2>&1 &
+    done
+    wait
+    for seed in 0 1; do
+        $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/k6-warp0.2-seed$seed" --preset cpu --modes 6 --max-paths 32 \
+            --warp 0.2 --seed $seed --max-minutes 40 >"$W/k6-warp0.2-seed$seed.log" 2>&1 &
+    done
+    wait
+    for split in val spider val-rand; do
+        echo "## $split"
+        $SVGNET eval "$S/$split" --baseline cv --checkpoint "$R/k6-mirror0/best.pt" --checkpoint "$R/k6-mirror0-seed1/best.pt" \
+            --checkpoint "$R/k6-warp0.2-seed0/best.pt" --checkpoint "$R/k6-warp0.2-seed1/best.pt"
     done
 fi
 has k6 && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet-k6" --preset cpu --modes 6 --epochs 8 --max-minutes 20 "${OLD[@]}"

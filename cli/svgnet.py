@@ -129,6 +129,10 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
 @click.option("--mirror", type=click.FloatRange(0, 1), default=None,
               help="Probability that a training scene is seen mirrored left-right (roads, agents and future) "
                    "[default: 0; with --resume, the run's own].")
+@click.option("--warp", type=click.FloatRange(0, 0.5), default=None, metavar="STRENGTH",
+              help="Warp each training scene by a random affine map of its focal frame that keeps the heading: "
+                   "x and y scaled by 1 ± STRENGTH, sheared by up to ± STRENGTH [default: 0; with --resume, "
+                   "the run's own].")
 @click.option("--epochs", type=click.IntRange(min=1), default=None,
               help="[default: 20; with --max-minutes, until the budget runs out or the validation score "
                    "stops improving for 5 epochs]")
@@ -154,7 +158,7 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
 @click.option("--freeze-scene-encoder", is_flag=True, help="Keep the initialized scene encoder fixed.")
 @data_options
 def train(data: str, val: str | None, out: str, model_kind: str, preset: str, modes: int, inputs: str,
-          future: str | None, future_segments: int, mirror: float | None, epochs: int | None,
+          future: str | None, future_segments: int, mirror: float | None, warp: float | None, epochs: int | None,
           batch_size: int, lr: float, seed: int, max_minutes: float | None, schedule: str, ema: float,
           resume: bool, overwrite: bool, device: str | None,
           init_scene_encoder: str | None, freeze_scene_encoder: bool, cache_dir: str | None, cache: bool,
@@ -173,7 +177,7 @@ def train(data: str, val: str | None, out: str, model_kind: str, preset: str, mo
                      train_config=TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed,
                                               max_minutes=max_minutes, schedule=schedule, ema=ema),
                      resume=resume, overwrite=overwrite, device=device, init_scene_encoder=init_scene_encoder,
-                     freeze_scene_encoder=freeze_scene_encoder, cache_dir=cache_dir, cache=cache, mirror=mirror,
+                     freeze_scene_encoder=freeze_scene_encoder, cache_dir=cache_dir, cache=cache, mirror=mirror, warp=warp,
                      workers=workers if workers is not None else (0 if cache else os.cpu_count() or 1),
                      log=lambda m: click.echo(m, err=True))
     click.echo(json.dumps(result))

@@ -39,13 +39,17 @@ from ..engine import checkpoint
 from ..engine.device import pick_device
 from ..engine.loop import NonFiniteOutput, Task, collate, fit, seed_everything, to_device
 from ..model import MODELS, build_model
-from .augment import random_mirror
+from .augment import random_mirror, random_warp
 from .losses import loss as loss_fn
 from .metrics import MetricSum
 from .scenes import SCENES, SceneFiles
 
 #: The share of training scenes mirrored left-right by default (README: "Mirrored scenes").
 MIRROR = 0.0
+#: The strength of the random warp of training scenes by default, 0: none (README: "Warped scenes").
+WARP = 0.0
+#: The largest warp strength: a scale of 1 - 0.5 still keeps every drawing the right way up.
+MAX_WARP = 0.5
 
 
 @torch.no_grad()
@@ -87,11 +91,12 @@ def _first_failures(failures: list[tuple[str, str]], what: str, log, limit: int 
         log(f"warning: {len(failures) - limit} more {what} files could not be read (left out)")
 
 
-def _steps(mirror: float):
+def _steps(mirror: float, warp: float):
     """The training step: the loss of the model on the batch, each scene mirrored with
-    probability ``mirror`` (:func:`svgnet.trajectories.augment.random_mirror`)."""
+    probability ``mirror``, then warped with strength ``warp``
+    (:func:`svgnet.trajectories.augment.random_mirror`, :func:`~svgnet.trajectories.augment.random_warp`)."""
     def step(model: torch.nn.Module, batch: dict) -> tuple[torch.Tensor, dict]:
-        batch = random_mirror(batch, mirror)
+        batch = random_warp(random_mirror(batch, mirror), warp)
         return loss_fn(model(batch), batch)
     return step
 
@@ -124,19 +129,27 @@ def default_mirror(prior: dict | None) -> float:
     return float(prior["extra"].get("mirror", 0.0)) if prior is not None else MIRROR
 
 
+def default_warp(prior: dict | None) -> float:
+    """The warp strength when ``--warp`` is not given: a resumed run's own (runs stored
+    without it warped none), else :data:`WARP`."""
+    return float(prior["extra"].get("warp", 0.0)) if prior is not None else WARP
+
+
 def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.PathLike | None = None,
           model_kind: str = "svgnet", preset: str = "paper", model_overrides: dict | None = None,
           data_config: DataConfig | None = None, train_config: TrainConfig | None = None,
           resume: bool = False, overwrite: bool = False, device: str | None = None, workers: int = 0,
           init_scene_encoder: str | None = None, freeze_scene_encoder: bool = False,
           cache_dir: str | os.PathLike | None = None, cache: bool = True, mirror: float | None = None,
-          log=print) -> dict:
+          warp: float | None = None, log=print) -> dict:
     """Train a model; returns the best score (``score`` names it). See the module docstring.
 
     ``model_overrides`` without ``future``: :func:`default_future` (Bézier for SVG-Net, a
     resumed run's own), the same for ``svgnet train``, ``svgnet ablate`` and library callers.
     ``mirror``: the probability that a training scene is seen mirrored left-right
-    (:mod:`svgnet.trajectories.augment`); None: :func:`default_mirror`.
+    (:mod:`svgnet.trajectories.augment`); None: :func:`default_mirror`. ``warp``: the strength
+    of the random affine warp of each training scene's focal frame, 0 to :data:`MAX_WARP`
+    (:func:`svgnet.trajectories.augment.random_maps`); None: :func:`default_warp`.
 
     Raises
     ------
@@ -154,11 +167,15 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
     check_config(tc, "svgnet train")
     if mirror is not None and not 0 <= mirror <= 1:
         raise InputError(f"svgnet train: mirror {mirror}: a probability in [0, 1]")
+    if warp is not None and not 0 <= warp <= MAX_WARP:
+        raise InputError(f"svgnet train: warp {warp}: a strength in [0, {MAX_WARP}]")
     overrides = dict(model_overrides or {})
-    prior = resumed_state(out, resume) if "future" not in overrides or mirror is None else None
+    prior = (resumed_state(out, resume) if "future" not in overrides or mirror is None or warp is None
+             else None)
     if "future" not in overrides:
         overrides["future"] = default_future(model_kind, prior)
     mirror = default_mirror(prior) if mirror is None else float(mirror)
+    warp = default_warp(prior) if warp is None else float(warp)
     try:
         mc = sized(preset, t_obs=dc.t_obs, t_pred=dc.t_pred, max_commands=dc.max_commands, **overrides)
     except TypeError as e:
@@ -166,6 +183,9 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
     check_config(mc, "svgnet train")
     if model_kind == "lstm" and mc.future != "points":
         raise InputError("svgnet train: the lstm baseline predicts its future step by step: --future points")
+    if mc.path_encoder == "raster" and warp > 0:
+        raise InputError("svgnet train: --warp maps the vector scene exactly, not a raster; "
+                         "train the raster path encoder without it")
     if mc.path_encoder == "raster":  # the cache (and the checkpoint, so eval and predict) carry rasters
         dc = replace(dc, raster=mc.raster)
     out = Path(out)
@@ -183,7 +203,7 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
             device = device or f"cuda:{local}"
     try:
         return _train(data, out, val, model_kind, mc, dc, tc, resume, overwrite, device, workers, init_scene_encoder,
-                      freeze_scene_encoder, cache_dir, cache, mirror, log, distributed, rank)
+                      freeze_scene_encoder, cache_dir, cache, mirror, warp, log, distributed, rank)
     finally:
         if distributed and dist.is_initialized():
             dist.destroy_process_group()
@@ -191,7 +211,7 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
 
 def _train(data, out: Path, val, model_kind: str, mc: ModelConfig, dc: DataConfig, tc: TrainConfig, resume: bool,
            overwrite: bool, device, workers: int, init_scene_encoder, freeze_scene_encoder: bool, cache_dir, cache: bool,
-           mirror: float, log, distributed: bool, rank: int) -> dict:
+           mirror: float, warp: float, log, distributed: bool, rank: int) -> dict:
     is_main = rank == 0
     dev = pick_device(device)
     gen = seed_everything(tc.seed + rank)
@@ -239,15 +259,18 @@ def _train(data, out: Path, val, model_kind: str, mc: ModelConfig, dc: DataConfi
         if not same:
             return "a checkpoint of another config"
         before = state["extra"].get("mirror", 0.0)
-        return None if before == mirror else f"a run that mirrored its scenes with probability {before}, not {mirror}"
+        if before != mirror:
+            return f"a run that mirrored its scenes with probability {before}, not {mirror}"
+        before = state["extra"].get("warp", 0.0)
+        return None if before == warp else f"a run that warped its scenes with strength {before}, not {warp}"
 
-    task = Task(model=model, batches=train_loader, step=_steps(mirror),
+    task = Task(model=model, batches=train_loader, step=_steps(mirror, warp),
                 validate=(lambda m: validate(m, val_loader, dev, mc.modes)) if val_loader is not None else None,
                 score="FDE" if mc.modes == 1 else "minFDE", fits=fits, default_epochs=20,
                 slow_hint=("on a CPU pass --preset cpu --lr 1e-3 --max-paths 32 (this model is sized for a GPU)"
                            if dev.type == "cpu" and model_kind == "svgnet"
                            and any(getattr(mc, k) > v for k, v in PRESETS["cpu"].items()) else None),
-                saved=dict(model_config=mc, data_config=dc, model_kind=model_kind, extra={"mirror": mirror}))
+                saved=dict(model_config=mc, data_config=dc, model_kind=model_kind, extra={"mirror": mirror, "warp": warp}))
     result = fit(task, out, tc, resume=resume, overwrite=overwrite, log=log)
     return {"best": result.best, "score": result.score, "parameters": n_params}
 
