@@ -131,22 +131,29 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
 @click.option("--views", "n_views", type=click.IntRange(min=1), default=1, show_default=True,
               help="Average each glyph's class probabilities over this many test-time views (as it is, "
                    "slanted both ways, widened, narrowed, slanted twice as far; at most 7).")
+@click.option("--groups", type=_PATH, default=None, metavar="FILE",
+              help="Also the accuracy by group of families: FILE maps family names to groups, as one JSON "
+                   "object {family: group} or JSON lines with family and category (scripts/fontsource.lock); "
+                   "families it does not list are 'other'.")
 @click.option("--device", default=None)
 @click.option("--cache-dir", type=click.Path(path_type=str), default=None, metavar="DIR",
               help="Where the tensor cache goes (default: GLYPHS/.svgnet-cache).")
 def evaluate(glyphs: tuple[str, ...], checkpoint: str, split: str | None, as_json: bool, n_views: int,
-             device: str | None, cache_dir: str | None) -> None:
+             groups: str | None, device: str | None, cache_dir: str | None) -> None:
     """Accuracy of a classifier on the font families of GLYPHS it did not train on.
 
     GLYPHS may be any svgkit fonts output: families the checkpoint trained on are left out
     with a warning naming them (only those: an error). --split test|val|train scores the
-    families of the checkpoint's stored split instead. Without --json: a Markdown table of the accuracy, the o/O/0 and l/I/1 confusions,
-    the case pairs and the 10 worst classes.
+    families of the checkpoint's stored split instead. --groups FILE adds the accuracy by group
+    of families (for example scripts/fontsource.lock: sans-serif, serif, monospace, display).
+    Without --json: a Markdown table of the accuracy, the groups, the o/O/0 and l/I/1
+    confusions, the case pairs and the 10 worst classes.
     """
     from svgnet.glyphs.classify import evaluate_classifier
-    from svgnet.glyphs.report import markdown
+    from svgnet.glyphs.report import markdown, read_groups
 
     with library_errors():
-        result = evaluate_classifier(glyphs, checkpoint, split, n_views=n_views, device=device, cache_dir=cache_dir,
-                                     log=_warn)
+        result = evaluate_classifier(glyphs, checkpoint, split, n_views=n_views,
+                                     groups=read_groups(groups) if groups else None, device=device,
+                                     cache_dir=cache_dir, log=_warn)
     click.echo(json.dumps(result) if as_json else markdown(result))

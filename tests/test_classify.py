@@ -427,6 +427,33 @@ def test_eval_scores_new_families_and_skips_trained_ones_with_a_warning(tmp_path
     assert r.exit_code == 0 and json.loads(r.stdout)["family_names"] == [trained]
 
 
+def test_eval_groups_families_by_a_groups_file(tmp_path, tiny_run):
+    """--groups: the accuracy by group, from a fontsource.lock-style file or a JSON object;
+    unlisted families are 'other'; a bad file is an error naming it and the line."""
+    data, ckpt, split = tiny_run
+    new = make_glyphs(tmp_path / "new", families=3, first=10, seed=1)
+    lock = tmp_path / "fonts.lock"
+    lock.write_text("# a comment\n" + "\n".join(json.dumps({"family": f"Fake{i} Sans", "category": c, "id": "x"})
+                                                 for i, c in ((10, "display"), (11, "serif"))) + "\n")
+    r = run("eval", new, "--checkpoint", ckpt, "--json", "--groups", lock)
+    assert r.exit_code == 0, r.stderr
+    res = json.loads(r.stdout)
+    assert list(res["per_group"]) == ["display", "other", "serif"]
+    for g, fam in (("display", "Fake10 Sans"), ("serif", "Fake11 Sans"), ("other", "Fake12 Sans")):
+        assert res["per_group"][g] == {"accuracy": res["per_family"][fam]["accuracy"], "n": 6, "families": 1}
+    whole = tmp_path / "groups.json"
+    whole.write_text(json.dumps({"Fake10 Sans": "a", "Fake11 Sans": "a", "Fake12 Sans": "b"}))
+    r = run("eval", new, "--checkpoint", ckpt, "--groups", whole)
+    assert r.exit_code == 0, r.stderr
+    a = [res["per_family"][f"Fake{i} Sans"]["accuracy"] for i in (10, 11)]
+    assert f"| a | 2 | 12 | {sum(a) / 2:.1%} |" in r.stdout and "| b | 1 | 6 |" in r.stdout
+    assert "per_group" not in json.loads(run("eval", new, "--checkpoint", ckpt, "--json").stdout)
+    bad = tmp_path / "bad.lock"
+    bad.write_text(json.dumps({"family": "Fake10 Sans", "category": "serif"}) + "\n{not json\n")
+    r = run("eval", new, "--checkpoint", ckpt, "--groups", bad)
+    assert r.exit_code == 1 and f"{bad}:2: expected a JSON object" in r.stderr and "Traceback" not in r.stderr
+
+
 def test_eval_of_the_training_folder_scores_its_val_and_test_families(tiny_run):
     data, ckpt, split = tiny_run
     r = run("eval", data, "--checkpoint", ckpt, "--json")

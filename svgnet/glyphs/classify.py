@@ -41,7 +41,7 @@ from ..engine.loop import Task, fit, seed_everything, to_device
 from ..model.classifier import CLASSIFIERS, build_classifier
 from .data import (CLASS_SETS, FRAMES, SPLIT_BY, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs, View,
                    family_root, load_glyphs, loader, model_keys, split_families, views)
-from .report import confusions
+from .report import by_group, confusions
 from .resample import MAX_WEIGHT, SMOOTH, STARTS, Resampling, default_jitter
 
 
@@ -344,8 +344,8 @@ def load_classifier(path: str | os.PathLike, device: str | torch.device = "cpu")
 
 
 def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str | None = None, *,
-                        n_views: int = 1, device: str | None = None, batch_size: int = 256,
-                        cache_dir: str | os.PathLike | None = None, log=print) -> dict:
+                        n_views: int = 1, groups: dict[str, str] | None = None, device: str | None = None,
+                        batch_size: int = 256, cache_dir: str | os.PathLike | None = None, log=print) -> dict:
     """Accuracy of a classifier checkpoint on any glyph folder, or on one of its stored splits.
 
     Parameters
@@ -357,6 +357,8 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
     n_views : 1 (the default): each glyph as it is. 2..7: its class probabilities averaged
         over that many test-time views (:func:`~svgnet.glyphs.data.views`: slanted, widened,
         narrowed; the outline moved exactly, the raster warped once with its frame).
+    groups : family -> group (:func:`~svgnet.glyphs.report.read_groups`): adds ``per_group``
+        (:func:`~svgnet.glyphs.report.by_group`).
 
     Returns
     -------
@@ -449,6 +451,8 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
            "families": size["families"], "fonts": size["fonts"], "family_names": sorted(chosen),
            "per_class": per_class, "per_family": per_family, "confusions": confusions(y, p, chars),
            "failures": len(g.failures)}
+    if groups is not None:
+        out["per_group"] = by_group(per_family, groups)
     if split is None:
         out["skipped_trained"] = skipped
     return out

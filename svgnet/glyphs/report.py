@@ -1,8 +1,17 @@
-"""Glyph classification results as figures: the look-alike confusions and a Markdown report."""
+"""Glyph classification results as figures: the look-alike confusions, the accuracy by group
+of families (text faces against display faces, say) and a Markdown report."""
 
 from __future__ import annotations
 
+import json
+import os
+
 import numpy as np
+
+from svgkit import InputError
+
+#: The group of a family that the groups file does not list.
+UNLISTED = "other"
 
 #: Groups of look-alike characters whose confusion matrix is reported.
 GROUPS = {"o/O/0": "oO0", "l/I/1": "lI1"}
@@ -54,14 +63,78 @@ def confusions(y: np.ndarray, p: np.ndarray, chars: str) -> dict:
     return out
 
 
+def read_groups(path: str | os.PathLike) -> dict[str, str]:
+    """A family -> group map from ``path``: one JSON object ``{family: group}``, or JSON lines
+    each with ``family`` and ``category`` (``scripts/fontsource.lock``; lines starting with
+    ``#`` are comments).
+
+    Raises InputError naming the file and the line when it is neither.
+    """
+    try:
+        text = open(path, encoding="utf-8").read()
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError(f"{path}: cannot read the groups file ({e})") from None
+    try:
+        whole = json.loads(text)
+    except json.JSONDecodeError:
+        whole = None
+    if isinstance(whole, dict):
+        if not all(isinstance(k, str) and isinstance(v, str) for k, v in whole.items()):
+            raise InputError(f"{path}: a groups object maps family names to group names (strings)")
+        return whole
+    groups = {}
+    for n, line in enumerate(text.splitlines(), 1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        try:
+            entry = json.loads(line)
+            family, group = entry["family"], entry["category"]
+        except (json.JSONDecodeError, TypeError, KeyError):
+            raise InputError(f"{path}:{n}: expected a JSON object with \"family\" and \"category\" "
+                             "(or the whole file one object {family: group})") from None
+        if not (isinstance(family, str) and isinstance(group, str)):
+            raise InputError(f"{path}:{n}: \"family\" and \"category\" are strings")
+        groups[family] = group
+    if not groups:
+        raise InputError(f"{path}: no families in the groups file")
+    return groups
+
+
+def by_group(per_family: dict, groups: dict[str, str]) -> dict:
+    """``{group: {"accuracy", "n", "families"}}`` from ``per_family`` ({family: {"accuracy",
+    "n"}}): each group's accuracy over its glyphs; families ``groups`` does not list are
+    :data:`UNLISTED`.
+
+    >>> by_group({"A": {"accuracy": 1.0, "n": 3}, "B": {"accuracy": 0.0, "n": 1}, "C": {"accuracy": 0.5, "n": 2}},
+    ...          {"A": "text", "B": "text"})
+    {'other': {'accuracy': 0.5, 'n': 2, 'families': 1}, 'text': {'accuracy': 0.75, 'n': 4, 'families': 2}}
+    """
+    right: dict[str, float] = {}
+    out: dict[str, dict] = {}
+    for family, v in per_family.items():
+        g = groups.get(family, UNLISTED)
+        o = out.setdefault(g, {"accuracy": 0.0, "n": 0, "families": 0})
+        right[g] = right.get(g, 0.0) + v["accuracy"] * v["n"]
+        o["n"] += v["n"]
+        o["families"] += 1
+    for g, o in out.items():
+        o["accuracy"] = right[g] / o["n"] if o["n"] else 0.0
+    return dict(sorted(out.items()))
+
+
 def markdown(r: dict, worst: int = 10) -> str:
-    """An evaluation result as Markdown: accuracy, the look-alike confusions, the worst classes."""
+    """An evaluation result as Markdown: accuracy, by group (when grouped), the look-alike
+    confusions, the worst classes."""
     views = r.get("views", 1)
     acc = f"accuracy ({views} views)" if views > 1 else "accuracy"
     lines = [f"| model | classes | split | families | fonts | glyphs | {acc} |",
              "|---|---:|---|---:|---:|---:|---:|",
              f"| {r['model']} | {r['n_classes']} | {r['split']} | {r['families']} | {r['fonts']} | {r['n']:,} "
              f"| {r['accuracy']:.1%} |", ""]
+    if "per_group" in r:
+        lines += ["| group | families | glyphs | accuracy |", "|---|---:|---:|---:|"]
+        lines += [f"| {g} | {v['families']} | {v['n']:,} | {v['accuracy']:.1%} |" for g, v in r["per_group"].items()]
+        lines.append("")
     for name in GROUPS:
         if name not in r["confusions"]:
             continue
