@@ -84,6 +84,31 @@ def test_the_em_frame_moves_the_raster_as_it_moves_the_outline(tmp_path):
     assert abs(int(rows.max()) + 1 - (50 + 20) * px) <= 1.5 and abs(int(rows.min()) - (50 - 36) * px) <= 1.5
 
 
+def test_a_remembered_validation_raster_is_warped_once_and_kept(tmp_path, monkeypatch):
+    """The validation loader (remember, no augmentation) warps each raster into the em frame at
+    its first epoch only, and gives the same tensors every epoch."""
+    import svgnet.glyphs.data as data
+
+    _write(tmp_path, "Tight", 683, -317)
+    _write(tmp_path, "Tall", 1055, -281)
+    g = load_glyphs(tmp_path, SvgConfig(raster=64), CLASS_SETS["all"])
+    pos = np.arange(len(g))
+    calls = []
+    real = data.map_item
+    monkeypatch.setattr(data, "map_item", lambda *a: calls.append(1) or real(*a))
+    fresh = next(iter(loader(g, pos, model_keys("resnet18"), 8, shuffle=False, frame="em")))["raster"]
+    assert len(calls) == 2
+    kept = loader(g, pos, model_keys("resnet18"), 8, shuffle=False, frame="em", remember=True)
+    epochs = [next(iter(kept))["raster"] for _ in range(3)]
+    assert len(calls) == 4 and all(torch.equal(e, fresh) for e in epochs)
+    # The outlines are kept by the resampling above the frame, not twice.
+    from svgnet.glyphs.resample import Resampling
+
+    outline = loader(g, pos, model_keys("svgnet"), 8, shuffle=False, frame="em", remember=True,
+                     resample=Resampling(32, "top-left", 5.0)).dataset
+    assert outline.items.kept is None
+
+
 def test_a_training_raster_is_warped_once_by_the_frame_and_the_jitter_together(tmp_path):
     """Each bilinear warp blurs the ink: the em frame and the augmentation's map are one warp."""
     from svgnet.glyphs.data import AffineJitter, warp_raster

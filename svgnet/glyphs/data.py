@@ -449,17 +449,25 @@ def em_maps(g: Glyphs, positions: np.ndarray, box: float = 100.0) -> np.ndarray:
 
 
 class Framed(torch.utils.data.Dataset):
-    """A dataset whose outline coordinates (and raster) go through one (scale, dx, dy) map per item."""
+    """A dataset whose outline coordinates (and raster) go through one (scale, dx, dy) map per
+    item; each mapped item kept in memory when ``keep`` (validation rasters: a warp per glyph
+    per epoch otherwise)."""
 
-    def __init__(self, items: torch.utils.data.Dataset, maps: np.ndarray):
+    def __init__(self, items: torch.utils.data.Dataset, maps: np.ndarray, keep: bool = False):
         self.items, self.maps = items, torch.as_tensor(maps, dtype=torch.float32)
+        self.kept: dict[int, dict[str, torch.Tensor]] | None = {} if keep else None
 
     def __len__(self) -> int:
         return len(self.items)
 
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        if self.kept is not None and i in self.kept:
+            return self.kept[i]
         a, dx, dy = self.maps[i]
-        return map_item(self.items[i], a * torch.eye(2), torch.stack([dx, dy]))
+        item = map_item(self.items[i], a * torch.eye(2), torch.stack([dx, dy]))
+        if self.kept is not None:
+            self.kept[i] = item
+        return item
 
 
 def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: bool, gen=None,
@@ -468,7 +476,7 @@ def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: boo
     """A DataLoader of the glyphs at ``positions`` (into ``g.index``) with the keys a model reads
     and ``label``; ``resample``: outlines redrawn in evenly spaced cubics by that rule
     (:class:`svgnet.glyphs.resample.Resampling`; kept in memory when ``remember``: data read
-    every epoch); ``augment``: then each item through its own random map (for training), and
+    every epoch, so are framed items that nothing changes after); ``augment``: then each item through its own random map (for training), and
     its smoothing spread by ``smooth_jitter`` and its weight by ``weight_jitter`` box units
     (:class:`~svgnet.glyphs.resample.Resampled`), or a :class:`View`'s fixed map;
     ``frame``: the outlines in that frame (``FRAMES``)."""
@@ -476,9 +484,11 @@ def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: boo
     frames = em_maps(g, positions) if frame == "em" else None
     # Outlines map exactly, so they take the frame first and are resampled in it; a raster is
     # warped once, by the frame and the jitter together (each warp blurs it).
+    resampled = resample is not None and "path_args" in keys
     if frames is not None and (augment is None or "path_args" in keys):
-        items, frames = Framed(items, frames), None
-    if resample is not None and "path_args" in keys:
+        # Kept where nothing after it changes or keeps the items: a raster read every epoch.
+        items, frames = Framed(items, frames, keep=remember and augment is None and not resampled), None
+    if resampled:
         on = augment is not None
         items = Resampled(items, resample, keep=remember, jitter=smooth_jitter if on else 0.0,
                           weight=weight_jitter if on else 0.0, padded=False)
