@@ -494,6 +494,35 @@ def test_the_argument_embedding_is_chosen_stored_and_used_by_eval(tmp_path):
     assert r.exit_code == 2 and "cubic" in r.stderr
 
 
+@pytest.mark.parametrize("model", ["svgnet", "resnet18"])
+def test_view_loaders_share_one_read_and_give_each_views_glyphs(tiny_run, monkeypatch, model):
+    """The views' loaders give what a loader through each view gives, batch for batch, and
+    resample each outline once for all the views."""
+    import svgnet.glyphs.resample as resample_module
+    from svgnet.glyphs.data import loader, model_keys, view_loaders, views
+    from svgnet.glyphs.resample import Resampling
+
+    data, _, _ = tiny_run
+    g = load_glyphs(data, SvgConfig(raster=32), CLASS_SETS["all"])
+    pos = np.arange(len(g))
+    rule = Resampling(32, "top-left", 5.0) if model == "svgnet" else None
+    chosen = views(3)
+    alone = [list(loader(g, pos, model_keys(model), 8, shuffle=False, augment=v, resample=rule, frame="em"))
+             for v in chosen]
+    calls = []
+    for name in ("resample", "resample_levels"):
+        real = getattr(resample_module, name)
+        monkeypatch.setattr(resample_module, name, lambda *a, real=real, **k: calls.append(1) or real(*a, **k))
+    shared = [list(dl) for dl in view_loaders(g, pos, model_keys(model), 8, chosen, rule, frame="em")]
+    for a, b in zip(alone, shared, strict=True):
+        for x, y in zip(a, b, strict=True):
+            assert x.keys() == y.keys() and all(torch.equal(x[k], y[k]) for k in x)
+    moved = "path_args" if model == "svgnet" else "raster"
+    assert not torch.equal(shared[0][0][moved], shared[1][0][moved])
+    if model == "svgnet":
+        assert len(calls) == len(pos)  # once per glyph, not once per glyph and view
+
+
 def test_eval_averages_test_time_views(tiny_run):
     data, ckpt, split = tiny_run
     one = json.loads(run("eval", data, "--checkpoint", ckpt, "--split", "test", "--json").stdout)

@@ -39,8 +39,8 @@ from ..engine import checkpoint
 from ..engine.device import pick_device
 from ..engine.loop import Task, fit, seed_everything, to_device
 from ..model.classifier import CLASSIFIERS, build_classifier
-from .data import (CLASS_SETS, FRAMES, SPLIT_BY, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs, View,
-                   family_root, load_glyphs, loader, model_keys, split_families, views)
+from .data import (CLASS_SETS, FRAMES, SPLIT_BY, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs,
+                   family_root, load_glyphs, loader, model_keys, split_families, view_loaders, views)
 from .report import by_group, confusions
 from .resample import MAX_WEIGHT, SMOOTH, STARTS, Resampling, default_jitter
 
@@ -67,18 +67,18 @@ def predict(model: torch.nn.Module, loader, device: torch.device) -> tuple[np.nd
 
 
 @torch.no_grad()
-def view_probabilities(model: torch.nn.Module, make_loader, views: list[View], device: torch.device
+def view_probabilities(model: torch.nn.Module, loaders: list, device: torch.device
                        ) -> tuple[np.ndarray, np.ndarray, float]:
     """(true labels, predicted labels, mean cross-entropy) from the class probabilities averaged
-    over test-time ``views`` (:func:`~svgnet.glyphs.data.views`); ``make_loader(view)`` gives
-    the loader of the same (at least one) glyphs, in the same order, seen through that view."""
+    over test-time views; ``loaders`` (:func:`~svgnet.glyphs.data.view_loaders`): one per view,
+    of the same (at least one) glyphs in the same order."""
     total = 0.0
-    for view in views:
+    for view_loader in loaders:
         out = [(label.cpu(), logits.softmax(-1).cpu())
-               for label, logits in _forward(model, make_loader(view), device)]
+               for label, logits in _forward(model, view_loader, device)]
         y = torch.cat([label for label, _ in out])                            # [n], the same in every view
         total = total + torch.cat([probs for _, probs in out])                # [n, C]
-    mean = total / len(views)
+    mean = total / len(loaders)
     loss = float(-mean.gather(1, y[:, None]).clamp_min(1e-12).log().mean())
     return y.numpy(), mean.argmax(-1).numpy(), loss
 
@@ -426,14 +426,11 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
         if cut is not None:
             log(cut)
 
-    def glyph_loader(view=None):
-        return loader(g, pos, model_keys(x["model"]), batch_size, shuffle=False, augment=view,
-                      resample=Resampling.stored(x), frame=x.get("frame", "viewbox"))
-
+    keys, rule, frame = model_keys(x["model"]), Resampling.stored(x), x.get("frame", "viewbox")
     if n_views == 1:  # the glyphs as they are: what validation measured in training
-        y, p, loss = predict(net, glyph_loader(), dev)
+        y, p, loss = predict(net, loader(g, pos, keys, batch_size, shuffle=False, resample=rule, frame=frame), dev)
     else:
-        y, p, loss = view_probabilities(net, glyph_loader, chosen_views, dev)
+        y, p, loss = view_probabilities(net, view_loaders(g, pos, keys, batch_size, chosen_views, rule, frame), dev)
     per_class = {}
     for c_idx, c in enumerate(chars):
         m = y == c_idx

@@ -470,33 +470,55 @@ class Framed(torch.utils.data.Dataset):
         return item
 
 
+def _items(g: Glyphs, positions: np.ndarray, keys, moved: bool, resample: Resampling | None, remember: bool,
+           frame: str, smooth_jitter: float = 0.0, weight_jitter: float = 0.0):
+    """The glyphs at ``positions`` up to (not including) the per-item map: ``(dataset, frames)``,
+    ``frames`` the em maps still to apply (a raster that ``moved``, an :class:`Augmented`,
+    will warp: one warp for both), else None."""
+    items = LabelledRows(g.dataset, g.index[positions], g.labels[positions], keys)
+    frames = em_maps(g, positions) if frame == "em" else None
+    resampled = resample is not None and "path_args" in keys
+    # Outlines map exactly, so they take the frame first and are resampled in it; a raster is
+    # warped once, by the frame and the jitter together (each warp blurs it).
+    if frames is not None and (not moved or "path_args" in keys):
+        # Kept where nothing after it changes or keeps the items: a raster read every epoch.
+        items, frames = Framed(items, frames, keep=remember and not moved and not resampled), None
+    if resampled:
+        items = Resampled(items, resample, keep=remember, jitter=smooth_jitter if moved else 0.0,
+                          weight=weight_jitter if moved else 0.0, padded=False)
+    return items, frames
+
+
+def _loader(g: Glyphs, items, batch_size: int, shuffle: bool, gen=None):
+    return torch.utils.data.DataLoader(items, batch_size=batch_size, shuffle=shuffle, generator=gen,
+                                       collate_fn=Collate(g.dataset.cfg.max_paths),
+                                       drop_last=shuffle and len(items) > batch_size)
+
+
 def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: bool, gen=None,
            augment: AffineJitter | View | None = None, resample: Resampling | None = None, remember: bool = False,
            frame: str = "viewbox", smooth_jitter: float = 0.0, weight_jitter: float = 0.0):
     """A DataLoader of the glyphs at ``positions`` (into ``g.index``) with the keys a model reads
     and ``label``; ``resample``: outlines redrawn in evenly spaced cubics by that rule
     (:class:`svgnet.glyphs.resample.Resampling`; kept in memory when ``remember``: data read
-    every epoch, so are framed items that nothing changes after); ``augment``: then each item through its own random map (for training), and
-    its smoothing spread by ``smooth_jitter`` and its weight by ``weight_jitter`` box units
-    (:class:`~svgnet.glyphs.resample.Resampled`), or a :class:`View`'s fixed map;
-    ``frame``: the outlines in that frame (``FRAMES``)."""
-    items = LabelledRows(g.dataset, g.index[positions], g.labels[positions], keys)
-    frames = em_maps(g, positions) if frame == "em" else None
-    # Outlines map exactly, so they take the frame first and are resampled in it; a raster is
-    # warped once, by the frame and the jitter together (each warp blurs it).
-    resampled = resample is not None and "path_args" in keys
-    if frames is not None and (augment is None or "path_args" in keys):
-        # Kept where nothing after it changes or keeps the items: a raster read every epoch.
-        items, frames = Framed(items, frames, keep=remember and augment is None and not resampled), None
-    if resampled:
-        on = augment is not None
-        items = Resampled(items, resample, keep=remember, jitter=smooth_jitter if on else 0.0,
-                          weight=weight_jitter if on else 0.0, padded=False)
+    every epoch, so are framed items that nothing changes after); ``augment``: then each item
+    through its own random map (for training), and its smoothing spread by ``smooth_jitter``
+    and its weight by ``weight_jitter`` box units (:class:`~svgnet.glyphs.resample.Resampled`),
+    or a :class:`View`'s fixed map; ``frame``: the outlines in that frame (``FRAMES``)."""
+    items, frames = _items(g, positions, keys, augment is not None, resample, remember, frame, smooth_jitter,
+                           weight_jitter)
     if augment is not None:
         items = Augmented(items, augment, frames)
-    return torch.utils.data.DataLoader(items, batch_size=batch_size, shuffle=shuffle, generator=gen,
-                                       collate_fn=Collate(g.dataset.cfg.max_paths),
-                                       drop_last=shuffle and len(items) > batch_size)
+    return _loader(g, items, batch_size, shuffle, gen)
+
+
+def view_loaders(g: Glyphs, positions: np.ndarray, keys, batch_size: int, chosen: list[View],
+                 resample: Resampling | None = None, frame: str = "viewbox"):
+    """One loader per test-time view (:func:`views`) of the same glyphs in the same order,
+    over one set of items: each outline is read and resampled once for all the views (the
+    views move the resampled cubics, which map exactly), each raster warped once per view."""
+    items, frames = _items(g, positions, keys, True, resample, True, frame)
+    return [_loader(g, Augmented(items, view, frames), batch_size, False) for view in chosen]
 
 
 def model_keys(kind: str) -> tuple[str, ...]:
