@@ -190,12 +190,15 @@ def train(data: str, val: str | None, out: str, model_kind: str, preset: str, mo
 @click.option("--train", "train_data", type=_PATH, default=None, metavar="DATA", help="Training scenes (for nn).")
 @click.option("--modes", type=click.IntRange(1, 64), default=1, show_default=True, help="K for the nn baseline.")
 @click.option("--json", "as_json", is_flag=True, help="One JSON object per predictor instead of a table.")
+@click.option("--tta", type=RegistryChoice("svgnet.trajectories.tta", "TTA"), default="auto", show_default=True,
+              help="Test-time mirror averaging: the prediction averaged with that of the scene's mirror image "
+                   "(auto: for a model trained with --mirror; mirror: always; off: never).")
 @click.option("--device", default=None)
 @_CACHE_DIR
 @data_options
 @click.pass_context
 def evaluate(ctx: click.Context, data: str, checkpoints: tuple[str, ...], baselines: tuple[str, ...],
-             train_data: str | None, modes: int, as_json: bool, device: str | None, cache_dir: str | None,
+             train_data: str | None, modes: int, as_json: bool, tta: str, device: str | None, cache_dir: str | None,
              t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
     """ADE, FDE, MR (and minADE/minFDE/MR/brier-minFDE for K > 1) on a folder of scenes.
 
@@ -209,7 +212,7 @@ def evaluate(ctx: click.Context, data: str, checkpoints: tuple[str, ...], baseli
     rows = []
     with library_errors():
         for c in checkpoints:
-            rows.append(run(data, checkpoint_path=c, device=device, cache_dir=cache_dir))
+            rows.append(run(data, checkpoint_path=c, device=device, cache_dir=cache_dir, tta=tta))
         for b in baselines:
             rows.append(run(data, baseline=b, train_data=train_data, modes=modes, device=device,
                             data_config=_data_config(t_obs, t_pred, max_paths, max_agents), cache_dir=cache_dir))
@@ -273,9 +276,12 @@ def ablate(data: str, val: str, out: str, rows: str, preset: str, epochs: int | 
 @click.option("--device", default=None)
 @click.option("--onnx", type=click.Path(dir_okay=False, path_type=str), default=None, metavar="MODEL.onnx",
               help="Run this `svgnet export` file with onnxruntime instead of a checkpoint (needs the onnx extra).")
+@click.option("--tta", type=RegistryChoice("svgnet.trajectories.tta", "TTA"), default="auto", show_default=True,
+              help="Test-time mirror averaging: the prediction averaged with that of the scene's mirror image "
+                   "(auto: for a model trained with --mirror; mirror: always; off: never).")
 @click.pass_context
 def predict(ctx: click.Context, files: tuple[str, ...], checkpoint: str | None, out: str | None, png: bool,
-            device: str | None, onnx: str | None) -> None:
+            device: str | None, onnx: str | None, tta: str) -> None:
     """Predict the focal agent's future in scene SVGs; write it (and attention) into the files."""
     from pathlib import Path
 
@@ -290,7 +296,7 @@ def predict(ctx: click.Context, files: tuple[str, ...], checkpoint: str | None, 
             sys.exit(2)
         checkpoint = str(bundled)
     with library_errors():
-        report = run(files, checkpoint, out=out, png=png, device=device, onnx=onnx,
+        report = run(files, checkpoint, out=out, png=png, device=device, onnx=onnx, tta=tta,
                      on_result=lambda r: click.echo(json.dumps(r, separators=(",", ":"))))
     finish(ctx, report)
 

@@ -21,26 +21,31 @@ from ..engine.loop import NonFiniteOutput, collate
 from .baselines import ConstantVelocity, NearestNeighbour
 from .scenes import SCENES
 from .train import load_model, validate
+from .tta import MirrorAveraged, with_tta
 
 
 def evaluate(data: str | os.PathLike, *, checkpoint_path: str | os.PathLike | None = None,
              baseline: str | None = None, train_data: str | os.PathLike | None = None, modes: int = 1,
              batch_size: int = 64, data_config: DataConfig | None = None, device: str | None = None,
-             cache_dir: str | os.PathLike | None = None) -> dict:
+             cache_dir: str | os.PathLike | None = None, tta: str = "auto") -> dict:
     """Metrics of one predictor on ``data``; returns ``{"model": name, "scenes": n, "failed": f,
     <metrics>, "failures": [[file, reason], ...]}``.
 
     ``scenes`` counts the scenes evaluated; ``failed`` those that could not be read (left out
     of the metrics, so the caller must report them: ``svgnet eval`` prints each and exits 1);
     ``failures`` also lists the nn baseline's training scenes that could not be read.
+    ``tta``: a checkpoint's test-time mirror averaging (:mod:`svgnet.trajectories.tta`;
+    "auto": for a model trained on mirrored scenes); the name says when it is on.
     Raises InputError naming the checkpoint when its model predicts NaN or infinite positions.
     """
     dev = pick_device(device)
     lost: list[tuple[str, str]] = []
     if checkpoint_path is not None:
         model, state = load_model(checkpoint_path, dev)
+        model = with_tta(model, state, tta, str(checkpoint_path))
         dc, modes = state["data_config"], state["model_config"].modes
-        name = f"{state['model_kind']} ({checkpoint_path})"
+        name = f"{state['model_kind']} ({checkpoint_path})" + (", mirror-averaged" if isinstance(model, MirrorAveraged)
+                                                               else "")
     elif baseline is not None:
         dc = data_config or DataConfig()
         if baseline == "cv":

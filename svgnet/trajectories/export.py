@@ -36,6 +36,7 @@ from ..config import DataConfig, ModelConfig
 from ..engine.checkpoint import config_dict, config_from_dict, readable_file
 from ..model import Prediction
 from .scenes import sample_fields
+from .tta import trained_mirror
 
 #: The message for a missing onnx extra (the optional-extra rule: name the extra).
 INSTALL_HINT = "install the onnx extra: pip install 'svgnet[onnx]'"
@@ -177,6 +178,7 @@ def export(checkpoint_path: str | os.PathLike, out: str | os.PathLike, *, opset:
             "outputs": outputs,
             "checkpoint": str(checkpoint_path) if checkpoint_path is not None else None,
             "epoch": state.get("epoch"),
+            "mirror": trained_mirror(state),  # for predict --tta auto
         }
         program.model.metadata_props[METADATA_KEY] = json.dumps(meta)
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -261,7 +263,8 @@ def load_onnx(path: str | os.PathLike, threads: int | None = None, spin: bool = 
             raise InputError(f"metadata format {meta.get('format')!r}, expected {FORMAT}")
         state = {"model_kind": str(meta["model_kind"]),
                  "model_config": config_from_dict(ModelConfig, meta["model_config"]),
-                 "data_config": config_from_dict(DataConfig, meta["data_config"])}
+                 "data_config": config_from_dict(DataConfig, meta["data_config"]),
+                 "extra": {"mirror": float(meta.get("mirror", 0.0))}}  # files before it: none
         for k in ("n_paths", "n_agents", "modes"):
             int(meta[k])
         inputs, outputs = list(meta["inputs"]), list(meta["outputs"])

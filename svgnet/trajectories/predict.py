@@ -30,6 +30,7 @@ from svgkit import InputError, Report, describe_error, find_svgs
 from ..engine.device import pick_device
 from .scenes import read_sample
 from .train import load_model
+from .tta import MirrorAveraged, with_tta
 
 
 @torch.no_grad()
@@ -73,11 +74,12 @@ def predict_file(path: Path, model, state: dict, device: torch.device, out: Path
 
 def predict(files, checkpoint_path: str | os.PathLike | None, *, out: str | os.PathLike | None = None,
             png: bool = False, device: str | None = None, on_result=None,
-            onnx: str | os.PathLike | None = None) -> Report:
+            onnx: str | os.PathLike | None = None, tta: str = "auto") -> Report:
     """Predict every scene in ``files`` (files or folders); one bad file never stops the rest.
 
     ``onnx``: run this ``svgnet export`` file with onnxruntime (on the CPU) instead of
-    ``checkpoint_path``.
+    ``checkpoint_path``. ``tta``: test-time mirror averaging (:mod:`svgnet.trajectories.tta`;
+    "auto": for a model trained on mirrored scenes); each result says ``"tta"``.
     """
     if onnx is not None:
         from .export import load_onnx
@@ -87,12 +89,15 @@ def predict(files, checkpoint_path: str | os.PathLike | None, *, out: str | os.P
     else:
         dev = pick_device(device)
         model, state = load_model(checkpoint_path, dev)
+    model = with_tta(model, state, tta, str(onnx if onnx is not None else checkpoint_path))
+    averaged = isinstance(model, MirrorAveraged)
     paths = find_svgs(files)
     out_dir = Path(out) if out is not None else None
     report = Report(verb="predicted")
     for p in paths:
         try:
             result = predict_file(p, model, state, dev, out_dir)
+            result["tta"] = "mirror" if averaged else "off"
             if png:
                 from svgkit.scenes import render_scene
 

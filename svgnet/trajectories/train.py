@@ -43,6 +43,7 @@ from .augment import random_mirror, random_warp
 from .losses import loss as loss_fn
 from .metrics import MetricSum
 from .scenes import SCENES, SceneFiles
+from .tta import MirrorAveraged
 
 #: The share of training scenes mirrored left-right by default (README: "Mirrored scenes").
 MIRROR = 0.0
@@ -265,7 +266,9 @@ def _train(data, out: Path, val, model_kind: str, mc: ModelConfig, dc: DataConfi
         return None if before == warp else f"a run that warped its scenes with strength {before}, not {warp}"
 
     task = Task(model=model, batches=train_loader, step=_steps(mirror, warp),
-                validate=(lambda m: validate(m, val_loader, dev, mc.modes)) if val_loader is not None else None,
+                # A mirrored run is validated as eval and predict use it: mirror-averaged.
+                validate=((lambda m: validate(MirrorAveraged(m) if mirror > 0 else m, val_loader, dev, mc.modes))
+                          if val_loader is not None else None),
                 score="FDE" if mc.modes == 1 else "minFDE", fits=fits, default_epochs=20,
                 slow_hint=("on a CPU pass --preset cpu --lr 1e-3 --max-paths 32 (this model is sized for a GPU)"
                            if dev.type == "cpu" and model_kind == "svgnet"
