@@ -20,11 +20,14 @@ Other runs::
     .venv/bin/python benchmarks/model_speed.py --threads 1 --model mlp
     .venv/bin/python benchmarks/model_speed.py --threads 2 --presets cpu --scenes S/train --max-paths 64 32
     .venv/bin/python benchmarks/model_speed.py --threads 1 --presets paper --profile   # where the time goes
+    .venv/bin/python benchmarks/model_speed.py --threads 1 2 --presets cpu --modes 6 --tta   # mirror averaging's cost
 
 ``--amp`` runs forward and backward under bfloat16 autocast (on a CPU with AMX, oneDNN's
 bf16 matrix units), as training does on CUDA. ``--compile`` times inference through
 ``torch.compile(model, dynamic=True)`` (fused elementwise work; the packing's sizes stay
-data-dependent); training is timed eagerly either way.
+data-dependent); training is timed eagerly either way. ``--tta`` adds a row per model with
+inference through test-time mirror averaging (``svgnet eval|predict --tta``: twice the batch,
+and for ``--modes`` > 1 the modes' matching), timed in the same rounds.
 """
 
 from __future__ import annotations
@@ -130,10 +133,10 @@ def import_tree(tree: str | None):
 class Bench:
     """One model (a code version and a preset) and its timed calls."""
 
-    def __init__(self, code, preset: str, args, batches: dict[int, dict], dev):
+    def __init__(self, code, preset: str, args, batches: dict[int, dict], dev, tta: bool = False):
         build, ModelConfig, PRESETS, self.loss = code
         torch.manual_seed(0)
-        mc = replace(ModelConfig(), path_encoder=args.path_encoder, **PRESETS[preset])
+        mc = replace(ModelConfig(), path_encoder=args.path_encoder, modes=args.modes, **PRESETS[preset])
         self.model = build(args.model, mc).to(dev)
         self.params = sum(p.numel() for p in self.model.parameters())
         self.opt = torch.optim.AdamW(self.model.parameters(), lr=1e-4)  # as svgnet.engine.loop
@@ -144,6 +147,10 @@ class Bench:
         if args.compile:  # inference only: torch.compile with the packing's data-dependent sizes
             torch._dynamo.config.capture_dynamic_output_shape_ops = True
             self.infer_model = torch.compile(self.model, dynamic=True)
+        if tta:
+            from svgnet.trajectories.tta import MirrorAveraged
+
+            self.infer_model = MirrorAveraged(self.infer_model)
 
     def step(self) -> None:
         b = self.batches[32]
@@ -175,6 +182,9 @@ def measure(args, batches: dict[int, dict], threads: int, codes: dict) -> list[d
     rows = []
     for preset in args.presets:
         benches = {name: Bench(code, preset, args, batches, dev) for name, code in codes.items()}
+        if args.tta:
+            benches.update({f"{name}+tta": Bench(code, preset, args, batches, dev, tta=True)
+                            for name, code in codes.items()})
         got = {name: [] for name in benches}
         for r in range(args.repeat):
             for name, bench in benches.items():
@@ -229,12 +239,12 @@ def profile(args, batches: dict[int, dict], threads: int) -> None:
 
 
 def print_rows(rows: list[dict]) -> None:
-    print(f"{'code':10s} {'preset':6s} {'paths':>5s} {'thr':>3s} {'params':>10s} | {'train samples/s':>17s} | "
+    print(f"{'code':14s} {'preset':6s} {'paths':>5s} {'thr':>3s} {'params':>10s} | {'train samples/s':>17s} | "
           f"{'latency ms (b1)':>17s} | {'infer scenes/s (b64)':>20s}")
-    print(f"{'':10s} {'':6s} {'':>5s} {'':>3s} {'':>10s} | {'best':>8s} {'median':>8s} | {'best':>8s} {'median':>8s} | "
+    print(f"{'':14s} {'':6s} {'':>5s} {'':>3s} {'':>10s} | {'best':>8s} {'median':>8s} | {'best':>8s} {'median':>8s} | "
           f"{'best':>9s} {'median':>10s}")
     for r in rows:
-        print(f"{r['code']:10s} {r['preset']:6s} {r['paths']:5d} {r['threads']:3d} {r['params']:10,} | {r['train_best']:8.1f} "
+        print(f"{r['code']:14s} {r['preset']:6s} {r['paths']:5d} {r['threads']:3d} {r['params']:10,} | {r['train_best']:8.1f} "
               f"{r['train_median']:8.1f} | {r['latency_best']:8.2f} {r['latency_median']:8.2f} | "
               f"{r['infer_best']:9.1f} {r['infer_median']:10.1f}")
 
@@ -261,6 +271,8 @@ def main() -> None:
                     help="time inference through torch.compile(dynamic=True) (needs a C++ compiler; "
                          "the first call compiles for 20-80 s)")
     ap.add_argument("--baseline-tree", metavar="DIR", help="also time the svgnet of this checkout")
+    ap.add_argument("--modes", type=int, default=1, help="K predicted trajectories (default 1)")
+    ap.add_argument("--tta", action="store_true", help="also time inference with test-time mirror averaging")
     ap.add_argument("--profile", action="store_true", help="print torch.profiler tables instead of timing")
     ap.add_argument("--profile-rows", type=int, default=25)
     args = ap.parse_args()
