@@ -20,6 +20,17 @@ SVGNET=$BIN/svgnet
 S=$W/scenes
 R=$W/runs
 has() { [[ " $STEPS " == *" $1 "* ]]; }
+# evaluate_runs TTA RUN...: constant velocity and each run's best.pt on the three evaluation
+# splits, with svgnet eval --tta TTA (auto: runs trained with --mirror are mirror-averaged).
+evaluate_runs() {
+    local tta=$1; shift
+    local ckpts=()
+    for run in "$@"; do ckpts+=(--checkpoint "$R/$run/best.pt"); done
+    for split in val spider val-rand; do
+        echo "## $split (--tta $tta)"
+        $SVGNET eval "$S/$split" --baseline cv --tta "$tta" "${ckpts[@]}"
+    done
+}
 
 sim() {  # name scenes network seed target
     [ -d "$S/$5" ] && return
@@ -73,22 +84,24 @@ if has two-threads; then
             --checkpoint "$R/k1-p32/best.pt" --checkpoint "$R/k6-2t/best.pt" --checkpoint "$R/k6-p32/best.pt"
     done
 fi
-# Mirrored scenes (--mirror): with and without, side by side, one thread each, 40 minutes, the
-# nearest 32 map paths; K = 6 first, then K = 1.
+# Mirrored scenes (--mirror) and test-time mirror averaging (eval --tta): with and without,
+# side by side, one thread each, 40 minutes, the nearest 32 map paths; K = 6 with seeds 0, 1 and
+# 2, K = 1 with seeds 0 and 1 (run names without a suffix are seed 0's).
 if has mirror; then
     for d in train val spider val-rand; do $SVGNET cache "$S/$d" --workers 2 --max-paths 32; done  # once, not by both runs
-    for k in 6 1; do
+    runs=()
+    for run in "6 0" "1 0" "6 1" "1 1" "6 2"; do
+        set -- $run
+        k=$1 seed=$2 suffix=$([ "$2" = 0 ] || echo "-seed$2")
         for m in 0 0.5; do
-            $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/k$k-mirror$m" --preset cpu --modes $k --max-paths 32 \
-                --mirror $m --max-minutes 40 >"$W/k$k-mirror$m.log" 2>&1 &
+            runs+=("k$k-mirror$m$suffix")
+            $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/k$k-mirror$m$suffix" --preset cpu --modes $k \
+                --max-paths 32 --mirror $m --seed $seed --max-minutes 40 >"$W/k$k-mirror$m$suffix.log" 2>&1 &
         done
         wait
     done
-    for split in val spider val-rand; do
-        echo "## $split"
-        $SVGNET eval "$S/$split" --baseline cv --checkpoint "$R/k6-mirror0/best.pt" --checkpoint "$R/k6-mirror0.5/best.pt" \
-            --checkpoint "$R/k1-mirror0/best.pt" --checkpoint "$R/k1-mirror0.5/best.pt"
-    done
+    evaluate_runs auto "${runs[@]}"   # the --mirror 0.5 runs mirror-averaged
+    evaluate_runs off "${runs[@]}"    # and as they are
 fi
 # Warped scenes (--warp 0.2) against the plain K = 6 runs of the mirror step (seeds 0 and 1,
 # the latter run here too): one thread each, side by side, 40 minutes, the nearest 32 map paths.
@@ -106,11 +119,7 @@ if has warp; then
             --warp 0.2 --seed $seed --max-minutes 40 >"$W/k6-warp0.2-seed$seed.log" 2>&1 &
     done
     wait
-    for split in val spider val-rand; do
-        echo "## $split"
-        $SVGNET eval "$S/$split" --baseline cv --checkpoint "$R/k6-mirror0/best.pt" --checkpoint "$R/k6-mirror0-seed1/best.pt" \
-            --checkpoint "$R/k6-warp0.2-seed0/best.pt" --checkpoint "$R/k6-warp0.2-seed1/best.pt"
-    done
+    evaluate_runs auto k6-mirror0 k6-mirror0-seed1 k6-warp0.2-seed0 k6-warp0.2-seed1
 fi
 has k6 && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet-k6" --preset cpu --modes 6 --epochs 8 --max-minutes 20 "${OLD[@]}"
 if has references; then
