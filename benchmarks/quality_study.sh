@@ -47,7 +47,9 @@ if has data; then
     for d in train val spider val-rand; do $SVGNET cache "$S/$d" --workers 2; done
 fi
 
-TRAIN=(--val "$S/val" --lr 1e-3 --batch-size 32)
+# --mirror 0: every step measured before mirroring became SVG-Net's default; the mirror step
+# gives its own (a later --mirror wins).
+TRAIN=(--val "$S/val" --lr 1e-3 --batch-size 32 --mirror 0)
 # The runs measured before the averaged weights, the budget's cosine and the Bézier default.
 OLD=(--ema 0 --schedule step --future points)
 has svgnet && $SVGNET train "$S/train" "${TRAIN[@]}" --out "$R/svgnet" --preset cpu --epochs 16 --max-minutes 55 "${OLD[@]}"
@@ -129,7 +131,7 @@ fi
 # The ablation table: two ablations side by side (one thread each), then the paper's row with
 # points futures beside the first one's last row.
 if has ablate; then
-    ABL=(--val "$S/val" --preset cpu --lr 1e-3 --epochs 4 --max-minutes 5)
+    ABL=(--val "$S/val" --preset cpu --lr 1e-3 --epochs 4 --max-minutes 5 --mirror 0)
     $SVGNET ablate "$S/train" "${ABL[@]}" --out "$R/ablate/a" \
         --rows history,history+scene,history+scene+agents,raster-resnet18 >"$W/ablate-a.log" 2>&1 &
     { $SVGNET ablate "$S/train" "${ABL[@]}" --out "$R/ablate/b" --rows mlp-path-encoder,transformer-history,shared-layers

@@ -78,6 +78,15 @@ def future_options(f):
                              "--resume, the run's own].")(f)
 
 
+def mirror_option(f):
+    """--mirror (the share of training scenes mirrored) of train and ablate."""
+    return click.option("--mirror", type=click.FloatRange(0, 1), default=None,
+                        help="Probability that a training scene is seen mirrored left-right (roads, agents and "
+                             "future); such a model's predictions are then mirror-averaged (eval, predict --tta) "
+                             "[default: 0.5 for svgnet, 0 for the lstm and mlp baselines; with --resume, the "
+                             "run's own].")(f)
+
+
 def _future(future: str | None, future_segments: int) -> dict:
     """ModelConfig overrides; no ``future`` when none was given: training picks it (default_future)."""
     return {"future_segments": future_segments, **({"future": future} if future else {})}
@@ -126,9 +135,7 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
 @click.option("--inputs", type=RegistryChoice("svgnet.model", "INPUTS"),
               default="history+scene+agents", show_default=True, help="Input ablation.")
 @future_options
-@click.option("--mirror", type=click.FloatRange(0, 1), default=None,
-              help="Probability that a training scene is seen mirrored left-right (roads, agents and future) "
-                   "[default: 0; with --resume, the run's own].")
+@mirror_option
 @click.option("--warp", type=click.FloatRange(0, 0.5), default=None, metavar="STRENGTH",
               help="Warp each training scene by a random affine map of its focal frame that keeps the heading: "
                    "x and y scaled by 1 ± STRENGTH, sheared by up to ± STRENGTH [default: 0; with --resume, "
@@ -247,11 +254,12 @@ def evaluate(ctx: click.Context, data: str, checkpoints: tuple[str, ...], baseli
 @click.option("--lr", type=float, default=1e-4, show_default=True)
 @click.option("--max-minutes", type=float, default=None, help="Training time budget per row.")
 @future_options
+@mirror_option
 @overwrite
 @data_options
 def ablate(data: str, val: str, out: str, rows: str, preset: str, epochs: int | None, batch_size: int, lr: float,
-           max_minutes: float | None, future: str | None, future_segments: int, overwrite: bool, t_obs: int,
-           t_pred: int, max_paths: int, max_agents: int) -> None:
+           max_minutes: float | None, future: str | None, future_segments: int, mirror: float | None,
+           overwrite: bool, t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
     """Train and evaluate the paper's ablation rows on the same data and budget; writes DIR/ablation.md."""
     from svgnet.config import TrainConfig
     from svgnet.trajectories.ablate import ablate as run
@@ -262,7 +270,7 @@ def ablate(data: str, val: str, out: str, rows: str, preset: str, epochs: int | 
                       model_overrides=_future(future, future_segments),
                       data_config=_data_config(t_obs, t_pred, max_paths, max_agents),
                       train_config=TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, max_minutes=max_minutes),
-                      overwrite=overwrite, log=lambda m: click.echo(m, err=True))
+                      mirror=mirror, overwrite=overwrite, log=lambda m: click.echo(m, err=True))
     click.echo(markdown(results))
 
 

@@ -132,13 +132,17 @@ def test_train_records_the_mirror_and_a_resume_keeps_it(scenes, tmp_path):
 
 def test_mirrored_training_differs_from_plain_and_the_cli_takes_it(scenes, tmp_path):
     """The option reaches the step: the same seeded run with and without mirroring learns
-    other weights; the CLI passes --mirror and refuses a value outside [0, 1]."""
+    other weights; the CLI passes --mirror, has its defaults and refuses a value outside [0, 1]."""
     args = ["train", str(scenes), "--preset", "cpu", "--epochs", "1", "--batch-size", "4", "--device", "cpu"]
-    for name, extra in (("plain", []), ("mirrored", ["--mirror", "1"])):
+    for name, extra in (("plain", ["--mirror", "0"]), ("mirrored", ["--mirror", "1"]), ("default", []),
+                        ("lstm", ["--model", "lstm"])):
         r = CliRunner().invoke(main, args + ["--out", str(tmp_path / name)] + extra)
         assert r.exit_code == 0, r.output
-    plain, mirrored = (checkpoint.load(tmp_path / n / "last.pt") for n in ("plain", "mirrored"))
+    plain, mirrored, default, lstm = (checkpoint.load(tmp_path / n / "last.pt")
+                                      for n in ("plain", "mirrored", "default", "lstm"))
     assert plain["extra"]["mirror"] == 0.0 and mirrored["extra"]["mirror"] == 1.0
+    # The default: half the scenes for SVG-Net (then mirror-averaged), none for a baseline.
+    assert default["extra"]["mirror"] == 0.5 and lstm["extra"]["mirror"] == 0.0
     assert any(not torch.equal(plain["model"][k], mirrored["model"][k]) for k in plain["model"])
     r = CliRunner().invoke(main, args + ["--out", str(tmp_path / "bad"), "--mirror", "2"])
     assert r.exit_code == 2 and "--mirror" in r.output
@@ -243,7 +247,7 @@ def test_train_records_the_warp_a_resume_keeps_it_and_the_cli_takes_it(scenes, t
     tc = TrainConfig(epochs=1, batch_size=4)
     train(scenes, run, preset="cpu", warp=0.2, train_config=tc, device="cpu", log=lambda m: None)
     assert checkpoint.load(run / "last.pt")["extra"] == {**checkpoint.load(run / "last.pt")["extra"],
-                                                        "warp": 0.2, "mirror": 0.0}
+                                                        "warp": 0.2, "mirror": 0.5}
     train(scenes, run, preset="cpu", resume=True, train_config=replace(tc, epochs=2), device="cpu",
           log=lambda m: None)
     assert checkpoint.load(run / "last.pt")["extra"]["warp"] == 0.2

@@ -37,12 +37,13 @@ DEFAULT_ROWS = ("history", "history+scene", "history+scene+agents")
 def ablate(data: str | os.PathLike, val: str | os.PathLike, out: str | os.PathLike, *,
            rows: tuple[str, ...] = DEFAULT_ROWS, preset: str = "cpu", model_overrides: dict | None = None,
            data_config: DataConfig | None = None, train_config: TrainConfig | None = None,
-           overwrite: bool = False, log=print) -> list[dict]:
+           mirror: float | None = None, overwrite: bool = False, log=print) -> list[dict]:
     """Train and evaluate each row; returns the result rows (also written under ``out``).
 
     ``model_overrides`` apply to every row under the row's own (a row's choice wins); what
     neither sets is what :func:`~svgnet.trajectories.train.train` gives an SVG-Net (its
-    future: Bézier). A row folder that holds a run is refused before any row trains, unless
+    future: Bézier; ``mirror`` None: its share of mirrored scenes, and so its mirror-averaged
+    evaluation). A row folder that holds a run is refused before any row trains, unless
     ``overwrite``."""
     unknown = [r for r in rows if r not in ROWS]
     if unknown:
@@ -55,7 +56,7 @@ def ablate(data: str | os.PathLike, val: str | os.PathLike, out: str | os.PathLi
     for name, run in runs.items():
         log(f"== {name}")
         train(data, run, val=val, preset=preset, model_overrides={**(model_overrides or {}), **ROWS[name]},
-              data_config=data_config, train_config=train_config, overwrite=overwrite, log=log)
+              data_config=data_config, train_config=train_config, mirror=mirror, overwrite=overwrite, log=log)
         r = evaluate(val, checkpoint_path=run / "best.pt")
         r["model"] = name
         results.append(r)

@@ -45,8 +45,9 @@ from .metrics import MetricSum
 from .scenes import SCENES, SceneFiles
 from .tta import MirrorAveraged
 
-#: The share of training scenes mirrored left-right by default (README: "Mirrored scenes").
-MIRROR = 0.0
+#: The share of an SVG-Net's training scenes mirrored left-right by default, and so its
+#: predictions mirror-averaged (README: "Mirrored scenes"); the baselines mirror none.
+MIRROR = 0.5
 #: The strength of the random warp of training scenes by default, 0: none (README: "Warped scenes").
 WARP = 0.0
 #: The largest warp strength: a scale of 1 - 0.5 still keeps every drawing the right way up.
@@ -124,10 +125,14 @@ def default_future(model_kind: str, prior: dict | None) -> str:
     return "bezier" if model_kind == "svgnet" else "points"
 
 
-def default_mirror(prior: dict | None) -> float:
+def default_mirror(model_kind: str, prior: dict | None) -> float:
     """The share of training scenes mirrored when ``--mirror`` is not given: a resumed run's
-    own (runs stored without it mirrored none), else :data:`MIRROR`."""
-    return float(prior["extra"].get("mirror", 0.0)) if prior is not None else MIRROR
+    own (runs stored without it mirrored none), else :data:`MIRROR` for SVG-Net (with test-time
+    mirror averaging, the more accurate in unseen towns in 40 CPU minutes: README, "Mirrored
+    scenes") and 0 for the baselines (as they were measured)."""
+    if prior is not None:
+        return float(prior["extra"].get("mirror", 0.0))
+    return MIRROR if model_kind == "svgnet" else 0.0
 
 
 def default_warp(prior: dict | None) -> float:
@@ -175,7 +180,7 @@ def train(data: str | os.PathLike, out: str | os.PathLike, *, val: str | os.Path
              else None)
     if "future" not in overrides:
         overrides["future"] = default_future(model_kind, prior)
-    mirror = default_mirror(prior) if mirror is None else float(mirror)
+    mirror = default_mirror(model_kind, prior) if mirror is None else float(mirror)
     warp = default_warp(prior) if warp is None else float(warp)
     try:
         mc = sized(preset, t_obs=dc.t_obs, t_pred=dc.t_pred, max_commands=dc.max_commands, **overrides)
