@@ -6,10 +6,11 @@ and their mirror images, so the two predictions of one scene are two views of it
 are partly independent; their average is a two-member ensemble at the cost of a batch twice
 as large, with no second model. For K modes the mirrored prediction's modes are first matched
 to the plain one's (the assignment of least total distance, mean over the future's steps)
-and each matched pair averaged, positions and probabilities. Measured in 40 CPU minutes on
-towns never trained on, it lowers K = 6 minFDE by 4-9 % and K = 1 FDE by 4-6 % (README: "Test-time mirror
-averaging"). A model trained without mirrored scenes predicts a left-hand world it never saw
-for the mirror image (K = 1 FDE 1.83 -> 3.27 m on val), so it is refused there.
+and each matched pair averaged, positions and probabilities. Measured on models trained 40
+CPU minutes with ``--mirror 0.5``, it lowers the error on every split, trained towns and
+unseen ones: K = 6 minFDE by 2-9 %, K = 1 FDE by 1-6 % (README: "Mirrored scenes and test-time
+mirror averaging"). A model trained without mirrored scenes predicts a left-hand world it never
+saw for the mirror image (K = 1 FDE 1.83 -> 3.27 m on val), so it is refused there.
 
 Letters: ``B`` batch, ``K`` modes, ``H`` future steps, ``C`` Bézier points.
 """
