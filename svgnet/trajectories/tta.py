@@ -89,14 +89,11 @@ class MirrorAveraged(torch.nn.Module):
         flipped = mirror(batch, torch.ones(n, dtype=torch.bool, device=batch["hist"].device))
         out = self.model({k: torch.cat([v, flipped[k]]) for k, v in batch.items()})
 
-        def half(t, s):
-            return None if t is None else t[s]
+        def half(s: slice) -> Prediction:
+            return replace(out, **{f: getattr(out, f)[s] if getattr(out, f) is not None else None
+                                   for f in ("traj", "logits", "attention", "bezier")})
 
-        first, second = slice(0, n), slice(n, 2 * n)
-        plain = replace(out, traj=out.traj[first], logits=half(out.logits, first),
-                        attention=half(out.attention, first), bezier=half(out.bezier, first))
-        other = replace(out, traj=out.traj[second], logits=half(out.logits, second),
-                        attention=half(out.attention, second), bezier=half(out.bezier, second))
+        plain, other = half(slice(0, n)), half(slice(n, 2 * n))
         return average(plain, other)
 
 
