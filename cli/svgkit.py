@@ -333,6 +333,15 @@ def _chars(ctx: click.Context, param: click.Parameter, value: str) -> str:
         raise click.BadParameter(str(e)) from None
 
 
+def _decorations(ctx, param, value: str) -> tuple[str, ...]:
+    from svgkit.datasets.decorate import check_decorations
+
+    try:
+        return check_decorations(value)
+    except ValueError as e:
+        raise click.BadParameter(str(e)) from None
+
+
 @main.command()
 @click.argument("inputs", nargs=-1, required=True, type=_PATHS, metavar="FONT...")
 @click.option("-o", "--output", required=True, type=click.Path(file_okay=False, path_type=str), metavar="OUT",
@@ -342,12 +351,15 @@ def _chars(ctx: click.Context, param: click.Parameter, value: str) -> str:
 @click.option("--force", is_flag=True, help="Rewrite glyph files that are up to date.")
 @click.option("--keep-overlaps", is_flag=True,
               help="Write each glyph's contours as the font draws them, not their union (the default).")
+@click.option("--decorate", default="", metavar="KINDS", callback=_decorations,
+              help="Also write every face as these synthetic faces, comma-separated: outline, inline, shadow "
+                   "(training data for display faces; svgnet classify never evaluates on them).")
 @click.option("--report", "report_path", type=click.Path(path_type=str), default=None, metavar="FILE.json",
               help="Write a JSON report (every face, written or skipped and why).")
 @click.option("-v", "--verbose", is_flag=True, help="Tracebacks for unexpected errors.")
 @click.pass_context
 def fonts(ctx: click.Context, inputs: tuple[str, ...], output: str, chars: str, force: bool, keep_overlaps: bool,
-          report_path: str | None, verbose: bool) -> None:
+          decorate: tuple[str, ...], report_path: str | None, verbose: bool) -> None:
     """Extract glyphs from fonts into one SVG per glyph (TrueType, OpenType/CFF, WOFF, WOFF2, collections).
 
     FONT may be a folder: every .ttf .otf .ttc .otc .woff .woff2 under it. A face that lacks a
@@ -363,7 +375,7 @@ def fonts(ctx: click.Context, inputs: tuple[str, ...], output: str, chars: str, 
             with library_errors():
                 _check_report(report_path)
                 report = extract_fonts(inputs, output, chars, force=force, progress=bar.update, on_total=bar.total,
-                                       verbose=verbose, remove_overlaps=not keep_overlaps)
+                                       verbose=verbose, remove_overlaps=not keep_overlaps, decorate=decorate)
         finally:
             bar.close()
     for _, reason in report.skipped:

@@ -427,6 +427,53 @@ def test_eval_scores_new_families_and_skips_trained_ones_with_a_warning(tmp_path
     assert r.exit_code == 0 and json.loads(r.stdout)["family_names"] == [trained]
 
 
+def _add_synthetic(root: Path, kind: str = "outline") -> int:
+    """A synthetic face beside every real one of make_glyphs' ``root`` (the files with
+    data-synthetic, as svgkit fonts --decorate writes them); returns the glyphs added."""
+    n = 0
+    for d in sorted(root.glob("fake-family-*")):
+        if d.name.endswith("-synthetic"):
+            continue
+        fake = root / f"{d.name}-{kind}-synthetic"
+        fake.mkdir()
+        for f in d.glob("*.svg"):
+            text = f.read_text().replace('data-font-style="', f'data-synthetic="{kind}" data-font-style="Synthetic ')
+            (fake / f.name).write_text(text)
+            n += 1
+    return n
+
+
+def test_synthetic_faces_train_but_never_count_validate_or_test(tmp_path):
+    data = make_glyphs(tmp_path / "glyphs", families=6)
+    real = make_glyphs(tmp_path / "real", families=6)
+    assert _add_synthetic(data) == 6 * 2 * 3
+    cfg = SvgConfig(max_paths=8, max_commands=16)
+    g = load_glyphs(data, cfg, "ABC", cache_dir=tmp_path / "cache")
+    assert len(g) == 72 and int(g.synthetic.sum()) == 36
+    # The split is of real glyphs: the same as the folder without the synthetic faces.
+    assert g.family_counts() == load_glyphs(real, cfg, "ABC", cache_dir=tmp_path / "cache2").family_counts()
+    out = tmp_path / "run"
+    r = run("train", data, "--out", out, "--epochs", 1, "--batch-size", 8)
+    assert r.exit_code == 0, r.stderr
+    sizes = json.loads((out / "split.json").read_text())["sizes"]
+    assert sizes["train"]["synthetic_fonts"] == 4 * 2 and sizes["train"]["glyphs"] == 4 * 2 * 3 * 2
+    assert sizes["val"] == {"families": 1, "fonts": 2, "glyphs": 6, "synthetic_fonts": 0}
+    assert sizes["test"]["synthetic_fonts"] == 0 and sizes["test"]["glyphs"] == 6
+    assert "train: 4 families, 16 fonts (8 of them synthetic)" in r.stderr
+    assert "note: 12 glyphs of synthetic faces in the val and test families left out" in r.stderr
+    r = run("eval", data, "--checkpoint", out / "best.pt", "--split", "test", "--json")
+    assert r.exit_code == 0 and json.loads(r.stdout)["n"] == 6 and json.loads(r.stdout)["fonts"] == 2
+    assert "note: 6 glyphs of synthetic faces (svgkit fonts --decorate) left out" in r.stderr
+    # A folder whose unseen families have synthetic faces only has nothing to evaluate.
+    only = tmp_path / "only"
+    new = make_glyphs(tmp_path / "new", families=2, first=10)
+    _add_synthetic(new)
+    for d in new.glob("*-synthetic"):
+        shutil.copytree(d, only / d.name)
+    r = run("eval", only, "--checkpoint", out / "best.pt")
+    assert r.exit_code == 1 and "synthetic faces only" in r.stderr
+
+
 def test_eval_groups_families_by_a_groups_file(tmp_path, tiny_run):
     """--groups: the accuracy by group, from a fontsource.lock-style file or a JSON object;
     unlisted families are 'other'; a bad file is an error naming it and the line."""

@@ -74,6 +74,11 @@ Resuming: a glyph file that exists, is at least as new as its font file and was 
 the same overlap rule (its ``data-overlaps``) is left as it is (``force=True`` rewrites it); a
 font whose files are all up to date still counts as extracted.
 Variable fonts give their default instance.
+
+Decorated faces (``decorate``, ``svgkit fonts --decorate outline,inline,shadow``): every
+extracted face is written again as each synthetic face asked for, drawn from its outlines
+(:mod:`svgkit.datasets.decorate`), in ``OUT/<slug>/`` of the style ``"<style> Outline
+(synthetic)"`` and so on, with ``data-synthetic`` on the root; the family is the face's.
 """
 
 from __future__ import annotations
@@ -136,6 +141,8 @@ class Face:
         before drawing).
     problem : why the face is not usable, or None.
     overlaps : "removed" (the outlines are the union of their contours) or "kept" (as drawn).
+    synthetic : None for a face as the font draws it, else the decoration that drew this one
+        from it (:mod:`svgkit.datasets.decorate`).
     """
 
     path: Path
@@ -149,6 +156,7 @@ class Face:
     glyphs: list[Glyph] = field(default_factory=list)
     problem: str | None = None
     overlaps: str = "removed"
+    synthetic: str | None = None
 
     @property
     def slug(self) -> str:
@@ -166,11 +174,12 @@ class FontResult:
     written: int = 0
     up_to_date: int = 0
     skipped: str | None = None
+    synthetic: str | None = None
 
     def as_dict(self) -> dict:
         return {"source": self.source, "family": self.family, "style": self.style,
                 "folder": None if self.folder is None else str(self.folder), "written": self.written,
-                "up_to_date": self.up_to_date, "skipped": self.skipped}
+                "up_to_date": self.up_to_date, "skipped": self.skipped, "synthetic": self.synthetic}
 
 
 @dataclass
@@ -198,7 +207,9 @@ class FontReport(Report):
 
     def summary(self) -> str:
         w, u = self.glyphs_written, self.glyphs_up_to_date
-        return (f"{len(self.done):,} fonts extracted ({self.families:,} families), "
+        synthetic = sum(r.synthetic is not None and r.skipped is None for r in self.fonts)
+        return (f"{len(self.done):,} fonts extracted ({self.families:,} families"
+                + (f"; {synthetic:,} of the fonts synthetic" if synthetic else "") + "), "
                 f"{w + u:,} glyph files ({w:,} written, {u:,} up to date), "
                 f"{len(self.skipped):,} skipped, {len(self.failed):,} failed")
 
@@ -552,6 +563,8 @@ def glyph_svg(face: Face, glyph: Glyph) -> str:
     attrs.update({"data-units-per-em": str(face.units_per_em), "data-ascender": str(face.ascender),
                   "data-descender": str(face.descender), "data-advance": str(glyph.advance),
                   "data-overlaps": face.overlaps})
+    if face.synthetic is not None:
+        attrs["data-synthetic"] = face.synthetic
     return element("svg", attrs, children=[element("path", {"d": Raw(glyph.path_data)})]) + "\n"
 
 
@@ -571,11 +584,11 @@ def write_face(face: Face, out_dir: str | os.PathLike, force: bool = False) -> F
     from ..files import write_atomic
 
     if face.problem is not None:
-        return FontResult(face.source, face.family, face.style, skipped=face.problem)
+        return FontResult(face.source, face.family, face.style, skipped=face.problem, synthetic=face.synthetic)
     folder = Path(out_dir) / face.slug
     font_mtime = face.path.stat().st_mtime
     marker = f'data-overlaps="{face.overlaps}"'.encode()
-    result = FontResult(face.source, face.family, face.style, folder=folder)
+    result = FontResult(face.source, face.family, face.style, folder=folder, synthetic=face.synthetic)
     for glyph in face.glyphs:
         target = folder / f"{char_file_name(glyph.char)}.svg"
         if not force:
@@ -600,13 +613,31 @@ def extract_glyphs(font_path: str | os.PathLike, out_dir: str | os.PathLike, cha
     return [write_face(f, out_dir, force) for f in read_faces(font_path, chars, remove_overlaps)]
 
 
+def _write(face: Face, out_dir, force: bool, report: FontReport, verbose: bool) -> bool:
+    """Write one face into ``report`` (done, skipped or failed); False where writing failed."""
+    try:
+        result = write_face(face, out_dir, force)
+    except (OSError, InputError) as e:  # OutputError names the glyph file
+        report.failed.append((face.source, describe_error(face.source, e, verbose)))
+        return False
+    report.fonts.append(result)
+    if result.skipped is None:
+        report.done.append(face.source)
+    else:
+        report.skipped.append((face.source, f"{face.source}: {result.skipped}"))
+    return True
+
+
 def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLike, chars: str = DEFAULT_CHARS,
                   force: bool = False, progress: Callable[[int], None] | None = None,
                   on_total: Callable[[int], None] | None = None, verbose: bool = False,
-                  remove_overlaps: bool = True) -> FontReport:
+                  remove_overlaps: bool = True, decorate: Iterable[str] = ()) -> FontReport:
     """Extract ``chars`` from every font under ``inputs`` (files or folders) into ``out_dir``.
 
     ``remove_overlaps``: each outline as the union of its contours (the module doc), else as drawn.
+    ``decorate``: decorations (:data:`svgkit.datasets.decorate.DECORATIONS`) to write of every
+    extracted face as well, each as a synthetic face of its own (its source in reports is the
+    face's plus `` (kind)``).
 
     Unreadable files go to ``report.failed``, unusable faces (and repeats of a family and style
     already extracted) to ``report.skipped``; the rest are written. ``progress(1)`` is called per
@@ -616,8 +647,14 @@ def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLik
     ------
     InputError : an input does not exist, or ``chars`` is unusable.
     """
+    from .decorate import check_decorations, decorate_face
+
     require("fontTools", "fonts")  # once, before any work: not once per failed input
-    if remove_overlaps:
+    try:
+        decorate = check_decorations(decorate)
+    except ValueError as e:
+        raise InputError(str(e)) from None
+    if remove_overlaps or decorate:
         require("pathops", "fonts", load=False)
     chars = check_chars(chars)
     inputs = list(inputs)
@@ -644,16 +681,12 @@ def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLik
                 if face.problem is None and owners.setdefault(face.slug, face.source) != face.source:
                     face.problem = (f"same family and style ({face.family} {face.style}) "
                                     f"as {owners[face.slug]}")
-                try:
-                    result = write_face(face, out_dir, force)
-                except (OSError, InputError) as e:  # OutputError names the glyph file
-                    report.failed.append((face.source, describe_error(face.source, e, verbose)))
+                if not _write(face, out_dir, force, report, verbose) or face.problem is not None:
                     continue
-                report.fonts.append(result)
-                if result.skipped is None:
-                    report.done.append(face.source)
-                else:
-                    report.skipped.append((face.source, f"{face.source}: {result.skipped}"))
+                for kind in decorate:
+                    decorated = decorate_face(face, kind)
+                    decorated.source = f"{face.source} ({kind})"
+                    _write(decorated, out_dir, force, report, verbose)
         finally:
             if progress is not None:
                 progress(1)

@@ -255,11 +255,16 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         split_by = state["extra"].get("split_by", "family")
     else:
         split = split_families(g.family_counts(), seed, by=split_by)
-    pos = {k: g.select(split[k]) for k in SPLITS}
+    pos = {k: g.select(split[k], synthetic=k == "train") for k in SPLITS}
     sizes = {k: g.describe(pos[k]) for k in SPLITS}
     for k in SPLITS:
         s = sizes[k]
-        log(f"{k}: {s['families']} families, {s['fonts']} fonts, {s['glyphs']:,} glyphs: {', '.join(split[k])}")
+        fake = f" ({s['synthetic_fonts']} of them synthetic)" if s["synthetic_fonts"] else ""
+        log(f"{k}: {s['families']} families, {s['fonts']} fonts{fake}, {s['glyphs']:,} glyphs: {', '.join(split[k])}")
+    fake = int(g.synthetic[g.select(set(split["val"]) | set(split["test"]), synthetic=True)].sum())
+    if fake:
+        log(f"note: {fake:,} glyphs of synthetic faces in the val and test families left out: "
+            "they are validated and tested on real fonts only")
     if not len(pos["train"]):
         raise InputError("no training glyphs: the stored split's train families are not in GLYPHS")
     if smooth_jitter is None:
@@ -420,6 +425,12 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
             log(f"warning: {split} families not in GLYPHS: {', '.join(missing)}")
         chosen = stored & present
     pos = g.select(chosen)
+    fake = int(g.synthetic[g.select(chosen, synthetic=True)].sum())
+    if fake:
+        log(f"note: {fake:,} glyphs of synthetic faces (svgkit fonts --decorate) left out: evaluation reads real fonts")
+    if not len(pos):
+        raise InputError(f"{', '.join(map(str, glyphs)) if isinstance(glyphs, (list, tuple)) else glyphs}: "
+                         "the families chosen have synthetic faces only; evaluation reads real fonts")
     if x["model"] == "svgnet":  # of the glyphs evaluated, not of the whole folder
         cut = cut_warning(g.cut(Resampling.stored(x) is not None, pos), len(pos), "glyphs",
                           state["data_config"].max_paths, "a classifier trained with a larger --max-paths keeps more")

@@ -82,6 +82,9 @@ class Glyphs:
 
     index : dataset rows kept (in the class set, with a family). labels : class index of
         each kept row. families, styles : of each kept row. chars : the class set.
+    synthetic : [len(index)] bool, the rows of synthetic faces (``data-synthetic``, written by
+        ``svgkit fonts --decorate``): trained on, never counted in the split's shares, never
+        validated or evaluated on.
     failures : (file, reason) of files that could not be read. left_out : files read
         but not used, with the reason (no ``data-char``/``data-font-family``, or a
         character outside the class set), as (file, reason).
@@ -95,6 +98,7 @@ class Glyphs:
     styles: list[str]
     failures: list[tuple[str, str]]
     left_out: list[tuple[str, str]]
+    synthetic: np.ndarray
 
     def cut(self, resampled: bool, positions: np.ndarray | None = None) -> list[str]:
         """Files of the kept glyphs (those at ``positions``; default: all) whose outline lost
@@ -108,18 +112,23 @@ class Glyphs:
         return len(self.index)
 
     def family_counts(self) -> dict[str, int]:
-        return dict(Counter(self.families))
+        """Glyphs per family, of the real faces only (the shares the split is made of)."""
+        return dict(Counter(f for f, fake in zip(self.families, self.synthetic) if not fake))
 
-    def select(self, families) -> np.ndarray:
-        """Positions (into ``index``) of the glyphs of these families."""
+    def select(self, families, synthetic: bool = False) -> np.ndarray:
+        """Positions (into ``index``) of the glyphs of these families, the synthetic faces'
+        too when ``synthetic`` (training only)."""
         keep = set(families)
-        return np.array([i for i, f in enumerate(self.families) if f in keep], dtype=np.int64)
+        return np.array([i for i, f in enumerate(self.families) if f in keep and (synthetic or not self.synthetic[i])],
+                        dtype=np.int64)
 
     def describe(self, positions: np.ndarray) -> dict:
-        """Families, fonts (family + style) and glyphs among these positions."""
+        """Families, fonts (family + style) and glyphs among these positions, and how many of
+        the fonts are synthetic."""
         fam = {self.families[i] for i in positions}
         fonts = {(self.families[i], self.styles[i]) for i in positions}
-        return {"families": len(fam), "fonts": len(fonts), "glyphs": int(len(positions))}
+        fake = {(self.families[i], self.styles[i]) for i in positions if self.synthetic[i]}
+        return {"families": len(fam), "fonts": len(fonts), "glyphs": int(len(positions)), "synthetic_fonts": len(fake)}
 
 
 def load_glyphs(glyphs, cfg: SvgConfig, chars: str, cache_dir: str | os.PathLike | None = None,
@@ -136,7 +145,7 @@ def load_glyphs(glyphs, cfg: SvgConfig, chars: str, cache_dir: str | os.PathLike
         raise InputError("no glyph files or folders given")
     ds = CachedSamples(items, DRAWINGS, cfg, cache_dir=cache_dir, progress=progress)
     lookup = {c: i for i, c in enumerate(chars)}
-    index, labels, families, styles, left_out = [], [], [], [], []
+    index, labels, families, styles, left_out, synthetic = [], [], [], [], [], []
     for i in range(len(ds)):
         about = ds.about(i)
         info = about["info"]
@@ -150,8 +159,9 @@ def load_glyphs(glyphs, cfg: SvgConfig, chars: str, cache_dir: str | os.PathLike
             labels.append(lookup[c])
             families.append(fam)
             styles.append(info.get("font-style", ""))
+            synthetic.append(bool(info.get("synthetic")))
     g = Glyphs(ds, chars, np.array(index, dtype=np.int64), np.array(labels, dtype=np.int64), families, styles,
-               list(ds.failures), left_out)
+               list(ds.failures), left_out, np.array(synthetic, dtype=bool))
     if not len(g):
         reasons = [r for _, r in (g.failures + g.left_out)[:3]]
         raise InputError(f"{', '.join(map(str, items))}: no usable glyphs ({len(ds.failures)} unreadable, "
