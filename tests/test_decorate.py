@@ -174,3 +174,14 @@ def test_cli_decorate_and_its_usage_error(tmp_path):
     assert (tmp_path / "g" / "dejavu-sans-book-outline-synthetic" / "upper-A.svg").exists()
     r = CliRunner().invoke(main, ["fonts", str(DEJAVU), "-o", str(tmp_path / "h"), "--decorate", "outline,bevel"])
     assert r.exit_code == 2 and "unknown decoration 'bevel'" in r.output and not (tmp_path / "h").exists()
+
+
+def test_an_unexpected_error_in_a_decoration_fails_that_face_and_the_batch_goes_on(tmp_path, monkeypatch):
+    def broken(path, pathops_, **sizes):
+        raise RuntimeError("unexpected")
+
+    monkeypatch.setitem(deco._DRAW, "shadow", broken)
+    report = extract_fonts([DEJAVU], tmp_path, decorate=("outline", "shadow"))
+    [(source, reason)] = report.failed
+    assert source == f"{DEJAVU} (shadow)" and "unexpected" in reason and str(DEJAVU) in reason
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dejavu-sans-book", "dejavu-sans-book-outline-synthetic"]

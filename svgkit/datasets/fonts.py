@@ -684,8 +684,13 @@ def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLik
                 if not _write(face, out_dir, force, report, verbose) or face.problem is not None:
                     continue
                 for kind in decorate:
-                    decorated = decorate_face(face, kind)
-                    decorated.source = f"{face.source} ({kind})"
+                    source = f"{face.source} ({kind})"
+                    try:
+                        decorated = decorate_face(face, kind)
+                    except Exception as e:  # pathops' own failures skip the face; anything else fails it
+                        report.failed.append((source, describe_error(source, e, verbose)))
+                        continue
+                    decorated.source = source
                     _write(decorated, out_dir, force, report, verbose)
         finally:
             if progress is not None:
