@@ -208,7 +208,7 @@ def test_layers_import_downwards(layer, forbidden):
 OPTIONAL = {
     "cairosvg": {"svgkit.render"},                                          # base, but slow to import
     "pyarrow": {"svgkit.datasets.argoverse1", "svgkit.datasets.argoverse2"},  # the datasets extra
-    "fontTools": {"svgkit.datasets.fonts"},                                  # the fonts extra
+    "fontTools": {"svgkit.datasets.fonts", "svgkit.datasets.decorate"},      # the fonts extra
     "sumo": {"svgkit.datasets.sumo"}, "sumolib": {"svgkit.datasets.sumo"},   # the sumo extra
     "torch": set(), "svgnet": set(), "click": set(), "cli": set(),          # never in svgkit
 }

@@ -33,9 +33,12 @@ from __future__ import annotations
 
 import random
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 from ..xmlwrite import number
-from .fonts import Face, Glyph
+
+if TYPE_CHECKING:  # fonts calls this module from extract_fonts: a runtime import would be a loop
+    from .fonts import Face
 
 #: The decorations :func:`decorate_face` draws.
 DECORATIONS = ("outline", "inline", "shadow")
@@ -58,13 +61,13 @@ def check_decorations(kinds) -> tuple[str, ...]:
     return tuple(k for k in DECORATIONS if k in names)
 
 
-def face_sizes(face: Face, kind: str) -> dict[str, float]:
+def face_sizes(face: "Face", kind: str) -> dict[str, float]:
     """The sizes of ``kind`` for ``face``, in font units (see the module doc)."""
     rng = random.Random(f"{face.family}\0{face.style}\0{kind}")
     return {name: face.units_per_em * rng.uniform(lo, hi) for name, (lo, hi) in SIZES[kind].items()}
 
 
-def decorate_face(face: Face, kind: str) -> Face:
+def decorate_face(face: "Face", kind: str) -> "Face":
     """A new :class:`Face`: ``face``'s glyphs decorated as ``kind`` (:data:`DECORATIONS`).
 
     A glyph whose decoration skia-pathops cannot compute, or that comes out empty, sets the new
@@ -90,8 +93,8 @@ def decorate_face(face: Face, kind: str) -> Face:
             out.problem = f"{kind} of {glyph.char!r} is empty"
             return out
         x0, y0, x1, y1 = path.bounds  # y down; Glyph.bounds are font units, y up
-        out.glyphs.append(Glyph(glyph.char, glyph.glyph_name, glyph.advance, _path_data(path),
-                                (x0, face.ascender - y1, x1, face.ascender - y0)))
+        out.glyphs.append(replace(glyph, path_data=_path_data(path),
+                                  bounds=(x0, face.ascender - y1, x1, face.ascender - y0)))
     return out
 
 
