@@ -43,11 +43,16 @@ def contours(d: str) -> int:
     return d.count("M")
 
 
-def test_outline_is_a_band_of_width_w_along_the_boundary():
+def drawn(kind: str):
+    """The box letter decorated as ``kind``: its sizes, its one glyph and that glyph's ink."""
     face = box_face()
-    w = face_sizes(face, "outline")["w"]
-    [g] = decorate_face(face, "outline").glyphs
-    px = ink(g.path_data)
+    [g] = decorate_face(face, kind).glyphs
+    return face_sizes(face, kind), g, ink(g.path_data)
+
+
+def test_outline_is_a_band_of_width_w_along_the_boundary():
+    s, g, px = drawn("outline")
+    w = s["w"]
     assert contours(g.path_data) == 2  # outer and inner edge of the band
     assert not px[450, 300]  # hollow
     for x in (100 - 0.3 * w, 100, 100 + 0.3 * w, 500 + 0.3 * w):
@@ -60,11 +65,8 @@ def test_outline_is_a_band_of_width_w_along_the_boundary():
 
 
 def test_inline_cuts_a_groove_of_width_t_at_depth_r_inside_the_strokes():
-    face = box_face()
-    s = face_sizes(face, "inline")
+    s, g, px = drawn("inline")
     t, r = s["t"], s["r"]
-    [g] = decorate_face(face, "inline").glyphs
-    px = ink(g.path_data)
     assert contours(g.path_data) == 3  # the letter's edge, and the groove's two edges
     assert px[450, 300] and px[450, round(100 + r / 2)]  # the inside and the rim stay ink
     assert not px[450, round(100 + r)] and not px[450, round(500 - r)] and not px[round(100 + r), 300]
@@ -73,11 +75,8 @@ def test_inline_cuts_a_groove_of_width_t_at_depth_r_inside_the_strokes():
 
 
 def test_shadow_is_an_offset_copy_behind_a_gap():
-    face = box_face()
-    s = face_sizes(face, "shadow")
+    s, g, px = drawn("shadow")
     off, gap = s["s"], s["g"]
-    [g] = decorate_face(face, "shadow").glyphs
-    px = ink(g.path_data)
     assert px[450, 300]
     assert not px[450, round(500 + gap / 2)]  # the gap between the letter and its shadow
     assert px[450, round(500 + (gap + off) / 2)]  # the shadow, right of the gap

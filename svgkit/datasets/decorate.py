@@ -78,9 +78,8 @@ def decorate_face(face: "Face", kind: str) -> "Face":
     if kind not in DECORATIONS:
         raise ValueError(f"unknown decoration {kind!r} (one of {', '.join(DECORATIONS)})")
     style = f"{face.style} {kind.capitalize()} (synthetic)".strip()
-    out = replace(face, style=style, glyphs=[], synthetic=kind)
+    out = replace(face, style=style, glyphs=[], synthetic=kind)  # a face's problem stays its problem
     if face.problem is not None:
-        out.problem = face.problem
         return out
     sizes = face_sizes(face, kind)
     for glyph in face.glyphs:

@@ -261,7 +261,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         s = sizes[k]
         fake = f" ({s['synthetic_fonts']} of them synthetic)" if s["synthetic_fonts"] else ""
         log(f"{k}: {s['families']} families, {s['fonts']} fonts{fake}, {s['glyphs']:,} glyphs: {', '.join(split[k])}")
-    fake = int(g.synthetic[g.select(set(split["val"]) | set(split["test"]), synthetic=True)].sum())
+    fake = g.synthetic_count(set(split["val"]) | set(split["test"]))
     if fake:
         log(f"note: {fake:,} glyphs of synthetic faces in the val and test families left out: "
             "they are validated and tested on real fonts only")
@@ -425,7 +425,7 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
             log(f"warning: {split} families not in GLYPHS: {', '.join(missing)}")
         chosen = stored & present
     pos = g.select(chosen)
-    fake = int(g.synthetic[g.select(chosen, synthetic=True)].sum())
+    fake = g.synthetic_count(chosen)
     if fake:
         log(f"note: {fake:,} glyphs of synthetic faces (svgkit fonts --decorate) left out: evaluation reads real fonts")
     if not len(pos):

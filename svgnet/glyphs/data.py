@@ -122,6 +122,11 @@ class Glyphs:
         return np.array([i for i, f in enumerate(self.families) if f in keep and (synthetic or not self.synthetic[i])],
                         dtype=np.int64)
 
+    def synthetic_count(self, families) -> int:
+        """Glyphs of synthetic faces among these families (what :meth:`select` leaves out)."""
+        keep = set(families)
+        return sum(fake for f, fake in zip(self.families, self.synthetic) if f in keep)
+
     def describe(self, positions: np.ndarray) -> dict:
         """Families, fonts (family + style) and glyphs among these positions, and how many of
         the fonts are synthetic."""
