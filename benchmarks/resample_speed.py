@@ -7,6 +7,8 @@ same glyphs in the same process, round for round interleaved (a busy machine slo
 - ``levels at once``: this tree's :func:`~svgnet.glyphs.resample.resample_levels`, the five
   levels from one contour extraction (what training does now);
 - ``one by one``: this tree's :func:`~svgnet.glyphs.resample.resample`, once per level;
+- ``from the store``: the levels read back from a :class:`~svgnet.glyphs.stored.ResampleStore`
+  (the digest of the item, then the mapped rows), what every run after the first pays;
 - ``baseline``: another checkout's ``resample``, once per level (``--baseline-tree DIR``), and
   whether its tensors equal this tree's.
 
@@ -24,6 +26,7 @@ import importlib
 import os
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -36,6 +39,7 @@ sys.path.insert(0, str(ROOT))
 from _corpus import glyph_sample  # noqa: E402
 from _trees import other_svgnet  # noqa: E402
 from svgnet.glyphs import resample as ours  # noqa: E402
+from svgnet.glyphs import stored  # noqa: E402
 from svgnet.glyphs.data import Framed, LabelledRows, em_maps, model_keys  # noqa: E402
 
 
@@ -65,6 +69,14 @@ def main() -> None:
         "levels at once": lambda x: ours.resample_levels(x, seg, "top-left", smooths),
         "one by one": lambda x: [ours.resample(x, seg, "top-left", s) for s in smooths],
     }
+    store_dir = tempfile.TemporaryDirectory()
+    store = stored.ResampleStore(store_dir.name, len(smooths))
+    for x in items:
+        store.add(stored.item_key(x), [ours._pack(out)[1] for out in runs["levels at once"](x)])
+    store.flush()
+    runs["from the store"] = lambda x: store.get(stored.item_key(x))
+    kept = all(torch.equal(ours._unpack(len(x["path_mask"]), {**x, **a})[k], b[k]) for x in items
+               for a, b in zip(runs["from the store"](x), runs["levels at once"](x)) for k in ours._ROWS)
     if args.baseline_tree:
         with other_svgnet(args.baseline_tree):
             old = importlib.import_module("svgnet.glyphs.resample")
@@ -85,6 +97,8 @@ def main() -> None:
     print(f"{'':<16} {'best':>12} {'median':>12}")
     for name, ts in times.items():
         print(f"{name:<16} {min(ts):>12.2f} {statistics.median(ts):>12.2f}")
+    print(f"stored tensors equal to the resampled ones: {'yes, to the bit' if kept else 'NO'}")
+    store_dir.cleanup()
     if args.baseline_tree:
         print(f"tensors equal to the baseline's: {'yes, to the bit' if same else 'NO'}")
 

@@ -277,9 +277,9 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     keys = model_keys(model)
     train_loader = loader(g, pos["train"], keys, batch_size, shuffle=True, gen=gen, augment=jitter,
                           resample=rule, remember=True, frame=frame, smooth_jitter=smooth_jitter,
-                          weight_jitter=weight_jitter)
+                          weight_jitter=weight_jitter, log=log)
     val_loader = (loader(g, pos["val"], keys, max(batch_size, 256), shuffle=False, resample=rule, remember=True,
-                         frame=frame) if len(pos["val"]) else None)
+                         frame=frame, log=log) if len(pos["val"]) else None)
     net = build_classifier(model, mc, len(chars))
     if init_encoder is not None:
         if model != "svgnet":
@@ -439,9 +439,11 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
 
     keys, rule, frame = model_keys(x["model"]), Resampling.stored(x), x.get("frame", "viewbox")
     if n_views == 1:  # the glyphs as they are: what validation measured in training
-        y, p, loss = predict(net, loader(g, pos, keys, batch_size, shuffle=False, resample=rule, frame=frame), dev)
+        read = loader(g, pos, keys, batch_size, shuffle=False, resample=rule, frame=frame, log=log)
+        y, p, loss = predict(net, read, dev)
     else:
-        y, p, loss = view_probabilities(net, view_loaders(g, pos, keys, batch_size, chosen_views, rule, frame), dev)
+        reads = view_loaders(g, pos, keys, batch_size, chosen_views, rule, frame, log)
+        y, p, loss = view_probabilities(net, reads, dev)
     per_class = {}
     for c_idx, c in enumerate(chars):
         m = y == c_idx

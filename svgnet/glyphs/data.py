@@ -486,10 +486,11 @@ class Framed(torch.utils.data.Dataset):
 
 
 def _items(g: Glyphs, positions: np.ndarray, keys, moved: bool, resample: Resampling | None, remember: bool,
-           frame: str, smooth_jitter: float = 0.0, weight_jitter: float = 0.0):
+           frame: str, smooth_jitter: float = 0.0, weight_jitter: float = 0.0, log=print):
     """The glyphs at ``positions`` up to (not including) the per-item map: ``(dataset, frames)``,
     ``frames`` the em maps still to apply (a raster that ``moved``, an :class:`Augmented`,
-    will warp: one warp for both), else None."""
+    will warp: one warp for both), else None. Resampled outlines are also kept on disk beside
+    the tensor cache (:mod:`svgnet.glyphs.stored`), ``log`` told if they cannot be."""
     items = LabelledRows(g.dataset, g.index[positions], g.labels[positions], keys)
     frames = em_maps(g, positions) if frame == "em" else None
     resampled = resample is not None and "path_args" in keys
@@ -500,7 +501,7 @@ def _items(g: Glyphs, positions: np.ndarray, keys, moved: bool, resample: Resamp
         items, frames = Framed(items, frames, keep=remember and not moved and not resampled), None
     if resampled:
         items = Resampled(items, resample, keep=remember, jitter=smooth_jitter if moved else 0.0,
-                          weight=weight_jitter if moved else 0.0, padded=False)
+                          weight=weight_jitter if moved else 0.0, padded=False, store=g.dataset.index.folder, log=log)
     return items, frames
 
 
@@ -512,27 +513,28 @@ def _loader(g: Glyphs, items, batch_size: int, shuffle: bool, gen=None):
 
 def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: bool, gen=None,
            augment: AffineJitter | View | None = None, resample: Resampling | None = None, remember: bool = False,
-           frame: str = "viewbox", smooth_jitter: float = 0.0, weight_jitter: float = 0.0):
+           frame: str = "viewbox", smooth_jitter: float = 0.0, weight_jitter: float = 0.0, log=print):
     """A DataLoader of the glyphs at ``positions`` (into ``g.index``) with the keys a model reads
     and ``label``; ``resample``: outlines redrawn in evenly spaced cubics by that rule
     (:class:`svgnet.glyphs.resample.Resampling`; kept in memory when ``remember``: data read
     every epoch, so are framed items that nothing changes after); ``augment``: then each item
     through its own random map (for training), and its smoothing spread by ``smooth_jitter``
     and its weight by ``weight_jitter`` box units (:class:`~svgnet.glyphs.resample.Resampled`),
-    or a :class:`View`'s fixed map; ``frame``: the outlines in that frame (``FRAMES``)."""
+    or a :class:`View`'s fixed map; ``frame``: the outlines in that frame (``FRAMES``); ``log``:
+    where a problem keeping the resampled outlines on disk is told."""
     items, frames = _items(g, positions, keys, augment is not None, resample, remember, frame, smooth_jitter,
-                           weight_jitter)
+                           weight_jitter, log)
     if augment is not None:
         items = Augmented(items, augment, frames)
     return _loader(g, items, batch_size, shuffle, gen)
 
 
 def view_loaders(g: Glyphs, positions: np.ndarray, keys, batch_size: int, chosen: list[View],
-                 resample: Resampling | None = None, frame: str = "viewbox"):
+                 resample: Resampling | None = None, frame: str = "viewbox", log=print):
     """One loader per test-time view (:func:`views`) of the same glyphs in the same order,
     over one set of items: each outline is read and resampled once for all the views (the
     views move the resampled cubics, which map exactly), each raster warped once per view."""
-    items, frames = _items(g, positions, keys, True, resample, True, frame)
+    items, frames = _items(g, positions, keys, True, resample, True, frame, log=log)
     return [_loader(g, Augmented(items, view, frames), batch_size, False) for view in chosen]
 
 

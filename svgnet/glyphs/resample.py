@@ -22,8 +22,9 @@ and another lacks.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import torch
@@ -31,6 +32,7 @@ import torch
 from svgkit import CMD_C, CMD_END, CMD_M, CMD_Z
 
 from ..icons.geometry import icon_geometry, sample_points
+from .stored import ResampleStore, item_key
 
 #: The fewest segments a contour keeps (a dot or a small counter still has an area).
 MIN_SEGMENTS = 3
@@ -339,10 +341,14 @@ class Resampled(torch.utils.data.Dataset):
         face may be light or heavy, and the stroke's weight is not the letter.
     padded : a kept item's path keys padded back to the drawing's rows; False: as kept, only
         the rows in use (:class:`svgnet.glyphs.data.Collate` pads a whole batch at once).
+    store : a tensor cache's folder: every item's levels are also kept on disk beside it
+        (:class:`svgnet.glyphs.stored.ResampleStore`) and found there by the next dataset of the
+        same rule, in this run or a later one; None: in memory only. log : the store's problems.
     """
 
     def __init__(self, items: torch.utils.data.Dataset, rule: Resampling, keep: bool = True, jitter: float = 0.0,
-                 weight: float = 0.0, padded: bool = True):
+                 weight: float = 0.0, padded: bool = True, store: str | os.PathLike | None = None,
+                 log: Callable[[str], None] = print):
         if not 0 <= jitter < 1:
             raise ValueError(f"jitter={jitter!r}: a fraction of the smoothing, in [0, 1)")
         if not 0 <= weight <= MAX_WEIGHT:
@@ -351,6 +357,9 @@ class Resampled(torch.utils.data.Dataset):
         self.smooths = (rule.smooth * (1 + jitter * LEVELS)).tolist() if jitter and rule.smooth else [rule.smooth]
         self.weights = (weight * LEVELS).tolist() if weight else [0.0]
         self.done: dict[tuple[int, int], tuple[int, dict[str, torch.Tensor]]] = {}
+        self.store = (None if store is None else
+                      ResampleStore.beside(store, rule.segments, rule.start, self.smooths, self.weights, log))
+        self._read: set[int] = set()  # items whose levels were found or made, to flush the store after the last
 
     def __len__(self) -> int:
         return len(self.items)
@@ -361,15 +370,34 @@ class Resampled(torch.utils.data.Dataset):
         if (i, k) in self.done:
             return self._kept(i, k)
         r = self.rule
-        if not self.keep:
+        if not self.keep and self.store is None:
             w = len(self.weights)
             return resample(self.items[i], r.segments, r.start, self.smooths[k // w], self.weights[k % w])
+        levels = self._levels(self.items[i])
+        if self.keep:
+            for j, packed in enumerate(levels):
+                self.done[(i, j)] = packed
+        self._read.add(i)
+        if self.store is not None and len(self._read) == len(self):
+            self.store.flush()
+        P, kept = levels[k]
+        return _unpack(P, kept) if self.padded else dict(kept)
+
+    def _levels(self, item: dict[str, torch.Tensor]) -> list[tuple[int, dict[str, torch.Tensor]]]:
+        """Every level of ``item`` as :func:`_pack` keeps it: from the store when it holds them,
+        else resampled (and queued for the store)."""
+        key = item_key(item) if self.store is not None else None
+        stored = self.store.get(key) if key is not None else None
+        if stored is not None:
+            rest = {k: v for k, v in item.items() if k not in _ROWS}
+            return [(len(item["path_mask"]), {**rest, **rows}) for rows in stored]
         # Every level at once: they share the contours and spectra, so the five cost about
         # what three computed one by one would, and each epoch after the first draws from memory.
-        levels = resample_levels(self.items[i], r.segments, r.start, self.smooths, self.weights)
-        for j, out in enumerate(levels):
-            self.done[(i, j)] = _pack(out)
-        return levels[k] if self.padded else self._kept(i, k)
+        r = self.rule
+        levels = [_pack(out) for out in resample_levels(item, r.segments, r.start, self.smooths, self.weights)]
+        if key is not None:
+            self.store.add(key, [kept for _, kept in levels])
+        return levels
 
     def _kept(self, i: int, k: int) -> dict[str, torch.Tensor]:
         P, kept = self.done[(i, k)]
