@@ -354,12 +354,14 @@ def _decorations(ctx, param, value: str) -> tuple[str, ...]:
 @click.option("--decorate", default="", metavar="KINDS", callback=_decorations,
               help="Also write every face as these synthetic faces, comma-separated: outline, inline, shadow "
                    "(training data for display faces; svgnet classify never evaluates on them).")
+@click.option("--workers", type=click.IntRange(min=1), default=os.cpu_count() or 1, show_default=True,
+              help="Worker processes (the same files and report for any number).")
 @click.option("--report", "report_path", type=click.Path(path_type=str), default=None, metavar="FILE.json",
               help="Write a JSON report (every face, written or skipped and why).")
 @click.option("-v", "--verbose", is_flag=True, help="Tracebacks for unexpected errors.")
 @click.pass_context
 def fonts(ctx: click.Context, inputs: tuple[str, ...], output: str, chars: str, force: bool, keep_overlaps: bool,
-          decorate: tuple[str, ...], report_path: str | None, verbose: bool) -> None:
+          decorate: tuple[str, ...], workers: int, report_path: str | None, verbose: bool) -> None:
     """Extract glyphs from fonts into one SVG per glyph (TrueType, OpenType/CFF, WOFF, WOFF2, collections).
 
     FONT may be a folder: every .ttf .otf .ttc .otc .woff .woff2 under it. A face that lacks a
@@ -375,7 +377,8 @@ def fonts(ctx: click.Context, inputs: tuple[str, ...], output: str, chars: str, 
             with library_errors():
                 _check_report(report_path)
                 report = extract_fonts(inputs, output, chars, force=force, progress=bar.update, on_total=bar.total,
-                                       verbose=verbose, remove_overlaps=not keep_overlaps, decorate=decorate)
+                                       verbose=verbose, remove_overlaps=not keep_overlaps, decorate=decorate,
+                                       workers=workers)
         finally:
             bar.close()
     for _, reason in report.skipped:

@@ -464,6 +464,28 @@ def test_batch_keeps_going(tmp_path):
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["test-sans-bold", "test-sans-regular"]
 
 
+def test_workers_write_the_same_files_and_report_as_one_process(tmp_path):
+    fonts = tmp_path / "fonts"
+    fonts.mkdir()
+    build_font(fonts / "A.ttf", style="Regular")
+    (fonts / "B-broken.otf").write_bytes(b"OTTO broken")
+    build_font(fonts / "C-symbol.ttf", family="Sym", symbol_cmap=True)
+    build_font(fonts / "D.woff2", style="Bold", cff=True, flavor="woff2")
+    build_font(fonts / "E-again.ttf", style="Regular")  # the same family and style as A: A keeps it
+    runs = {}
+    for workers in (1, 3):
+        out, ticks = tmp_path / f"out-{workers}", []
+        report = extract_fonts([fonts, DEJAVU], out, decorate=("outline",), workers=workers, progress=ticks.append)
+        files = {str(f.relative_to(out)): f.read_bytes() for f in glyph_files(out)}
+        as_dict = json.loads(json.dumps(report.as_dict()).replace(str(out), "OUT"))
+        runs[workers] = (files, as_dict, report.summary(), len(ticks))
+    assert runs[3] == runs[1]
+    files, as_dict, summary, ticks = runs[1]
+    assert ticks == 6 and len(files) == 6 * 62  # three faces, each with its outline face
+    assert "same family and style (Test Sans Regular) as" in dict(as_dict["skipped"])[str(fonts / "E-again.ttf")]
+    assert summary.startswith("6 fonts extracted (2 families; 3 of the fonts synthetic)")
+
+
 def test_resume_skips_up_to_date_files(tmp_path):
     font = build_font(tmp_path / "r.ttf")
     out = tmp_path / "out"

@@ -628,16 +628,53 @@ def _write(face: Face, out_dir, force: bool, report: FontReport, verbose: bool) 
     return True
 
 
+def _read(path: Path, chars: str, remove_overlaps: bool, verbose: bool) -> list[Face] | str:
+    """One font file's faces, or the line that says why it cannot be read (one bad file never
+    stops the batch)."""
+    try:
+        return read_faces(path, chars, remove_overlaps)
+    except Exception as e:
+        return describe_error(str(path), e, verbose)
+
+
+def _face(face: Face, out_dir, force: bool, decorate: tuple[str, ...], verbose: bool) -> FontReport:
+    """Write one face and its decorations: what happened to them, as a report to merge."""
+    from .decorate import decorate_face
+
+    report = FontReport()
+    if not _write(face, out_dir, force, report, verbose) or face.problem is not None:
+        return report
+    for kind in decorate:
+        source = f"{face.source} ({kind})"
+        try:
+            decorated = decorate_face(face, kind)
+        except Exception as e:  # pathops' own failures skip the face; anything else fails it
+            report.failed.append((source, describe_error(source, e, verbose)))
+            continue
+        decorated.source = source
+        _write(decorated, out_dir, force, report, verbose)
+    return report
+
+
+def _merge(report: FontReport, part: FontReport) -> None:
+    report.fonts += part.fonts
+    report.done += part.done
+    report.skipped += part.skipped
+    report.failed += part.failed
+
+
 def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLike, chars: str = DEFAULT_CHARS,
                   force: bool = False, progress: Callable[[int], None] | None = None,
                   on_total: Callable[[int], None] | None = None, verbose: bool = False,
-                  remove_overlaps: bool = True, decorate: Iterable[str] = ()) -> FontReport:
+                  remove_overlaps: bool = True, decorate: Iterable[str] = (), workers: int = 1) -> FontReport:
     """Extract ``chars`` from every font under ``inputs`` (files or folders) into ``out_dir``.
 
     ``remove_overlaps``: each outline as the union of its contours (the module doc), else as drawn.
     ``decorate``: decorations (:data:`svgkit.datasets.decorate.DECORATIONS`) to write of every
     extracted face as well, each as a synthetic face of its own (its source in reports is the
-    face's plus `` (kind)``).
+    face's plus `` (kind)``). ``workers``: processes that read the fonts and write the faces;
+    the files written and the report are the same for any number (a family and style found in
+    two files goes to the first in path order, whichever process reads it first).
 
     Unreadable files go to ``report.failed``, unusable faces (and repeats of a family and style
     already extracted) to ``report.skipped``; the rest are written. ``progress(1)`` is called per
@@ -647,7 +684,7 @@ def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLik
     ------
     InputError : an input does not exist, or ``chars`` is unusable.
     """
-    from .decorate import check_decorations, decorate_face
+    from .decorate import check_decorations
 
     require("fontTools", "fonts")  # once, before any work: not once per failed input
     try:
@@ -666,33 +703,58 @@ def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLik
         if Path(item).is_dir() and not find_fonts([item]):
             report.failed.append((str(item), f"{printable(item)}: no font files ({', '.join(FONT_SUFFIXES)}) "
                                              "in this folder"))
-    from ..files import check_output_folder
+    from ..files import check_output_folder, worker_pool
 
     check_output_folder(out_dir)
     owners: dict[str, str] = {}  # slug -> the source that took it
-    for p in paths:
-        try:
+
+    def claim(faces: list[Face]) -> list[Face]:
+        """The faces of one file, a family and style another file took first marked so (in path order)."""
+        for face in faces:
+            if face.problem is None and owners.setdefault(face.slug, face.source) != face.source:
+                face.problem = f"same family and style ({face.family} {face.style}) as {owners[face.slug]}"
+        return faces
+
+    job = (out_dir, force, decorate, verbose)
+    workers = max(1, min(workers, len(paths)))
+    if workers == 1:
+        for p in paths:
             try:
-                faces = read_faces(p, chars, remove_overlaps)
-            except Exception as e:  # one bad file never stops the batch
-                report.failed.append((str(p), describe_error(str(p), e, verbose)))
-                continue
-            for face in faces:
-                if face.problem is None and owners.setdefault(face.slug, face.source) != face.source:
-                    face.problem = (f"same family and style ({face.family} {face.style}) "
-                                    f"as {owners[face.slug]}")
-                if not _write(face, out_dir, force, report, verbose) or face.problem is not None:
+                faces = _read(p, chars, remove_overlaps, verbose)
+                if isinstance(faces, str):
+                    report.failed.append((str(p), faces))
                     continue
-                for kind in decorate:
-                    source = f"{face.source} ({kind})"
-                    try:
-                        decorated = decorate_face(face, kind)
-                    except Exception as e:  # pathops' own failures skip the face; anything else fails it
-                        report.failed.append((source, describe_error(source, e, verbose)))
-                        continue
-                    decorated.source = source
-                    _write(decorated, out_dir, force, report, verbose)
-        finally:
+                for face in claim(faces):
+                    _merge(report, _face(face, *job))
+            finally:
+                if progress is not None:
+                    progress(1)
+        return report
+    # Files are read in parallel and claimed here in path order; their faces are written in
+    # parallel and merged in that order too, so the report is the one a single process gives.
+    queue: list[tuple[str | None, list]] = []  # per file in order: its failure, or its faces' pending writes
+
+    def drain(wait: bool) -> None:
+        while queue and (wait or all(r.ready() for r in queue[0][1])):
+            failure, pending = queue.pop(0)
+            if failure is not None:
+                report.failed.append(failure)
+            for r in pending:
+                _merge(report, r.get())
             if progress is not None:
                 progress(1)
+
+    with worker_pool(workers) as pool:
+        reads = pool.imap(_read_star, [(p, chars, remove_overlaps, verbose) for p in paths])
+        for p, faces in zip(paths, reads):
+            if isinstance(faces, str):
+                queue.append(((str(p), faces), []))
+            else:
+                queue.append((None, [pool.apply_async(_face, (face, *job)) for face in claim(faces)]))
+            drain(wait=False)
+        drain(wait=True)
     return report
+
+
+def _read_star(args: tuple) -> list[Face] | str:
+    return _read(*args)
