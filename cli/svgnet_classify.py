@@ -91,6 +91,9 @@ def classify() -> None:
 @click.option("--device", default=None, help="cpu, cuda, cuda:1, mps (default: automatic).")
 @click.option("--cache-dir", type=click.Path(path_type=str), default=None, metavar="DIR",
               help="Where the tensor cache goes (default: GLYPHS/.svgnet-cache).")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Processes that build the tensor cache and resample the outlines not kept yet "
+                   "(GLYPHS/.svgnet-cache/.../resampled) [default: every core].")
 def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: str, epochs: int | None,
           batch_size: int,
           lr: float, max_minutes: float | None, seed: int, raster: int, canonical: bool, augment: bool, patience: int, lr_decay_every: float,
@@ -99,7 +102,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
           arg_embedding: str | None,
           resume: bool, overwrite: bool,
           schedule: str, ema: float, device: str | None,
-          cache_dir: str | None) -> None:
+          cache_dir: str | None, workers: int | None) -> None:
     """Train a glyph classifier on the train font families of GLYPHS (svgkit fonts output).
 
     Unreadable files are reported as warnings and skipped; the rest trains.
@@ -117,7 +120,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
                                   frame=frame, split_by=split_by,
                                   init_encoder=init_encoder, arg_embedding=arg_embedding,
                                   resume=resume, overwrite=overwrite, schedule=schedule, ema=ema,
-                                  device=device, cache_dir=cache_dir, log=_warn)
+                                  device=device, cache_dir=cache_dir, workers=workers, log=_warn)
     click.echo(json.dumps(result))
 
 
@@ -138,8 +141,11 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
 @click.option("--device", default=None)
 @click.option("--cache-dir", type=click.Path(path_type=str), default=None, metavar="DIR",
               help="Where the tensor cache goes (default: GLYPHS/.svgnet-cache).")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Processes that build the tensor cache and resample the outlines not kept yet "
+                   "(GLYPHS/.svgnet-cache/.../resampled) [default: every core].")
 def evaluate(glyphs: tuple[str, ...], checkpoint: str, split: str | None, as_json: bool, n_views: int,
-             groups: str | None, device: str | None, cache_dir: str | None) -> None:
+             groups: str | None, device: str | None, cache_dir: str | None, workers: int | None) -> None:
     """Accuracy of a classifier on the font families of GLYPHS it did not train on.
 
     GLYPHS may be any svgkit fonts output: families the checkpoint trained on are left out
@@ -155,5 +161,5 @@ def evaluate(glyphs: tuple[str, ...], checkpoint: str, split: str | None, as_jso
     with library_errors():
         result = evaluate_classifier(glyphs, checkpoint, split, n_views=n_views,
                                      groups=read_groups(groups) if groups else None, device=device,
-                                     cache_dir=cache_dir, log=_warn)
+                                     cache_dir=cache_dir, workers=workers, log=_warn)
     click.echo(json.dumps(result) if as_json else markdown(result))

@@ -149,6 +149,24 @@ def test_many_chunks_are_merged_into_one_when_a_store_opens(tmp_path, items, mon
     _equal(_all(ds), want)
 
 
+@pytest.mark.parametrize("jitter", [0.0, 0.4])
+def test_worker_processes_fill_the_store_to_the_bit_before_the_first_read(tmp_path, items, monkeypatch, jitter):
+    want = Resampled(items, RULE, jitter=jitter)
+    _all(want)
+    monkeypatch.setattr(rs, "FILL_CHUNK", 1)  # a pool even for four glyphs
+    ds = Resampled(items, RULE, jitter=jitter, store=tmp_path / "c")
+    assert ds.fill(2) == 4 and len(ds.store) == 4 and not ds.store.pending
+    assert ds.fill(2) == 0  # nothing left to do
+    _no_resampling(monkeypatch)
+    torch.manual_seed(0)
+    for _ in range(4 if jitter else 1):
+        _all(ds)
+    assert ds.done.keys() <= want.done.keys() and len(ds.done) >= len(items)
+    for key, packed in ds.done.items():
+        _equal([rs._unpack(*packed)], [rs._unpack(*want.done[key])])
+    assert Resampled(items, RULE).fill(2) == 0  # no store: the epoch resamples as it reads
+
+
 def test_a_second_run_on_the_same_folder_resamples_nothing(tmp_path, monkeypatch):
     data = make_glyphs(tmp_path / "glyphs", families=6)
     assert run("train", data, "--out", tmp_path / "a", "--epochs", 1, "--seed", 0).exit_code == 0

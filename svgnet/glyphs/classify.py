@@ -95,7 +95,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      resume: bool = False, overwrite: bool = False, schedule: str = "auto", ema: float = 0.999,
                      device: str | None = None,
                      cache_dir: str | os.PathLike | None = None, model_overrides: dict | None = None,
-                     log=print) -> dict:
+                     workers: int | None = None, log=print) -> dict:
     """Train a glyph classifier on the train families; returns the run's summary.
 
     Parameters
@@ -155,6 +155,9 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         saved). resume : continue from ``out/last.pt`` with its stored split. overwrite : start
         afresh in a folder that holds a run (else refused). schedule, ema : the lr schedule and
         the weight average (:class:`~svgnet.config.TrainConfig`; "step" decays as ``lr_decay_every``).
+    workers : processes that build the tensor cache and resample the outlines it does not keep
+        yet (:mod:`svgnet.glyphs.stored`) before the first epoch; None: every core. Training
+        itself runs in this process.
 
     Returns
     -------
@@ -204,7 +207,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     dev = pick_device(device)
     gen = seed_everything(seed)
 
-    g = load_glyphs(glyphs, dc, chars, cache_dir)
+    workers = workers or os.cpu_count() or 1
+    g = load_glyphs(glyphs, dc, chars, cache_dir, workers=workers)
     for _, reason in g.failures:
         log(f"warning: {reason} (skipped)")
     _log_left_out(g, classes, log)
@@ -277,9 +281,9 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     keys = model_keys(model)
     train_loader = loader(g, pos["train"], keys, batch_size, shuffle=True, gen=gen, augment=jitter,
                           resample=rule, remember=True, frame=frame, smooth_jitter=smooth_jitter,
-                          weight_jitter=weight_jitter, log=log)
+                          weight_jitter=weight_jitter, log=log, workers=workers)
     val_loader = (loader(g, pos["val"], keys, max(batch_size, 256), shuffle=False, resample=rule, remember=True,
-                         frame=frame, log=log) if len(pos["val"]) else None)
+                         frame=frame, log=log, workers=workers) if len(pos["val"]) else None)
     net = build_classifier(model, mc, len(chars))
     if init_encoder is not None:
         if model != "svgnet":
@@ -350,7 +354,8 @@ def load_classifier(path: str | os.PathLike, device: str | torch.device = "cpu")
 
 def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str | None = None, *,
                         n_views: int = 1, groups: dict[str, str] | None = None, device: str | None = None,
-                        batch_size: int = 256, cache_dir: str | os.PathLike | None = None, log=print) -> dict:
+                        batch_size: int = 256, cache_dir: str | os.PathLike | None = None, workers: int | None = None,
+                        log=print) -> dict:
     """Accuracy of a classifier checkpoint on any glyph folder, or on one of its stored splits.
 
     Parameters
@@ -364,6 +369,8 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
         narrowed; the outline moved exactly, the raster warped once with its frame).
     groups : family -> group (:func:`~svgnet.glyphs.report.read_groups`): adds ``per_group``
         (:func:`~svgnet.glyphs.report.by_group`).
+    workers : processes that build the tensor cache and resample the outlines not kept yet;
+        None: every core.
 
     Returns
     -------
@@ -389,7 +396,8 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
     net, state = load_classifier(checkpoint_path, dev)
     x = state["extra"]
     chars = x["chars"]
-    g = load_glyphs(glyphs, state["data_config"], chars, cache_dir)
+    workers = workers or os.cpu_count() or 1
+    g = load_glyphs(glyphs, state["data_config"], chars, cache_dir, workers=workers)
     for _, reason in g.failures:
         log(f"warning: {reason} (skipped)")
     present = set(g.families)
@@ -439,10 +447,10 @@ def evaluate_classifier(glyphs, checkpoint_path: str | os.PathLike, split: str |
 
     keys, rule, frame = model_keys(x["model"]), Resampling.stored(x), x.get("frame", "viewbox")
     if n_views == 1:  # the glyphs as they are: what validation measured in training
-        read = loader(g, pos, keys, batch_size, shuffle=False, resample=rule, frame=frame, log=log)
+        read = loader(g, pos, keys, batch_size, shuffle=False, resample=rule, frame=frame, log=log, workers=workers)
         y, p, loss = predict(net, read, dev)
     else:
-        reads = view_loaders(g, pos, keys, batch_size, chosen_views, rule, frame, log)
+        reads = view_loaders(g, pos, keys, batch_size, chosen_views, rule, frame, log, workers)
         y, p, loss = view_probabilities(net, reads, dev)
     per_class = {}
     for c_idx, c in enumerate(chars):

@@ -52,6 +52,7 @@ import os
 import random
 import re
 import string
+import time
 import unicodedata
 from collections import Counter
 from dataclasses import asdict, dataclass
@@ -137,8 +138,9 @@ class Glyphs:
 
 
 def load_glyphs(glyphs, cfg: SvgConfig, chars: str, cache_dir: str | os.PathLike | None = None,
-                progress=None) -> Glyphs:
-    """Glyph SVGs (files and/or folders) -> :class:`Glyphs` for the class set ``chars``.
+                progress=None, workers: int = 1) -> Glyphs:
+    """Glyph SVGs (files and/or folders) -> :class:`Glyphs` for the class set ``chars``; the
+    tensor cache built (or brought up to date) in ``workers`` processes.
 
     Raises
     ------
@@ -148,7 +150,7 @@ def load_glyphs(glyphs, cfg: SvgConfig, chars: str, cache_dir: str | os.PathLike
     items = [glyphs] if isinstance(glyphs, (str, os.PathLike)) else list(glyphs)
     if not items:
         raise InputError("no glyph files or folders given")
-    ds = CachedSamples(items, DRAWINGS, cfg, cache_dir=cache_dir, progress=progress)
+    ds = CachedSamples(items, DRAWINGS, cfg, cache_dir=cache_dir, progress=progress, workers=workers)
     lookup = {c: i for i, c in enumerate(chars)}
     index, labels, families, styles, left_out, synthetic = [], [], [], [], [], []
     for i in range(len(ds)):
@@ -486,11 +488,12 @@ class Framed(torch.utils.data.Dataset):
 
 
 def _items(g: Glyphs, positions: np.ndarray, keys, moved: bool, resample: Resampling | None, remember: bool,
-           frame: str, smooth_jitter: float = 0.0, weight_jitter: float = 0.0, log=print):
+           frame: str, smooth_jitter: float = 0.0, weight_jitter: float = 0.0, log=print, workers: int = 1):
     """The glyphs at ``positions`` up to (not including) the per-item map: ``(dataset, frames)``,
     ``frames`` the em maps still to apply (a raster that ``moved``, an :class:`Augmented`,
     will warp: one warp for both), else None. Resampled outlines are also kept on disk beside
-    the tensor cache (:mod:`svgnet.glyphs.stored`), ``log`` told if they cannot be."""
+    the tensor cache (:mod:`svgnet.glyphs.stored`), ``log`` told if they cannot be; those it
+    lacks are resampled first in ``workers`` processes (one: as the epoch reads them)."""
     items = LabelledRows(g.dataset, g.index[positions], g.labels[positions], keys)
     frames = em_maps(g, positions) if frame == "em" else None
     resampled = resample is not None and "path_args" in keys
@@ -502,6 +505,11 @@ def _items(g: Glyphs, positions: np.ndarray, keys, moved: bool, resample: Resamp
     if resampled:
         items = Resampled(items, resample, keep=remember, jitter=smooth_jitter if moved else 0.0,
                           weight=weight_jitter if moved else 0.0, padded=False, store=g.dataset.index.folder, log=log)
+        t = time.perf_counter()
+        n = items.fill(workers)
+        if n:
+            log(f"resampled {n:,} outlines in {workers} processes ({time.perf_counter() - t:.0f} s); "
+                f"{g.dataset.index.folder / 'resampled'} keeps them for the next run")
     return items, frames
 
 
@@ -513,7 +521,8 @@ def _loader(g: Glyphs, items, batch_size: int, shuffle: bool, gen=None):
 
 def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: bool, gen=None,
            augment: AffineJitter | View | None = None, resample: Resampling | None = None, remember: bool = False,
-           frame: str = "viewbox", smooth_jitter: float = 0.0, weight_jitter: float = 0.0, log=print):
+           frame: str = "viewbox", smooth_jitter: float = 0.0, weight_jitter: float = 0.0, log=print,
+           workers: int = 1):
     """A DataLoader of the glyphs at ``positions`` (into ``g.index``) with the keys a model reads
     and ``label``; ``resample``: outlines redrawn in evenly spaced cubics by that rule
     (:class:`svgnet.glyphs.resample.Resampling`; kept in memory when ``remember``: data read
@@ -521,20 +530,21 @@ def loader(g: Glyphs, positions: np.ndarray, keys, batch_size: int, shuffle: boo
     through its own random map (for training), and its smoothing spread by ``smooth_jitter``
     and its weight by ``weight_jitter`` box units (:class:`~svgnet.glyphs.resample.Resampled`),
     or a :class:`View`'s fixed map; ``frame``: the outlines in that frame (``FRAMES``); ``log``:
-    where a problem keeping the resampled outlines on disk is told."""
+    where a problem keeping the resampled outlines on disk is told; ``workers``: processes that
+    resample the outlines not kept yet before the first batch (one: as the batches are read)."""
     items, frames = _items(g, positions, keys, augment is not None, resample, remember, frame, smooth_jitter,
-                           weight_jitter, log)
+                           weight_jitter, log, workers)
     if augment is not None:
         items = Augmented(items, augment, frames)
     return _loader(g, items, batch_size, shuffle, gen)
 
 
 def view_loaders(g: Glyphs, positions: np.ndarray, keys, batch_size: int, chosen: list[View],
-                 resample: Resampling | None = None, frame: str = "viewbox", log=print):
+                 resample: Resampling | None = None, frame: str = "viewbox", log=print, workers: int = 1):
     """One loader per test-time view (:func:`views`) of the same glyphs in the same order,
     over one set of items: each outline is read and resampled once for all the views (the
     views move the resampled cubics, which map exactly), each raster warped once per view."""
-    items, frames = _items(g, positions, keys, True, resample, True, frame, log=log)
+    items, frames = _items(g, positions, keys, True, resample, True, frame, log=log, workers=workers)
     return [_loader(g, Augmented(items, view, frames), batch_size, False) for view in chosen]
 
 

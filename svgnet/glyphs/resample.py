@@ -30,6 +30,7 @@ import numpy as np
 import torch
 
 from svgkit import CMD_C, CMD_END, CMD_M, CMD_Z
+from svgkit.files import worker_pool
 
 from ..icons.geometry import icon_geometry, sample_points
 from .stored import ResampleStore, item_key
@@ -383,6 +384,30 @@ class Resampled(torch.utils.data.Dataset):
         P, kept = levels[k]
         return _unpack(P, kept) if self.padded else dict(kept)
 
+    def fill(self, workers: int) -> int:
+        """Resample every item the store lacks in ``workers`` processes, into the store, so the
+        first epoch reads them instead of resampling on its one thread; how many were resampled
+        (0 without a store or with one worker: the epoch resamples them as it reads them). The
+        store's tensors are the same to the bit whichever process made them."""
+        if self.store is None or workers < 2:
+            return 0
+        todo = [(i, key) for i in range(len(self)) if (key := item_key(self.items[i])) not in self.store.index]
+        if len(todo) < 2 * FILL_CHUNK:
+            return 0  # fewer than a pool's start is worth
+        r = self.rule
+        with worker_pool(min(workers, len(todo) // FILL_CHUNK), _fill_start,
+                         (r.segments, r.start, self.smooths, self.weights)) as pool:
+            for w in range(0, len(todo), FILL_WINDOW):  # a window at a time: the items' tensors are large
+                if not self.store.writable:
+                    break  # said so once: the epoch resamples the rest as it reads them
+                window = todo[w:w + FILL_WINDOW]
+                jobs = [{k: self.items[i][k] for k in _FILL_KEYS} for i, _ in window]
+                for (_, key), levels in zip(window, pool.imap(_fill_one, jobs, chunksize=FILL_CHUNK)):
+                    self.store.add(key, [{"path_cmd": torch.from_numpy(c.astype(np.int64)),
+                                          "path_args": torch.from_numpy(a)} for c, a in levels])
+        self.store.flush()
+        return len(todo)
+
     def _levels(self, item: dict[str, torch.Tensor]) -> list[tuple[int, dict[str, torch.Tensor]]]:
         """Every level of ``item`` as :func:`_pack` keeps it: from the store when it holds them,
         else resampled (and queued for the store)."""
@@ -402,6 +427,27 @@ class Resampled(torch.utils.data.Dataset):
     def _kept(self, i: int, k: int) -> dict[str, torch.Tensor]:
         P, kept = self.done[(i, k)]
         return _unpack(P, kept) if self.padded else dict(kept)
+
+
+#: Resampled.fill's items per task, and per window of tasks in flight.
+FILL_CHUNK, FILL_WINDOW = 32, 4096
+#: The keys resample_levels reads of an item (what Resampled.fill sends a worker).
+_FILL_KEYS = ("path_cmd", "path_args", "path_mask")
+_FILL: dict = {}
+
+
+def _fill_start(segments: int, start: str, smooths: list[float], weights: list[float]) -> None:
+    _FILL.update(segments=segments, start=start, smooths=smooths, weights=weights)
+
+
+def _fill_one(item: dict[str, torch.Tensor]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """One item's levels in a worker, only the rows in use: (commands uint8, arguments) each."""
+    f = _FILL
+    out = []
+    for level in resample_levels(item, f["segments"], f["start"], f["smooths"], f["weights"]):
+        kept = _pack(level)[1]
+        out.append((kept["path_cmd"].numpy().astype(np.uint8), kept["path_args"].numpy()))
+    return out
 
 
 #: Resampled's smoothing levels for training, as offsets in units of its ``jitter``, and its
