@@ -4,7 +4,8 @@ The batches are real scenes (``--scenes``, default examples/scenes, read through
 reader and repeated to the batch size), so the padding is what training sees: map paths use
 2-16 of their 16 command slots, scenes 6-16 of their 16 agent slots. ``--synthetic`` instead
 fills every slot (the worst case, the old benchmark's batches). Training is forward + backward
-+ AdamW step at batch 32; each number is the best and the median of ``--repeat`` rounds.
++ AdamW step (fused, as the training loop steps) at batch 32; each number is the best and the median
+of ``--repeat`` rounds.
 
 ``--baseline-tree DIR`` times another checkout's model code on the same batches in the same
 process, round for round interleaved with this tree's (so a busy machine slows both alike),
@@ -130,6 +131,11 @@ def import_tree(tree: str | None):
     return build, config.ModelConfig, config.PRESETS, loss
 
 
+def adamw(model, dev) -> torch.optim.AdamW:
+    """The optimizer of svgnet.engine.loop: AdamW with its fused kernel on the CPU and CUDA."""
+    return torch.optim.AdamW(model.parameters(), lr=1e-4, fused=dev.type in ("cpu", "cuda") or None)
+
+
 class Bench:
     """One model (a code version and a preset) and its timed calls."""
 
@@ -139,7 +145,7 @@ class Bench:
         mc = replace(ModelConfig(), path_encoder=args.path_encoder, modes=args.modes, **PRESETS[preset])
         self.model = build(args.model, mc).to(dev)
         self.params = sum(p.numel() for p in self.model.parameters())
-        self.opt = torch.optim.AdamW(self.model.parameters(), lr=1e-4)  # as svgnet.engine.loop
+        self.opt = adamw(self.model, dev)
         self.batches, self.dev = batches, dev
         self.amp = args.amp or dev.type == "cuda"
         self.calls = 2 if preset == "paper" else 6
@@ -210,7 +216,7 @@ def profile(args, batches: dict[int, dict], threads: int) -> None:
     for preset in args.presets:
         torch.manual_seed(0)
         model = build_model(args.model, replace(ModelConfig(), path_encoder=args.path_encoder, **PRESETS[preset]))
-        opt = torch.optim.AdamW(model.parameters(), lr=1e-4)
+        opt = adamw(model, torch.device("cpu"))
         b32 = batches[32]
 
         def step():
