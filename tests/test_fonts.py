@@ -439,14 +439,19 @@ def test_truncated_font_raises(tmp_path):
 
 # --- batches and resuming --------------------------------------------------------------------
 
-def test_batch_keeps_going(tmp_path):
-    fonts = tmp_path / "fonts"
+def batch_fonts(fonts: Path) -> Path:
+    """A folder of five fonts: A, a broken file, a symbol font, D, and E of A's family and style."""
     fonts.mkdir()
     build_font(fonts / "A.ttf", style="Regular")
     (fonts / "B-broken.otf").write_bytes(b"OTTO broken")
     build_font(fonts / "C-symbol.ttf", family="Sym", symbol_cmap=True)
     build_font(fonts / "D.woff2", style="Bold", cff=True, flavor="woff2")
-    build_font(fonts / "E-again.ttf", style="Regular")  # the same family and style as A
+    build_font(fonts / "E-again.ttf", style="Regular")  # the same family and style as A: A keeps it
+    return fonts
+
+
+def test_batch_keeps_going(tmp_path):
+    fonts = batch_fonts(tmp_path / "fonts")
     (fonts / "notes.txt").write_text("not a font")
     assert [p.name for p in find_fonts([fonts])] == ["A.ttf", "B-broken.otf", "C-symbol.ttf", "D.woff2", "E-again.ttf"]
 
@@ -465,13 +470,7 @@ def test_batch_keeps_going(tmp_path):
 
 
 def test_workers_write_the_same_files_and_report_as_one_process(tmp_path):
-    fonts = tmp_path / "fonts"
-    fonts.mkdir()
-    build_font(fonts / "A.ttf", style="Regular")
-    (fonts / "B-broken.otf").write_bytes(b"OTTO broken")
-    build_font(fonts / "C-symbol.ttf", family="Sym", symbol_cmap=True)
-    build_font(fonts / "D.woff2", style="Bold", cff=True, flavor="woff2")
-    build_font(fonts / "E-again.ttf", style="Regular")  # the same family and style as A: A keeps it
+    fonts = batch_fonts(tmp_path / "fonts")
     runs = {}
     for workers in (1, 3):
         out, ticks = tmp_path / f"out-{workers}", []
