@@ -152,6 +152,35 @@ def test_ctrl_c_stops_simulate_with_workers(tmp_path):
     assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")], "temporary files left"
 
 
+def test_ctrl_c_stops_fonts_with_workers_and_a_rerun_resumes(tmp_path):
+    """svgkit fonts --workers 2 --decorate: the workers stop, no temporary file stays, and the rerun
+    writes exactly what is missing (files newer than their font are kept)."""
+    pytest.importorskip("fontTools")
+    from test_fonts import build_font
+
+    fonts = tmp_path / "fonts"
+    fonts.mkdir()
+    for k in range(60):
+        build_font(fonts / f"f{k:03d}.ttf", family=f"Family {k:03d}", style="Regular")
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "cli.svgkit", "fonts", str(fonts), "-o", str(out), "--workers", "2",
+           "--decorate", "outline"]
+    rc, elapsed, text = _ctrl_c(cmd, tmp_path / "log.txt", lambda proc: any(out.rglob("*.svg")), 0.3, "glyph file")
+    assert elapsed < 5 and rc == 130, (elapsed, rc, text)
+    assert "Traceback" not in text and "error: interrupted" in text, text
+    assert not [p for p in out.rglob("*") if ".tmp" in p.name], "temporary files left"
+    done = sorted(out.rglob("*.svg"))
+    assert 0 < len(done) < 60 * 2 * 62, f"{len(done)} files: the interrupt came too late to test anything"
+    for p in done:  # every file that is there is whole
+        etree.parse(str(p))
+    again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    m = re.search(r"120 fonts extracted \(60 families; 60 of the fonts synthetic\), 7,440 glyph files "
+                  r"\(([\d,]+) written, ([\d,]+) up to date\)", again.stderr)
+    assert m, again.stderr
+    assert int(m.group(2).replace(",", "")) == len(done)
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_convert_killed_at_a_random_point_leaves_only_whole_files_and_a_rerun_completes(tmp_path, seed):
     """Fault injection: SIGKILL (no clean-up possible) at a seeded random moment of a 2-worker

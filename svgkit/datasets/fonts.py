@@ -89,8 +89,9 @@ import os
 import re
 import string
 import unicodedata
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass, field
+from multiprocessing.pool import AsyncResult
 from pathlib import Path
 from typing import Callable, Iterable
 
@@ -732,11 +733,15 @@ def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLik
         return report
     # Files are read in parallel and claimed here in path order; their faces are written in
     # parallel and merged in that order too, so the report is the one a single process gives.
-    queue: list[tuple[str | None, list]] = []  # per file in order: its failure, or its faces' pending writes
+    # A few files per worker are in flight at a time, so the faces held here stay few.
+    ahead = 2 * workers
+    reads: deque[tuple[Path, AsyncResult]] = deque()
+    writes: deque[tuple[tuple[str, str] | None, list[AsyncResult]]] = deque()  # per file: failure, or writes
 
-    def drain(wait: bool) -> None:
-        while queue and (wait or all(r.ready() for r in queue[0][1])):
-            failure, pending = queue.pop(0)
+    def drain(keep: int) -> None:
+        """Merge the files at the front whose writes are done, and wait for more while over ``keep``."""
+        while writes and (len(writes) > keep or all(r.ready() for r in writes[0][1])):
+            failure, pending = writes.popleft()
             if failure is not None:
                 report.failed.append(failure)
             for r in pending:
@@ -745,16 +750,16 @@ def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLik
                 progress(1)
 
     with worker_pool(workers) as pool:
-        reads = pool.imap(_read_star, [(p, chars, remove_overlaps, verbose) for p in paths])
-        for p, faces in zip(paths, reads):
-            if isinstance(faces, str):
-                queue.append(((str(p), faces), []))
-            else:
-                queue.append((None, [pool.apply_async(_face, (face, *job)) for face in claim(faces)]))
-            drain(wait=False)
-        drain(wait=True)
+        for k in range(len(paths) + ahead):
+            if k < len(paths):
+                reads.append((paths[k], pool.apply_async(_read, (paths[k], chars, remove_overlaps, verbose))))
+            if reads and (len(reads) > ahead or k >= len(paths)):
+                p, read = reads.popleft()
+                faces = read.get()
+                if isinstance(faces, str):
+                    writes.append(((str(p), faces), []))
+                else:
+                    writes.append((None, [pool.apply_async(_face, (face, *job)) for face in claim(faces)]))
+                drain(keep=ahead)
+        drain(keep=0)
     return report
-
-
-def _read_star(args: tuple) -> list[Face] | str:
-    return _read(*args)
