@@ -546,6 +546,7 @@ def test_view_loaders_share_one_read_and_give_each_views_glyphs(tiny_run, monkey
     """The views' loaders give what a loader through each view gives, batch for batch, and
     resample each outline once for all the views."""
     import svgnet.glyphs.resample as resample_module
+    import svgnet.glyphs.stored as stored
     from svgnet.glyphs.data import loader, model_keys, view_loaders, views
     from svgnet.glyphs.resample import Resampling
 
@@ -556,6 +557,8 @@ def test_view_loaders_share_one_read_and_give_each_views_glyphs(tiny_run, monkey
     chosen = views(3)
     alone = [list(loader(g, pos, model_keys(model), 8, shuffle=False, augment=v, resample=rule, frame="em"))
              for v in chosen]
+    shutil.rmtree(g.dataset.index.folder / "resampled", ignore_errors=True)  # what the loaders above kept on disk
+    stored._OPEN.clear()
     calls = []
     for name in ("resample", "resample_levels"):
         real = getattr(resample_module, name)
