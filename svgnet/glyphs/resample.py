@@ -29,8 +29,7 @@ from typing import Callable, Sequence
 import numpy as np
 import torch
 
-from svgkit import CMD_C, CMD_END, CMD_M, CMD_Z
-from svgkit.files import worker_pool
+from svgkit import CMD_C, CMD_END, CMD_M, CMD_Z, worker_pool
 
 from ..icons.geometry import icon_geometry, sample_points
 from .stored import ResampleStore, item_key
