@@ -101,11 +101,13 @@ def test_a_damaged_chunk_is_skipped_with_a_line_and_resampled(tmp_path, items):
     _equal(_all(ds), want)
 
 
-def test_a_store_that_cannot_be_written_says_so_once_and_the_items_still_come(tmp_path, items):
+def test_a_store_that_cannot_be_written_says_so_once_and_the_items_still_come(tmp_path, items, monkeypatch):
     blocked = tmp_path / "c"
     blocked.write_text("a file where the cache folder should be")
     lines = []
     ds = Resampled(items, RULE, store=blocked, log=lines.append)
+    monkeypatch.setattr(rs, "FILL_CHUNK", 1)
+    assert ds.fill(2) == 0  # no pool for outlines that could not be kept
     _equal(_all(ds), _all(Resampled(items, RULE)))
     ds.store.add(b"\0" * 16, [ds.done[(0, 0)][1]])
     ds.store.flush()

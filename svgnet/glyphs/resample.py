@@ -388,24 +388,23 @@ class Resampled(torch.utils.data.Dataset):
         first epoch reads them instead of resampling on its one thread; how many were resampled
         (0 without a store or with one worker: the epoch resamples them as it reads them). The
         store's tensors are the same to the bit whichever process made them."""
-        if self.store is None or workers < 2:
+        if self.store is None or workers < 2 or len(self) < 2 * FILL_CHUNK or not self.store.probe():
             return 0
-        todo = [(i, key) for i in range(len(self)) if (key := item_key(self.items[i])) not in self.store.index]
-        if len(todo) < 2 * FILL_CHUNK:
-            return 0  # fewer than a pool's start is worth
         r = self.rule
-        with worker_pool(min(workers, len(todo) // FILL_CHUNK), _fill_start,
-                         (r.segments, r.start, self.smooths, self.weights)) as pool:
-            for w in range(0, len(todo), FILL_WINDOW):  # a window at a time: the items' tensors are large
-                if not self.store.writable:
-                    break  # said so once: the epoch resamples the rest as it reads them
-                window = todo[w:w + FILL_WINDOW]
-                jobs = [{k: self.items[i][k] for k in _FILL_KEYS} for i, _ in window]
-                for (_, key), levels in zip(window, pool.imap(_fill_one, jobs, chunksize=FILL_CHUNK)):
+        n = 0
+        # The workers read the items themselves (the frame's map costs as much as a tenth of a
+        # resampling) and skip what the store held when they started; this process only keeps
+        # what they send back, so it never becomes what the pool waits for.
+        with worker_pool(workers, _fill_start, (self.items, self.store.index, r.segments, r.start, self.smooths,
+                                                self.weights)) as pool:
+            for done in pool.imap(_fill_one, range(len(self)), chunksize=FILL_CHUNK):
+                if done is not None:
+                    key, levels = done
                     self.store.add(key, [{"path_cmd": torch.from_numpy(c.astype(np.int64)),
                                           "path_args": torch.from_numpy(a)} for c, a in levels])
+                    n += 1
         self.store.flush()
-        return len(todo)
+        return n
 
     def _levels(self, item: dict[str, torch.Tensor]) -> list[tuple[int, dict[str, torch.Tensor]]]:
         """Every level of ``item`` as :func:`_pack` keeps it: from the store when it holds them,
@@ -428,25 +427,29 @@ class Resampled(torch.utils.data.Dataset):
         return _unpack(P, kept) if self.padded else dict(kept)
 
 
-#: Resampled.fill's items per task, and per window of tasks in flight.
-FILL_CHUNK, FILL_WINDOW = 32, 4096
-#: The keys resample_levels reads of an item (what Resampled.fill sends a worker).
-_FILL_KEYS = ("path_cmd", "path_args", "path_mask")
+#: Resampled.fill's items per task.
+FILL_CHUNK = 32
 _FILL: dict = {}
 
 
-def _fill_start(segments: int, start: str, smooths: list[float], weights: list[float]) -> None:
-    _FILL.update(segments=segments, start=start, smooths=smooths, weights=weights)
+def _fill_start(items, known, segments: int, start: str, smooths: list[float], weights: list[float]) -> None:
+    torch.set_num_threads(1)  # as a DataLoader worker: the processes are the parallelism
+    _FILL.update(items=items, known=known, segments=segments, start=start, smooths=smooths, weights=weights)
 
 
-def _fill_one(item: dict[str, torch.Tensor]) -> list[tuple[np.ndarray, np.ndarray]]:
-    """One item's levels in a worker, only the rows in use: (commands uint8, arguments) each."""
+def _fill_one(i: int) -> tuple[bytes, list[tuple[np.ndarray, np.ndarray]]] | None:
+    """Item i's key and levels in a worker, only the rows in use: (commands uint8, arguments)
+    each; None when the store held it already."""
     f = _FILL
+    item = f["items"][i]
+    key = item_key(item)
+    if key in f["known"]:
+        return None
     out = []
     for level in resample_levels(item, f["segments"], f["start"], f["smooths"], f["weights"]):
         kept = _pack(level)[1]
         out.append((kept["path_cmd"].numpy().astype(np.uint8), kept["path_args"].numpy()))
-    return out
+    return key, out
 
 
 #: Resampled's smoothing levels for training, as offsets in units of its ``jitter``, and its

@@ -174,6 +174,22 @@ class ResampleStore:
     def __len__(self) -> int:
         return len(self.index)
 
+    def probe(self) -> bool:
+        """Whether chunks can be written (a temporary folder made and removed); says so once if not."""
+        if self.writable:
+            try:
+                self.folder.mkdir(parents=True, exist_ok=True)
+                os.rmdir(tempfile.mkdtemp(dir=self.folder, prefix=TMP_PREFIX))
+            except OSError as e:
+                self._unwritable(e)
+        return self.writable
+
+    def _unwritable(self, e: Exception) -> None:
+        self.writable = False
+        why = getattr(e, "strerror", None) or e
+        self.log(f"warning: {self.folder}: cannot keep resampled outlines there ({why}); "
+                 "they are resampled again next run")
+
     def get(self, key: bytes) -> list[dict[str, torch.Tensor]] | None:
         """The stored levels of the item with this key, each only the rows in use; None if absent."""
         found = self.index.get(key)
@@ -214,10 +230,8 @@ class ResampleStore:
             tmp = None
             self._open(final)  # served from the mapped file from now on, not from memory
         except (OSError, ValueError) as e:
-            self.writable, final = False, None
-            why = getattr(e, "strerror", None) or e
-            self.log(f"warning: {self.folder}: cannot keep resampled outlines there ({why}); "
-                     "they are resampled again next run")
+            final = None
+            self._unwritable(e)
         finally:  # an interrupt too: no half-written chunk stays
             if tmp is not None:
                 shutil.rmtree(tmp, ignore_errors=True)
