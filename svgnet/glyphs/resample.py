@@ -414,10 +414,8 @@ class Resampled(torch.utils.data.Dataset):
         if stored is not None:
             rest = {k: v for k, v in item.items() if k not in _ROWS}
             return [(len(item["path_mask"]), {**rest, **rows}) for rows in stored]
-        # Every level at once: they share the contours and spectra, so the five cost about
-        # what three computed one by one would, and each epoch after the first draws from memory.
         r = self.rule
-        levels = [_pack(out) for out in resample_levels(item, r.segments, r.start, self.smooths, self.weights)]
+        levels = _packed_levels(item, r.segments, r.start, self.smooths, self.weights)
         if key is not None:
             self.store.add(key, [kept for _, kept in levels])
         return levels
@@ -445,11 +443,15 @@ def _fill_one(i: int) -> tuple[bytes, list[tuple[np.ndarray, np.ndarray]]] | Non
     key = item_key(item)
     if key in f["known"]:
         return None
-    out = []
-    for level in resample_levels(item, f["segments"], f["start"], f["smooths"], f["weights"]):
-        kept = _pack(level)[1]
-        out.append((kept["path_cmd"].numpy().astype(np.uint8), kept["path_args"].numpy()))
-    return key, out
+    return key, [(kept["path_cmd"].numpy().astype(np.uint8), kept["path_args"].numpy())
+                 for _, kept in _packed_levels(item, f["segments"], f["start"], f["smooths"], f["weights"])]
+
+
+def _packed_levels(item: dict[str, torch.Tensor], segments: int, start: str, smooths: list[float],
+                   weights: list[float]) -> list[tuple[int, dict[str, torch.Tensor]]]:
+    """Every level of ``item``, resampled and cut by :func:`_pack`. All at once: they share the
+    contours and spectra, so five cost about what three computed one by one would."""
+    return [_pack(out) for out in resample_levels(item, segments, start, smooths, weights)]
 
 
 #: Resampled's smoothing levels for training, as offsets in units of its ``jitter``, and its
