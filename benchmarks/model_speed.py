@@ -22,6 +22,7 @@ Other runs::
     .venv/bin/python benchmarks/model_speed.py --threads 2 --presets cpu --scenes S/train --max-paths 64 32
     .venv/bin/python benchmarks/model_speed.py --threads 1 --presets paper --profile   # where the time goes
     .venv/bin/python benchmarks/model_speed.py --threads 1 2 --presets cpu --modes 6 --tta   # mirror averaging's cost
+    .venv/bin/python benchmarks/model_speed.py --threads 1 2 --flops   # the float32 ceiling of this machine
 
 ``--amp`` runs forward and backward under bfloat16 autocast (on a CPU with AMX, oneDNN's
 bf16 matrix units), as training does on CUDA. ``--compile`` times inference through
@@ -29,6 +30,14 @@ bf16 matrix units), as training does on CUDA. ``--compile`` times inference thro
 data-dependent); training is timed eagerly either way. ``--tta`` adds a row per model with
 inference through test-time mirror averaging (``svgnet eval|predict --tta``: twice the batch,
 and for ``--modes`` > 1 the modes' matching), timed in the same rounds.
+
+``--flops`` adds the ceiling these figures meet: the floating-point operations of one training
+sample (forward + backward at batch 32) and of one batch-1 forward, counted by
+``torch.utils.flop_counter`` (matrix multiplies only, so a lower bound: the attention's
+softmax and the elementwise work are left out), beside this machine's float32 matrix-multiply
+rate at the same thread count (the best of square products of 1024 and 2048, the sizes where a
+CPU's BLAS comes nearest its peak). Their quotient is the most samples/s, and the least
+latency, that any implementation of the same model could reach here in float32.
 """
 
 from __future__ import annotations
@@ -244,6 +253,53 @@ def profile(args, batches: dict[int, dict], threads: int) -> None:
         print(p.key_averages().table(sort_by="self_cpu_time_total", row_limit=args.profile_rows))
 
 
+def model_flops(args, batches: dict[int, dict], preset: str) -> tuple[float, float]:
+    """(training FLOP per sample at batch 32, forward FLOP at batch 1) of this tree's model:
+    the matrix multiplies that torch.utils.flop_counter counts."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    build, ModelConfig, PRESETS, loss = import_tree(None)
+    torch.manual_seed(0)
+    model = build(args.model, replace(ModelConfig(), path_encoder=args.path_encoder, modes=args.modes,
+                                      **PRESETS[preset]))
+    b32 = batches[32]
+    with FlopCounterMode(display=False) as train:
+        total, _ = loss(model(b32), b32)
+        total.backward()
+    model.eval()
+    with torch.no_grad(), FlopCounterMode(display=False) as infer:
+        model(batches[1])
+    return train.get_total_flops() / 32, float(infer.get_total_flops())
+
+
+def gemm_rate(threads: int, repeat: int) -> float:
+    """This machine's float32 matrix-multiply rate (FLOP/s) at ``threads`` threads: the best
+    of ``repeat`` rounds of square products of 1024 and 2048."""
+    torch.set_num_threads(threads)
+    best = 0.0
+    for n in (1024, 2048):
+        a, b = torch.randn(n, n), torch.randn(n, n)
+        calls = max(1, 2 ** 31 // n ** 3)
+        for s in rounds(lambda: torch.mm(a, b), torch.device("cpu"), repeat, calls, warmup=1):
+            best = max(best, 2 * n ** 3 / s)
+    return best
+
+
+def print_flops(rows: list[dict], flops: dict[str, tuple[float, float]], rates: dict[int, float]) -> None:
+    print("\nthe float32 ceiling (matrix multiplies only; rate: the best square sgemm at that thread count)")
+    print(f"{'preset':6s} {'thr':>3s} | {'GFLOP/sample':>12s} {'GFLOP b1':>8s} | {'GFLOP/s':>7s} | "
+          f"{'ceiling samples/s':>17s} {'measured':>8s} {'of ceiling':>10s} | {'floor ms (b1)':>13s} {'measured':>8s}")
+    for r in rows:
+        if r["code"] != "this tree":
+            continue
+        train, infer = flops[r["preset"]]
+        rate = rates[r["threads"]]
+        ceiling = rate / train
+        print(f"{r['preset']:6s} {r['threads']:3d} | {train / 1e9:12.3f} {infer / 1e9:8.3f} | {rate / 1e9:7.1f} | "
+              f"{ceiling:17,.0f} {r['train_best']:8.1f} {r['train_best'] / ceiling:10.0%} | "
+              f"{infer / rate * 1e3:13.2f} {r['latency_best']:8.2f}")
+
+
 def print_rows(rows: list[dict]) -> None:
     print(f"{'code':14s} {'preset':6s} {'paths':>5s} {'thr':>3s} {'params':>10s} | {'train samples/s':>17s} | "
           f"{'latency ms (b1)':>17s} | {'infer scenes/s (b64)':>20s}")
@@ -280,9 +336,13 @@ def main() -> None:
     ap.add_argument("--modes", type=int, default=1, help="K predicted trajectories (default 1)")
     ap.add_argument("--tta", action="store_true", help="also time inference with test-time mirror averaging")
     ap.add_argument("--profile", action="store_true", help="print torch.profiler tables instead of timing")
+    ap.add_argument("--flops", action="store_true",
+                    help="also count each model's FLOP and time this machine's sgemm rate: the float32 ceiling")
     ap.add_argument("--profile-rows", type=int, default=25)
     args = ap.parse_args()
     raster = 64 if args.path_encoder == "raster" else 0
+    if args.flops and (len(args.max_paths) > 1 or (args.device or ("cuda" if torch.cuda.is_available() else "cpu")) != "cpu"):
+        ap.error("--flops: one --max-paths, on the CPU")
     if (args.synthetic or raster) and args.max_paths != [None]:
         ap.error("--max-paths reads real scenes: not with --synthetic or the raster encoder")
     if args.synthetic or raster:
@@ -312,6 +372,9 @@ def main() -> None:
         for n in args.threads:
             rows += [dict(r, paths=max_paths or DataConfig().max_paths) for r in measure(args, batches, n, codes)]
     print_rows(rows)
+    if args.flops:
+        flops = {preset: model_flops(args, batches, preset) for preset in args.presets}
+        print_flops(rows, flops, {n: gemm_rate(n, args.repeat) for n in args.threads})
 
 
 if __name__ == "__main__":
