@@ -88,8 +88,11 @@ class Affine(NamedTuple):
         out = np.empty(points.shape, dtype=np.float64)
         x = points[..., 0]
         y = points[..., 1]
-        out[..., 0] = a * x + c * y + e
-        out[..., 1] = b * x + d * y + f
+        # An infinite coordinate (1e309 in the file) comes out NaN or infinite, as it should: the
+        # tensorizer names the file and refuses it; numpy's warning would only repeat that.
+        with np.errstate(invalid="ignore", over="ignore"):
+            out[..., 0] = a * x + c * y + e
+            out[..., 1] = b * x + d * y + f
         return out
 
     def inverse(self) -> "Affine":
