@@ -114,6 +114,26 @@ def test_a_store_that_cannot_be_written_says_so_once_and_the_items_still_come(tm
     assert len(lines) == 1 and str(blocked) in lines[0] and "cannot keep" in lines[0]
 
 
+def test_a_fill_stops_when_the_store_can_no_longer_be_written(tmp_path, items, monkeypatch):
+    monkeypatch.setattr(rs, "FILL_CHUNK", 1)
+    monkeypatch.setattr(stored, "CHUNK_ITEMS", 1)  # a chunk per glyph: the second write fails
+    real_save, calls = np.save, []
+
+    def save(path, a):
+        calls.append(path)
+        if len(calls) > len(stored._ARRAYS):
+            raise OSError(28, "No space left on device")
+        real_save(path, a)
+
+    monkeypatch.setattr(stored.np, "save", save)
+    lines = []
+    ds = Resampled(items, RULE, store=tmp_path / "c", log=lines.append)
+    assert ds.fill(2) == 2 and len(ds.store) == 1  # the pool stopped at the failed write
+    assert len(lines) == 1 and "No space left" in lines[0]
+    monkeypatch.setattr(stored.np, "save", real_save)
+    _equal(_all(ds), _all(Resampled(items, RULE)))
+
+
 def test_chunks_are_written_as_they_fill_and_an_interrupted_write_leaves_nothing(tmp_path, items, monkeypatch):
     monkeypatch.setattr(stored, "CHUNK_ITEMS", 2)
     ds = Resampled(items, RULE, store=tmp_path / "c")

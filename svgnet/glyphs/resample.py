@@ -398,11 +398,15 @@ class Resampled(torch.utils.data.Dataset):
         with worker_pool(workers, _fill_start, (self.items, self.store.index, r.segments, r.start, self.smooths,
                                                 self.weights)) as pool:
             for done in pool.imap(_fill_one, range(len(self)), chunksize=FILL_CHUNK):
-                if done is not None:
-                    key, levels = done
-                    self.store.add(key, [{"path_cmd": torch.from_numpy(c.astype(np.int64)),
-                                          "path_args": torch.from_numpy(a)} for c, a in levels])
-                    n += 1
+                if done is None:
+                    continue
+                key, levels = done
+                self.store.add(key, [{"path_cmd": torch.from_numpy(c.astype(np.int64)),
+                                      "path_args": torch.from_numpy(a)} for c, a in levels])
+                n += 1
+                if not self.store.writable:  # said so once: the epoch resamples the rest as it reads them
+                    pool.terminate()
+                    break
         self.store.flush()
         return n
 
