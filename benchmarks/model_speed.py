@@ -189,10 +189,15 @@ class Bench:
         return train, lat, thr
 
 
+def bench_device(args) -> torch.device:
+    """``--device``, else CUDA when there is one, else the CPU."""
+    return torch.device(args.device or ("cuda" if torch.cuda.is_available() else "cpu"))
+
+
 def measure(args, batches: dict[int, dict], threads: int, codes: dict) -> list[dict]:
     """Every preset of every code version at ``threads`` CPU threads, rounds interleaved."""
     torch.set_num_threads(threads)
-    dev = torch.device(args.device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    dev = bench_device(args)
     batches = {b: {k: v.to(dev) for k, v in batch.items()} for b, batch in batches.items()}
     rows = []
     for preset in args.presets:
@@ -341,7 +346,7 @@ def main() -> None:
     ap.add_argument("--profile-rows", type=int, default=25)
     args = ap.parse_args()
     raster = 64 if args.path_encoder == "raster" else 0
-    if args.flops and (len(args.max_paths) > 1 or (args.device or ("cuda" if torch.cuda.is_available() else "cpu")) != "cpu"):
+    if args.flops and (len(args.max_paths) > 1 or bench_device(args).type != "cpu"):
         ap.error("--flops: one --max-paths, on the CPU")
     if (args.synthetic or raster) and args.max_paths != [None]:
         ap.error("--max-paths reads real scenes: not with --synthetic or the raster encoder")
