@@ -11,7 +11,10 @@ overwrite = click.option(
 
 
 def averaging(f):
-    """--schedule and --ema (svgnet.config.TrainConfig.schedule, .ema)."""
+    """--schedule, --warmup and --ema (svgnet.config.TrainConfig.schedule, .warmup, .ema)."""
+    f = click.option("--warmup", type=click.IntRange(min=0), default=0, show_default=True, metavar="STEPS",
+                     help="Raise the lr linearly over this many first steps (the paper preset from scratch "
+                          "needs it; 0: none).")(f)
     f = click.option("--ema", type=click.FloatRange(0, 1, max_open=True), default=0.999, show_default=True,
                      help="Validate and save an exponential moving average of the weights with this decay per "
                           "step (0: the weights as trained).")(f)

@@ -166,7 +166,7 @@ def cache(ctx: click.Context, data: str, t_obs: int, t_pred: int, max_paths: int
 @data_options
 def train(data: str, val: str | None, out: str, model_kind: str, preset: str, modes: int, inputs: str,
           future: str | None, future_segments: int, mirror: float | None, warp: float | None, epochs: int | None,
-          batch_size: int, lr: float, seed: int, max_minutes: float | None, schedule: str, ema: float,
+          batch_size: int, lr: float, seed: int, max_minutes: float | None, schedule: str, warmup: int, ema: float,
           resume: bool, overwrite: bool, device: str | None,
           init_scene_encoder: str | None, freeze_scene_encoder: bool, cache_dir: str | None, cache: bool,
           workers: int | None, t_obs: int, t_pred: int, max_paths: int, max_agents: int) -> None:
@@ -182,7 +182,8 @@ def train(data: str, val: str | None, out: str, model_kind: str, preset: str, mo
                      model_overrides={"modes": modes, "inputs": inputs, **_future(future, future_segments)},
                      data_config=_data_config(t_obs, t_pred, max_paths, max_agents),
                      train_config=TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed,
-                                              max_minutes=max_minutes, schedule=schedule, ema=ema),
+                                              max_minutes=max_minutes, schedule=schedule, ema=ema,
+                                              warmup=warmup),
                      resume=resume, overwrite=overwrite, device=device, init_scene_encoder=init_scene_encoder,
                      freeze_scene_encoder=freeze_scene_encoder, cache_dir=cache_dir, cache=cache, mirror=mirror, warp=warp,
                      workers=workers if workers is not None else (0 if cache else os.cpu_count() or 1),

@@ -101,7 +101,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
           resample_smooth_jitter: float | None, resample_weight_jitter: float | None, frame: str | None, split_by: str, init_encoder: str | None,
           arg_embedding: str | None,
           resume: bool, overwrite: bool,
-          schedule: str, ema: float, device: str | None,
+          schedule: str, warmup: int, ema: float, device: str | None,
           cache_dir: str | None, workers: int | None) -> None:
     """Train a glyph classifier on the train font families of GLYPHS (svgkit fonts output).
 
@@ -119,7 +119,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
                                   resample_weight_jitter=resample_weight_jitter,
                                   frame=frame, split_by=split_by,
                                   init_encoder=init_encoder, arg_embedding=arg_embedding,
-                                  resume=resume, overwrite=overwrite, schedule=schedule, ema=ema,
+                                  resume=resume, overwrite=overwrite, schedule=schedule, ema=ema, warmup=warmup,
                                   device=device, cache_dir=cache_dir, workers=workers, log=_warn)
     click.echo(json.dumps(result))
 

@@ -35,7 +35,7 @@ _PATH = click.Path(exists=True, path_type=str)
 @averaging
 def pretrain(icons: tuple[str, ...], out: str, preset: str, epochs: int | None, batch_size: int, lr: float,
              max_minutes: float | None, val_fraction: float, seed: int, max_paths: int, reconstructions: int,
-             workers: int, device: str | None, overwrite: bool, schedule: str, ema: float) -> None:
+             workers: int, device: str | None, overwrite: bool, schedule: str, warmup: int, ema: float) -> None:
     """Pretrain SVG-Net's scene encoder by reconstructing SVG icons (folders of *.svg).
 
     A DeepSVG-style decoder reconstructs every path from the encoder's latent. Writes
@@ -50,6 +50,6 @@ def pretrain(icons: tuple[str, ...], out: str, preset: str, epochs: int | None, 
         result = run(list(icons), out, preset=preset, svg_config=SvgConfig(max_paths=max_paths), epochs=epochs,
                      batch_size=batch_size, lr=lr, max_minutes=max_minutes, val_fraction=val_fraction, seed=seed,
                      reconstructions=reconstructions, device=device, workers=workers, overwrite=overwrite,
-                     schedule=schedule, ema=ema,
+                     schedule=schedule, ema=ema, warmup=warmup,
                      log=lambda m: click.echo(m, err=True))
     click.echo(json.dumps(result))

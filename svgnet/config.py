@@ -189,6 +189,8 @@ class TrainConfig:
     ema : decay per step of the exponential moving average of the weights that validation,
         the score, best.pt and last.pt's ``model`` use (:class:`svgnet.engine.ema.Ema`;
         0: none, the weights as trained). Default: 0.999 (an average over ~1,000 steps).
+    warmup : steps over which the lr rises linearly from ``lr / warmup`` to the schedule's
+        value (DeepSVG trains its transformers so: 500 steps at lr 1e-3); 0: none. Default: 0.
     """
 
     epochs: int | None = None
@@ -203,6 +205,7 @@ class TrainConfig:
     grad_clip: float = 5.0
     schedule: str = "auto"
     ema: float = 0.999
+    warmup: int = 0
     extra: dict = field(default_factory=dict)
 
 
@@ -247,7 +250,7 @@ _RANGES: dict[str, tuple[float, float]] = {
     "n_path_kinds": (1, LIMITS["kinds"]), "max_commands": (1, LIMITS["commands"]),
     "modes": (1, LIMITS["modes"]), "max_paths": (1, LIMITS["rows"]), "max_agents": (0, LIMITS["agents"]),
     "future_segments": (1, LIMITS["steps"]),
-    "epochs": (1, 10**7), "batch_size": (1, 2**20), "patience": (1, 10**7),
+    "epochs": (1, 10**7), "batch_size": (1, 2**20), "patience": (1, 10**7), "warmup": (0, 10**9),
 }
 
 

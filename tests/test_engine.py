@@ -99,7 +99,7 @@ class _Stop(Exception):
 @pytest.mark.parametrize("command", ["train", "pretrain", "classify"])
 def test_every_command_passes_a_budget_without_epochs_to_the_engine(command, tmp_path, monkeypatch):
     """``--max-minutes`` without ``--epochs`` reaches the engine as epochs=None (budget or patience);
-    ``--schedule`` and ``--ema`` reach it too."""
+    ``--schedule``, ``--warmup`` and ``--ema`` reach it too."""
     import shutil
     from pathlib import Path
 
@@ -132,10 +132,10 @@ def test_every_command_passes_a_budget_without_epochs_to_the_engine(command, tmp
         args = ["classify", "train", str(make_glyphs(tmp_path / "glyphs", families=3))]
     monkeypatch.setattr(mod, "fit", fake_fit)
     r = CliRunner().invoke(main, [*args, "--out", str(tmp_path / "run"), "--max-minutes", "7", "--device", "cpu",
-                                  "--schedule", "step", "--ema", "0.5"])
+                                  "--schedule", "step", "--ema", "0.5", "--warmup", "40"])
     assert isinstance(r.exception, _Stop), r.output
     assert seen[0].epochs is None and seen[0].max_minutes == 7.0
-    assert seen[0].schedule == "step" and seen[0].ema == 0.5
+    assert seen[0].schedule == "step" and seen[0].ema == 0.5 and seen[0].warmup == 40
 
 
 @pytest.mark.parametrize("preset, hint", [("paper", True), ("cpu", False)])

@@ -82,8 +82,21 @@ def test_a_lambdalr_state_of_an_older_checkpoint_resumes_its_step_count():
     assert s.steps == 5 and s.get_last_lr()[0] == 0.25
 
 
+@pytest.mark.parametrize("kind", ["step", "cosine"])
+def test_the_warmup_raises_the_lr_linearly_then_hands_over_to_the_schedule(kind):
+    def run(warmup):
+        tc = TrainConfig(lr=2.0, lr_decay=0.5, lr_decay_every=1, schedule=kind, warmup=warmup)
+        s = schedule.Schedule(_optimizer(2.0), tc, steps_per_epoch=4, epochs=5)
+        return [s.get_last_lr()[0]] + _lrs(s, 12)    # the first step's lr, then after each step
+
+    plain, warm = run(0), run(4)
+    assert warm[:4] == pytest.approx([plain[n] * (n + 1) / 4 for n in range(4)])
+    assert warm[0] == pytest.approx(0.5) and warm[4:] == pytest.approx(plain[4:])
+
+
 @pytest.mark.parametrize("field,value,message", [("schedule", "linear", "schedule is 'linear'"),
-                                                 ("ema", 1.0, "ema is 1.0"), ("ema", -0.1, "ema is -0.1")])
+                                                 ("ema", 1.0, "ema is 1.0"), ("ema", -0.1, "ema is -0.1"),
+                                                 ("warmup", -1, "warmup")])
 def test_bad_schedule_and_ema_values_are_named(field, value, message):
     assert any(message in line for line in config_problems(TrainConfig(**{field: value})))
 

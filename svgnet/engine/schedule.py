@@ -33,7 +33,9 @@ class Schedule:
     ``floor + (1 - floor) (1 + cos(pi p)) / 2`` with ``p`` the part of the run done: steps over
     ``epochs x steps_per_epoch``, or, with no epoch count, time over the ``max_minutes`` budget
     (:meth:`start` sets the clock; a resumed run anneals over its new budget from where the
-    old one stopped). The interface is the part of ``torch.optim.lr_scheduler`` that
+    old one stopped). Over the first ``tc.warmup`` steps the factor is scaled by
+    ``(step + 1) / warmup``: a wide transformer at lr 1e-3 from its random start otherwise
+    settles on predicting the commonest class and stays there. The interface is the part of ``torch.optim.lr_scheduler`` that
     :func:`svgnet.engine.loop.fit` and the checkpoints use: ``step``, ``get_last_lr``,
     ``state_dict``, ``load_state_dict``.
     """
@@ -46,6 +48,7 @@ class Schedule:
             raise ValueError("a cosine schedule needs epochs or max_minutes")
         self.base = [g["lr"] for g in optimizer.param_groups]
         self.steps, self.progress, self._from, self._t0 = 0, 0.0, 0.0, None
+        self._set_lr()
 
     def start(self) -> None:
         """Start the budget's clock (time-based cosine only)."""
@@ -63,9 +66,11 @@ class Schedule:
         return self._from + (1.0 - self._from) * used
 
     def factor(self) -> float:
+        """The next step's lr over ``tc.lr``."""
+        warm = min(1.0, (self.steps + 1) / self.tc.warmup) if self.tc.warmup > 0 else 1.0
         if self.kind == "step":
-            return self.tc.lr_decay ** math.floor(self.steps / self.steps_per_epoch / self.tc.lr_decay_every)
-        return COSINE_FLOOR + (1 - COSINE_FLOOR) * 0.5 * (1 + math.cos(math.pi * self.progress))
+            return warm * self.tc.lr_decay ** math.floor(self.steps / self.steps_per_epoch / self.tc.lr_decay_every)
+        return warm * (COSINE_FLOOR + (1 - COSINE_FLOOR) * 0.5 * (1 + math.cos(math.pi * self.progress)))
 
     def step(self, progress: float | None = None) -> None:
         """One optimizer step done; ``progress``: :meth:`part_done` as all the ranks agreed on

@@ -92,7 +92,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      resample_smooth_jitter: float | None = None, resample_weight_jitter: float | None = None,
                      arg_embedding: str | None = None,
                      frame: str | None = None, split_by: str = "root",
-                     resume: bool = False, overwrite: bool = False, schedule: str = "auto", ema: float = 0.999,
+                     resume: bool = False, overwrite: bool = False, schedule: str = "auto", ema: float = 0.999, warmup: int = 0,
                      device: str | None = None,
                      cache_dir: str | os.PathLike | None = None, model_overrides: dict | None = None,
                      workers: int | None = None, log=print) -> dict:
@@ -155,6 +155,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         saved). resume : continue from ``out/last.pt`` with its stored split. overwrite : start
         afresh in a folder that holds a run (else refused). schedule, ema : the lr schedule and
         the weight average (:class:`~svgnet.config.TrainConfig`; "step" decays as ``lr_decay_every``).
+        warmup : steps of linear lr warmup (``TrainConfig.warmup``; 0: none).
     workers : processes that build the tensor cache and resample the outlines it does not keep
         yet (:mod:`svgnet.glyphs.stored`) before the first epoch; None: every core. Training
         itself runs in this process.
@@ -202,7 +203,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     dc = SvgConfig(max_paths=max_paths, fit="viewbox", raster=raster if model == "resnet18" else 0,
                    canonical=canonical and model == "svgnet")
     tc = TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed, max_minutes=max_minutes,
-                     patience=patience, lr_decay_every=lr_decay_every, schedule=schedule, ema=ema)
+                     patience=patience, lr_decay_every=lr_decay_every, schedule=schedule, ema=ema,
+                     warmup=warmup)
     jitter = AffineJitter() if augment else None
     dev = pick_device(device)
     gen = seed_everything(seed)

@@ -147,7 +147,7 @@ def load_autoencoder(path: str | os.PathLike, device: str | torch.device = "cpu"
 def pretrain(icons, out: str | os.PathLike, *, preset: str = "cpu", svg_config: SvgConfig = SvgConfig(),
              epochs: int | None = None, batch_size: int = 32, lr: float = 1e-3, max_minutes: float | None = None,
              val_fraction: float = 0.1, seed: int = 0, reconstructions: int = 16, device: str | None = None,
-             workers: int = 1, overwrite: bool = False, schedule: str = "auto", ema: float = 0.999,
+             workers: int = 1, overwrite: bool = False, schedule: str = "auto", ema: float = 0.999, warmup: int = 0,
              log=print) -> dict:
     """Pretrain the scene encoder on icon folders; returns the held-out metrics (see the module
     docstring for the data, split, loss, metrics and the files written under ``out``).
@@ -162,7 +162,7 @@ def pretrain(icons, out: str | os.PathLike, *, preset: str = "cpu", svg_config: 
     max_minutes : stop training after this long (the epoch in progress ends there).
     val_fraction : share of the files held out (0 < f < 1). reconstructions : pictures written.
     workers : processes for building the cache. overwrite : start afresh in a folder that
-        holds a run (else refused: there is no resume). schedule, ema : the lr schedule and
+        holds a run (else refused: there is no resume). schedule, warmup, ema : the lr schedule, its warmup and
         the weight average (:class:`~svgnet.config.TrainConfig`).
 
     Raises
@@ -219,7 +219,7 @@ def pretrain(icons, out: str | os.PathLike, *, preset: str = "cpu", svg_config: 
     val_loader = DataLoader(Subset(ds, val_idx), batch_size=max(batch_size, 64), collate_fn=collate)
     # A constant lr for a number of epochs (lr_decay 1); a budget-driven run anneals (schedule "auto").
     tc = TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, seed=seed, max_minutes=max_minutes,
-                     lr_decay=1.0, schedule=schedule, ema=ema)
+                     lr_decay=1.0, schedule=schedule, ema=ema, warmup=warmup)
     extra = {"decoder_layers": model.decoder_layers, "loss_weights": LOSS_WEIGHTS,
              "smooth_l1_beta": SMOOTH_L1_BETA, "split_seed": seed, "val_fraction": val_fraction}
 
