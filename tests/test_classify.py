@@ -249,8 +249,10 @@ def test_tiny_train_then_eval_json(tmp_path, model):
 def test_svgnet_classifier_learns_a_separable_set_of_unseen_families(tmp_path):
     data = make_glyphs(tmp_path / "glyphs", families=6)
     out = tmp_path / "run"
-    # The font-independent --resample (default) needs far more than 12 epochs for these toy shapes.
-    r = run("train", data, "--out", out, "--epochs", 12, "--batch-size", 8, "--lr", 2e-3, "--resample", 0)
+    # The font-independent --resample (default) needs far more epochs for these toy shapes; the
+    # file's commands tell them apart, but from the small command table (svgnet.model.embedding)
+    # 12 epochs of 3 steps read 4 of the 6 test glyphs, 16 all of them.
+    r = run("train", data, "--out", out, "--epochs", 20, "--batch-size", 8, "--lr", 2e-3, "--resample", 0)
     assert r.exit_code == 0, r.stderr
     res = json.loads(run("eval", data, "--checkpoint", out / "best.pt", "--split", "test", "--json").stdout)
     assert res["accuracy"] == 1.0 and res["n"] == 6
@@ -290,6 +292,16 @@ def test_model_overrides_win_over_the_preset(tmp_path):
     data = make_glyphs(tmp_path / "glyphs", families=3)
     train_classifier([data], tmp_path / "run", epochs=1, model_overrides={"d_m": 32}, log=lambda m: None)
     assert checkpoint.load(tmp_path / "run" / "best.pt")["model_config"].d_m == 32
+
+
+@pytest.mark.parametrize("warmup, noted", [(0, True), (500, False)])
+def test_the_paper_preset_from_scratch_is_told_to_warm_up(tmp_path, warmup, noted):
+    from svgnet.glyphs.classify import train_classifier
+
+    data = make_glyphs(tmp_path / "glyphs", families=3)
+    lines = []
+    train_classifier([data], tmp_path / "run", epochs=1, preset="paper", warmup=warmup, log=lines.append)
+    assert any("--warmup 500" in line for line in lines) == noted
 
 
 # -- bad input -------------------------------------------------------------------------------

@@ -228,6 +228,25 @@ def test_resnet18_is_torchvisions_layout():
     assert ResNet18(3, 62)(torch.zeros(1, 3, 64, 64)).shape == (1, 62)
 
 
+@pytest.mark.parametrize("preset", ["cpu", "paper"])
+def test_a_fresh_embedding_is_mostly_the_coordinates(preset):
+    """At initialization the coordinates' part of a command token outweighs the command,
+    position and kind tables: after resampling every glyph is the same run of cubics, so
+    those tables are the same for every glyph and, at torch's N(0, 1), drowned its outline
+    (the paper preset from scratch then stayed at chance; README, "Font glyphs")."""
+    from svgnet.config import sized
+    from svgnet.model.embedding import CommandEmbedding
+
+    torch.manual_seed(0)
+    e = CommandEmbedding(sized(preset))
+    batch = make_batch()
+    base = e(batch)                                                           # [B, P, S, D]
+    moved = e({**batch, "path_args": batch["path_args"].roll(1, dims=1)})      # other outlines
+    real = batch["path_cmd_mask"] & batch["path_arg_mask"].any(-1)
+    share = (moved - base)[real].std() / base[real].std()
+    assert share > 0.8, share
+
+
 def test_arg_embeddings_see_what_a_linear_map_cannot():
     """The "fourier" and "quantized" argument views: a "linear" model keeps the state-dict
     keys of the checkpoints before them; the others add weights, separate two values a

@@ -38,6 +38,12 @@ from .layers import COORD_SCALE_M
 N_COMMANDS = 5
 #: Argument values per command: 4 slots (start, control 1, control 2, end) x (x, y).
 N_ARGS = 8
+#: Standard deviation of the command, position and kind tables at initialization (nanoGPT's).
+#: At torch's N(0, 1) their sum drowns the coordinates' linear map (std about 0.3): after
+#: resampling every glyph is the same sequence of cubics at the same positions, so the tokens
+#: differed by that small part only, and from scratch the `cpu` preset read 7 % of the training
+#: glyphs after 6 epochs (25 % at 0.02), the `paper` preset 4 % (33 % at lr 1e-4).
+EMBED_STD = 0.02
 #: "fourier": octaves of sin/cos per value. "quantized": bins per value, table width.
 N_OCTAVES, N_BINS, BIN_WIDTH = 6, 256, 64
 
@@ -80,6 +86,8 @@ class CommandEmbedding(nn.Module):
                              if config.arg_embedding != "linear" else None)
         self.position = nn.Embedding(config.max_commands, config.d_m)  # DeepSVG's PositionalEncodingLUT
         self.kind = nn.Embedding(config.n_path_kinds, config.d_m)
+        for table in (self.command, self.position, self.kind):
+            nn.init.normal_(table.weight, std=EMBED_STD)
 
     def _args(self, args: torch.Tensor, used: torch.Tensor) -> torch.Tensor:
         """Scaled argument values [..., 8] and their use mask [..., 8] -> [..., D]."""
