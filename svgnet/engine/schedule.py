@@ -34,10 +34,10 @@ class Schedule:
     ``epochs x steps_per_epoch``, or, with no epoch count, time over the ``max_minutes`` budget
     (:meth:`start` sets the clock; a resumed run anneals over its new budget from where the
     old one stopped). Over the first ``tc.warmup`` steps the factor is scaled by
-    ``(step + 1) / warmup``: a wide transformer at lr 1e-3 from its random start otherwise
-    settles on predicting the commonest class and stays there. The interface is the part of ``torch.optim.lr_scheduler`` that
-    :func:`svgnet.engine.loop.fit` and the checkpoints use: ``step``, ``get_last_lr``,
-    ``state_dict``, ``load_state_dict``.
+    ``(step + 1) / warmup``: from a random start at lr 1e-3 the ``paper`` preset stays at chance
+    on glyphs without it (README, "The `paper` preset trains now"). The interface is the part
+    of ``torch.optim.lr_scheduler`` that :func:`svgnet.engine.loop.fit` and the checkpoints
+    use: ``step``, ``get_last_lr``, ``state_dict``, ``load_state_dict``.
     """
 
     def __init__(self, optimizer: torch.optim.Optimizer, tc: TrainConfig, steps_per_epoch: int,

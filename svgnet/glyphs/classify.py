@@ -295,7 +295,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
             log(f"scene encoder initialized from {init_encoder}")
     elif model == "svgnet" and preset == "paper" and not warmup and state is None:
         log("note: from a random start the paper preset stays near chance without a warmup: "
-            "--warmup 500 trains it (README, \"Glyph classification\")")
+            "--warmup 500 trains it (README, \"The paper preset trains now\")")
     net = net.to(dev)
     n_params = sum(p.numel() for p in net.parameters())
     log(f"{model} classifier: {n_params:,} parameters on {dev}; {len(chars)} classes ({classes})")
