@@ -395,18 +395,23 @@ class Resampled(torch.utils.data.Dataset):
         # The workers read the items themselves (the frame's map costs as much as a tenth of a
         # resampling) and skip what the store held when they started; this process only keeps
         # what they send back, so it never becomes what the pool waits for.
-        with worker_pool(workers, _fill_start, (self.items, self.store.index, r.segments, r.start, self.smooths,
-                                                self.weights)) as pool:
-            for done in pool.imap(_fill_one, range(len(self)), chunksize=FILL_CHUNK):
-                if done is None:
-                    continue
-                key, levels = done
-                self.store.add(key, [{"path_cmd": torch.from_numpy(c.astype(np.int64)),
-                                      "path_args": torch.from_numpy(a)} for c, a in levels])
-                n += 1
-                if not self.store.writable:  # said so once: the epoch resamples the rest as it reads them
-                    pool.terminate()
-                    break
+        try:
+            with worker_pool(workers, _fill_start, (self.items, self.store.index, r.segments, r.start,
+                                                    self.smooths, self.weights)) as pool:
+                for done in pool.imap(_fill_one, range(len(self)), chunksize=FILL_CHUNK):
+                    if done is None:
+                        continue
+                    key, levels = done
+                    self.store.add(key, [{"path_cmd": torch.from_numpy(c.astype(np.int64)),
+                                          "path_args": torch.from_numpy(a)} for c, a in levels])
+                    n += 1
+                    if not self.store.writable:  # said so once: the epoch resamples the rest as it reads them
+                        raise _Unwritable
+        except _Unwritable:
+            # Left by an exception, worker_pool stops the workers itself, killing one that does
+            # not leave in its grace period; a bare Pool.terminate() here once waited forever on
+            # a worker stuck in its SIGTERM clean-up.
+            pass
         self.store.flush()
         return n
 
@@ -432,6 +437,10 @@ class Resampled(torch.utils.data.Dataset):
 #: Resampled.fill's items per task.
 FILL_CHUNK = 32
 _FILL: dict = {}
+
+
+class _Unwritable(Exception):
+    """Resampled.fill's way out of its worker pool once the store can no longer be written."""
 
 
 def _fill_start(items, known, segments: int, start: str, smooths: list[float], weights: list[float]) -> None:
