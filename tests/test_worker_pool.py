@@ -56,3 +56,26 @@ def test_a_ctrl_c_while_the_workers_start_is_not_lost(monkeypatch, method, other
     if other_thread:
         stop.set()
         helper.join()
+
+
+
+def _deaf_to_sigterm() -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
+@pytest.mark.skipif("fork" not in METHODS, reason="needs the fork start method (POSIX)")
+def test_a_worker_that_will_not_leave_is_killed_and_the_error_still_raised():
+    # Pool.terminate() alone SIGTERMs the workers and joins them without end: busy workers
+    # that ignore it (one stuck so hung Resampled.fill's early stop for good) must not hang
+    # the job past worker_pool's grace period.
+    import time
+
+    t0 = time.monotonic()
+    with pytest.raises(RuntimeError, match="stop"):
+        with worker_pool(2, _deaf_to_sigterm, method="fork") as pool:
+            pool.map_async(time.sleep, [60, 60], chunksize=1)
+            workers = list(pool._pool)
+            time.sleep(0.5)  # both asleep in their task
+            raise RuntimeError("stop")
+    assert time.monotonic() - t0 < 20  # the grace period (2 s), the kill, the join: not the 60 s
+    assert not any(p.is_alive() for p in workers)
