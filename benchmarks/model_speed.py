@@ -190,8 +190,10 @@ class Bench:
 
 
 def bench_device(args) -> torch.device:
-    """``--device``, else CUDA when there is one, else the CPU."""
-    return torch.device(args.device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    """``--device``, else the device training would pick (svgnet.engine.device.pick_device)."""
+    from svgnet.engine.device import pick_device
+
+    return pick_device(args.device)
 
 
 def measure(args, batches: dict[int, dict], threads: int, codes: dict) -> list[dict]:

@@ -233,7 +233,7 @@ def test_a_fresh_embedding_is_mostly_the_coordinates(preset):
     """At initialization the coordinates' part of a command token outweighs the command,
     position and kind tables: after resampling every glyph is the same run of cubics, so
     those tables are the same for every glyph and, at torch's N(0, 1), drowned its outline
-    (the paper preset from scratch then stayed at chance; README, "Font glyphs")."""
+    (the paper preset from scratch then stayed at chance; README, "The `paper` preset trains now")."""
     from svgnet.config import sized
     from svgnet.model.embedding import CommandEmbedding
 

@@ -67,10 +67,11 @@ class Schedule:
 
     def factor(self) -> float:
         """The next step's lr over ``tc.lr``."""
-        warm = min(1.0, (self.steps + 1) / self.tc.warmup) if self.tc.warmup > 0 else 1.0
         if self.kind == "step":
-            return warm * self.tc.lr_decay ** math.floor(self.steps / self.steps_per_epoch / self.tc.lr_decay_every)
-        return warm * (COSINE_FLOOR + (1 - COSINE_FLOOR) * 0.5 * (1 + math.cos(math.pi * self.progress)))
+            f = self.tc.lr_decay ** math.floor(self.steps / self.steps_per_epoch / self.tc.lr_decay_every)
+        else:
+            f = COSINE_FLOOR + (1 - COSINE_FLOOR) * 0.5 * (1 + math.cos(math.pi * self.progress))
+        return f * min(1.0, (self.steps + 1) / self.tc.warmup) if self.tc.warmup > 0 else f
 
     def step(self, progress: float | None = None) -> None:
         """One optimizer step done; ``progress``: :meth:`part_done` as all the ranks agreed on

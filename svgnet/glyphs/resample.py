@@ -410,7 +410,7 @@ class Resampled(torch.utils.data.Dataset):
         except _Unwritable:
             # Left by an exception, worker_pool stops the workers itself, killing one that does
             # not leave in its grace period; a bare Pool.terminate() here once waited forever on
-            # a worker stuck in its SIGTERM clean-up.
+            # a worker that never left.
             pass
         self.store.flush()
         return n
