@@ -7,8 +7,9 @@ Exit codes: 0 all good, 1 some inputs failed (2 is left to the CLI for usage err
 
 Interrupts: one Ctrl-C (SIGINT) stops a job at once. Worker processes (:func:`worker_pool`)
 ignore SIGINT, the parent gets the KeyboardInterrupt and terminates them; a worker that is
-terminated mid-write removes its temporary file (see :func:`write_atomic`),
-so no partial output is left and a rerun resumes with what is missing.
+terminated mid-write removes its temporary file (see :func:`write_atomic`); one that has to be
+killed cannot, and the job removes it (:func:`remove_temporaries`). So no partial output is left
+and a rerun resumes with what is missing.
 """
 
 from __future__ import annotations
@@ -98,6 +99,33 @@ def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
         if isinstance(e, OSError) and not isinstance(e, OutputError):
             raise OutputError(f"{target}: cannot write: {e.strerror or e}") from None
         raise
+
+
+def remove_temporaries(targets: Iterable[str | os.PathLike]) -> None:
+    """Remove the temporary files :func:`write_atomic` left of these outputs.
+
+    A worker that is SIGKILLed mid-write (by :func:`worker_pool` after its grace period, by
+    the OOM killer, by power loss) cannot remove its ``.<name>.<random>.tmp``; a job calls this
+    before it writes and after an interrupt. Only the temporary files of the outputs named, so
+    a concurrent job writing other files into the same folders is not disturbed.
+    """
+    by_folder: dict[Path, set[str]] = {}
+    for t in targets:
+        t = Path(t)
+        by_folder.setdefault(t.parent, set()).add(t.name)
+    for folder, names in by_folder.items():
+        try:
+            entries = list(os.scandir(folder))
+        except OSError:  # not made yet, or unreadable: nothing of ours in it
+            continue
+        for entry in entries:
+            n = entry.name
+            # mkstemp's random part has no dot, so the output's name is all before the last one.
+            if n.startswith(".") and n.endswith(".tmp") and n[1:-4].rpartition(".")[0] in names:
+                try:
+                    os.unlink(entry.path)
+                except OSError:
+                    pass
 
 
 
@@ -217,8 +245,9 @@ def worker_pool(workers: int, initializer: Callable | None = None, initargs: tup
             signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
             # Pool.terminate() SIGTERMs the workers and joins them; a worker that does not
-            # leave within the grace period (seen rarely: stuck in its SystemExit clean-up) is
-            # SIGKILLed, so one Ctrl-C always ends the job (callers remove what it left).
+            # leave within the grace period (seen rarely: stuck in its SystemExit clean-up, or
+            # slow under load) is SIGKILLed, so one Ctrl-C always ends the job; its temporary file
+            # stays, and the caller removes it (remove_temporaries).
             stopper = threading.Thread(target=pool.terminate, daemon=True)
             stopper.start()
             stopper.join(_TERMINATE_GRACE_S)

@@ -507,6 +507,48 @@ def test_resume_skips_up_to_date_files(tmp_path):
     assert forced.written == 62
 
 
+def test_what_a_killed_run_left_is_removed_and_nothing_else(tmp_path):
+    """A worker SIGKILLed mid-write (the pool's grace period ran out) leaves write_atomic's
+    temporary file; the next run removes those of its own outputs, face and decoration alike."""
+    fonts = tmp_path / "fonts"
+    fonts.mkdir()
+    build_font(fonts / "k.ttf", family="Kill Sans", style="Regular")
+    out = tmp_path / "out"
+    stale = [out / "kill-sans-regular" / ".upper-B.svg.x1_y2z3.tmp",
+             out / "kill-sans-regular-outline-synthetic" / ".digit-0.svg.abc_de.tmp"]
+    kept = [out / "kill-sans-regular" / ".notes.txt.abc_de.tmp",  # not an output of this run
+            out / "other-face" / ".upper-B.svg.abc_de.tmp",      # another face's folder
+            out / "kill-sans-regular" / "upper-B.svg.tmp"]       # not write_atomic's name
+    for p in stale + kept:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text("half")
+    report = extract_fonts([fonts], out, decorate=("outline",))
+    assert report.exit_code == 0, report.failed
+    assert [p for p in stale if p.exists()] == []
+    assert [p for p in kept if not p.exists()] == []
+
+
+def test_an_interrupt_removes_what_a_killed_worker_left(tmp_path, monkeypatch):
+    """Leaving by an exception (Ctrl-C) sweeps the claimed faces' folders: a worker that outran
+    the pool's grace period was SIGKILLed before write_atomic could remove its file."""
+    import svgkit.datasets.fonts as fonts_mod
+
+    font = build_font(tmp_path / "i.ttf", family="Int Sans", style="Regular")
+    out = tmp_path / "out"
+
+    def killed_mid_write(face, out_dir, *args):
+        left = Path(out_dir) / face.slug / ".lower-a.svg.k1ll3d.tmp"
+        left.parent.mkdir(parents=True, exist_ok=True)
+        left.write_text("half")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(fonts_mod, "_face", killed_mid_write)
+    with pytest.raises(KeyboardInterrupt):
+        extract_fonts([font], out)
+    assert (out / "int-sans-regular").is_dir()
+    assert not list(out.rglob("*.tmp"))
+
+
 # --- the command -----------------------------------------------------------------------------
 
 def test_cli_fonts(tmp_path):

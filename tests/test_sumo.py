@@ -202,11 +202,18 @@ def test_deterministic_and_seeded(data):
 def test_resume_skips_existing(data):
     _, a, _ = data
     before = {p: p.stat().st_mtime_ns for p in (a / "data").glob("*.csv")}
+    # What a worker SIGKILLed mid-write left goes; what is not of this dataset's files stays.
+    stale = [a / "data" / ".7.csv.k1ll3d.tmp", a / "sumo" / "runs" / ".run-000000.json.k1ll3d.tmp"]
+    other = a / "data" / ".notes.txt.k1ll3d.tmp"
+    for p in [*stale, other]:
+        p.write_text("half")
     calls = []
     report = sim.simulate(a, 20, "grid", seed=0, run_scenes=20, progress=calls.append)
     assert report.done == [] and len(report.skipped) == 20 and not report.failed
     assert sum(calls) == 20
     assert {p: p.stat().st_mtime_ns for p in (a / "data").glob("*.csv")} == before
+    assert not any(p.exists() for p in stale) and other.exists()
+    other.unlink()
     with pytest.raises(InputError, match="other parameters"):
         sim.simulate(a, 20, "grid", seed=5, run_scenes=20)
 

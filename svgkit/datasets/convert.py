@@ -35,10 +35,9 @@ from pathlib import Path
 from typing import Callable
 
 from . import require
-from ..files import Report, describe_error, worker_pool
+from ..files import Report, check_output_folder, describe_error, remove_temporaries, worker_pool, write_atomic
 from ..errors import InputError, OutputError
 from ..scenes.scene import FORMAT_VERSION, to_svg
-from ..files import check_output_folder, write_atomic
 
 CONVERTER_VERSION = "1"
 _KEY = re.compile(rb'data-converter-key="([0-9a-f]+)"')
@@ -151,29 +150,6 @@ def _convert_one(job: Job) -> tuple[str, str, str]:
     return "done", str(job.src), ""
 
 
-def _remove_temporaries(jobs: list[Job]) -> None:
-    """Remove what an interrupted or killed worker may have left of these jobs' outputs.
-
-    Only the temporary files of this run's own outputs (``.<name>.svg.*.tmp``), so a
-    concurrent shard writing into the same folders is not disturbed.
-    """
-    by_folder: dict[Path, set[str]] = {}
-    for job in jobs:
-        by_folder.setdefault(job.dst.parent, set()).add(job.dst.name)
-    for folder, names in by_folder.items():
-        try:
-            entries = list(os.scandir(folder))
-        except OSError:
-            continue
-        for entry in entries:
-            n = entry.name
-            if n.startswith(".") and n.endswith(".tmp") and n[1:].split(".svg.", 1)[0] + ".svg" in names:
-                try:
-                    os.unlink(entry.path)
-                except OSError:
-                    pass
-
-
 def _collect(report: Report, result: tuple[str, str, str], progress: Callable[[int], None] | None) -> None:
     status, name, msg = result
     (report.done.append(name) if status == "done" else report.failed.append((name, msg)))
@@ -227,7 +203,7 @@ def run(src: str | os.PathLike, out: str | os.PathLike, *, maps: str | os.PathLi
     jobs = _jobs(src, out, kind)[i::n]
     key = _settings_key(kind, radius, map_files)
     # What a killed run (SIGKILL, power loss: no clean-up possible) left of this shard's outputs.
-    _remove_temporaries(jobs)
+    remove_temporaries(job.dst for job in jobs)
     report = Report(verb="converted")
     todo = []
     for job in jobs:
@@ -251,7 +227,7 @@ def run(src: str | os.PathLike, out: str | os.PathLike, *, maps: str | os.PathLi
                     for result in pool.imap_unordered(_convert_one, todo, chunksize=_chunksize(len(todo), workers)):
                         _collect(report, result, progress)
         except BaseException:  # KeyboardInterrupt above all: the workers are stopped already
-            _remove_temporaries(todo)
+            remove_temporaries(job.dst for job in todo)
             raise
     report.done.sort()
     report.failed.sort()

@@ -67,6 +67,11 @@ def face_sizes(face: "Face", kind: str) -> dict[str, float]:
     return {name: face.units_per_em * rng.uniform(lo, hi) for name, (lo, hi) in SIZES[kind].items()}
 
 
+def decorated_style(style: str, kind: str) -> str:
+    """The style name of a face's ``kind`` decoration, which names its folder."""
+    return f"{style} {kind.capitalize()} (synthetic)".strip()
+
+
 def decorate_face(face: "Face", kind: str) -> "Face":
     """A new :class:`Face`: ``face``'s glyphs decorated as ``kind`` (:data:`DECORATIONS`).
 
@@ -77,8 +82,7 @@ def decorate_face(face: "Face", kind: str) -> "Face":
 
     if kind not in DECORATIONS:
         raise ValueError(f"unknown decoration {kind!r} (one of {', '.join(DECORATIONS)})")
-    style = f"{face.style} {kind.capitalize()} (synthetic)".strip()
-    out = replace(face, style=style, glyphs=[], synthetic=kind)  # a face's problem stays its problem
+    out = replace(face, style=decorated_style(face.style, kind), glyphs=[], synthetic=kind)  # a face's problem stays its problem
     if face.problem is not None:
         return out
     sizes = face_sizes(face, kind)

@@ -96,7 +96,7 @@ from pathlib import Path
 from typing import Callable, Iterable
 
 from . import require
-from ..files import Report, describe_error
+from ..files import Report, check_output_folder, describe_error, remove_temporaries, worker_pool
 from ..errors import InputError, printable
 from ..xmlwrite import Raw, check_xml_chars, element, number
 
@@ -704,19 +704,44 @@ def extract_fonts(inputs: Iterable[str | os.PathLike], out_dir: str | os.PathLik
         if Path(item).is_dir() and not find_fonts([item]):
             report.failed.append((str(item), f"{printable(item)}: no font files ({', '.join(FONT_SUFFIXES)}) "
                                              "in this folder"))
-    from ..files import check_output_folder, worker_pool
-
     check_output_folder(out_dir)
     owners: dict[str, str] = {}  # slug -> the source that took it
+    folders: list[Path] = []  # of the faces claimed: where this run writes
+    names = [f"{char_file_name(c)}.svg" for c in chars]
 
     def claim(faces: list[Face]) -> list[Face]:
-        """The faces of one file, a family and style another file took first marked so (in path order)."""
+        """The faces of one file, a family and style another file took first marked so (in path
+        order). What a killed run left in their folders is removed before they are written."""
         for face in faces:
             if face.problem is None and owners.setdefault(face.slug, face.source) != face.source:
                 face.problem = f"same family and style ({face.family} {face.style}) as {owners[face.slug]}"
+            if face.problem is None:
+                mine = [Path(out_dir) / s for s in _slugs(face, decorate)]
+                remove_temporaries(f / n for f in mine for n in names)
+                folders.extend(mine)
         return faces
 
-    job = (out_dir, force, decorate, verbose)
+    try:
+        return _extract(paths, claim, report, (out_dir, force, decorate, verbose), chars, remove_overlaps,
+                        verbose, workers, progress)
+    except BaseException:
+        # A worker the pool had to SIGKILL (it outran the grace period) left its temporary file.
+        remove_temporaries(f / n for f in folders for n in names)
+        raise
+
+
+def _slugs(face: Face, decorate: tuple[str, ...]) -> list[str]:
+    """The folder names of a face and of its decorations."""
+    from .decorate import decorated_style
+
+    return [face.slug] + [face_slug(face.family, decorated_style(face.style, k), fallback=face.path.stem)
+                          for k in decorate]
+
+
+def _extract(paths: list[Path], claim: Callable[[list[Face]], list[Face]], report: FontReport, job: tuple,
+             chars: str, remove_overlaps: bool, verbose: bool, workers: int,
+             progress: Callable[[int], None] | None) -> FontReport:
+    """Read, claim and write the faces of ``paths`` in ``workers`` processes, into ``report``."""
     workers = max(1, min(workers, len(paths)))
     if workers == 1:
         for p in paths:

@@ -48,7 +48,7 @@ from typing import Callable
 import numpy as np
 
 from ...errors import InputError, SvgkitError, printable
-from ...files import Report, worker_pool, write_atomic
+from ...files import Report, check_output_folder, remove_temporaries, worker_pool, write_atomic
 from .network import NETGENERATE_COMMON, NETWORKS, VTYPES, build_network
 from .process import SimulationError, Sumo, find_sumo, run_tool, seeds
 from .tracks import (EPOCH, FRAMES, HZ, OBSERVED, QUOTAS, RUN_OFFSET, SELECTION, SPEED_CHANGE, TURN_DEGREES, Tracks,
@@ -254,8 +254,6 @@ def simulate(out: str | os.PathLike, scenes: int, network: str = "grid", seed: i
         raise ValueError(f"city must be letters and digits only (it is part of the map file name), not {city!r}")
     sumo = find_sumo()
     out = Path(out)
-    from ...files import check_output_folder
-
     check_output_folder(out)  # a file in the way or a read-only folder: say so before simulating
     params = {"network": network, "seed": seed, "city": city, "run_scenes": run_scenes,
               "format_version": FORMAT_VERSION, "sumo_version": sumo.version}
@@ -292,6 +290,9 @@ def simulate(out: str | os.PathLike, scenes: int, network: str = "grid", seed: i
     info = {"generator": "svgkit.datasets.sumo", "format": "Argoverse 1.1 motion forecasting",
             "parameters": params, "scenes": scenes}
 
+    # What a worker killed mid-write (no clean-up possible) left of this dataset's files.
+    outputs = [*(_scene_path(out, s) for s in range(1, scenes + 1)), *(_run_meta_path(out, k) for k in range(runs))]
+    remove_temporaries(outputs)
     jobs = []
     records: dict[int, dict] = {}
     for k in range(runs):
@@ -329,15 +330,20 @@ def simulate(out: str | os.PathLike, scenes: int, network: str = "grid", seed: i
                 failed(job, _failure_message(e))
     else:
         # Workers ignore Ctrl-C (and so do their SUMO processes); the parent terminates them,
-        # which kills SUMO and removes the temporary files (svgkit.files.worker_pool).
-        with worker_pool(min(workers, len(jobs)), method="spawn") as pool:
-            for job, res, msg in pool.imap_unordered(_run_in_worker, jobs):
-                if res is None:
-                    failed(job, msg)
-                    continue
-                finished(res)
-                if progress is not None:
-                    progress(len(res["written"]) + len(res["skipped"]))
+        # which kills SUMO and removes the temporary files (svgkit.files.worker_pool), except
+        # those of a worker it had to kill.
+        try:
+            with worker_pool(min(workers, len(jobs)), method="spawn") as pool:
+                for job, res, msg in pool.imap_unordered(_run_in_worker, jobs):
+                    if res is None:
+                        failed(job, msg)
+                        continue
+                    finished(res)
+                    if progress is not None:
+                        progress(len(res["written"]) + len(res["skipped"]))
+        except BaseException:
+            remove_temporaries(outputs)
+            raise
     report.done.sort(key=lambda p: int(Path(p).stem))
     report.skipped.sort(key=lambda s: int(Path(s[0]).stem))
 
