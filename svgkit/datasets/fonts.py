@@ -90,7 +90,7 @@ import re
 import string
 import unicodedata
 from collections import Counter, deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from multiprocessing.pool import AsyncResult
 from pathlib import Path
 from typing import Callable, Iterable
@@ -734,8 +734,7 @@ def _slugs(face: Face, decorate: tuple[str, ...]) -> list[str]:
     """The folder names of a face and of its decorations."""
     from .decorate import decorated_style
 
-    return [face.slug] + [face_slug(face.family, decorated_style(face.style, k), fallback=face.path.stem)
-                          for k in decorate]
+    return [face.slug] + [replace(face, style=decorated_style(face.style, k), glyphs=[]).slug for k in decorate]
 
 
 def _extract(paths: list[Path], claim: Callable[[list[Face]], list[Face]], report: FontReport, job: tuple,
