@@ -85,6 +85,9 @@ def classify() -> None:
               help="svgnet: how the command arguments are embedded: linear (a linear map of the coordinates), "
                    "fourier (plus their sines and cosines at 6 octaves) or quantized (plus DeepSVG's lookup "
                    "table of 256 bins).  [default: linear; a resumed run its own]")
+@click.option("--dropout", type=click.FloatRange(0, 1, max_open=True), default=None, metavar="P",
+              help="svgnet: dropout in every transformer and residual layer (0: none).  "
+                   "[default: 0; a resumed run its own]")
 @click.option("--resume", is_flag=True, help="Continue from RUN/last.pt (with its stored split).")
 @overwrite
 @averaging
@@ -99,7 +102,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
           lr: float, max_minutes: float | None, seed: int, raster: int, canonical: bool, augment: bool, patience: int, lr_decay_every: float,
           max_paths: int, resample: int, resample_start: str | None, resample_smooth: float | None,
           resample_smooth_jitter: float | None, resample_weight_jitter: float | None, frame: str | None, split_by: str, init_encoder: str | None,
-          arg_embedding: str | None,
+          arg_embedding: str | None, dropout: float | None,
           resume: bool, overwrite: bool,
           schedule: str, warmup: int, ema: float, device: str | None,
           cache_dir: str | None, workers: int | None) -> None:
@@ -119,7 +122,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
                                   resample_weight_jitter=resample_weight_jitter,
                                   frame=frame, split_by=split_by,
                                   init_encoder=init_encoder, arg_embedding=arg_embedding,
-                                  resume=resume, overwrite=overwrite, schedule=schedule, ema=ema, warmup=warmup,
+                                  dropout=dropout, resume=resume, overwrite=overwrite, schedule=schedule, ema=ema, warmup=warmup,
                                   device=device, cache_dir=cache_dir, workers=workers, log=_warn)
     click.echo(json.dumps(result))
 

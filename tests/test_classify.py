@@ -553,6 +553,30 @@ def test_the_argument_embedding_is_chosen_stored_and_used_by_eval(tmp_path):
     assert r.exit_code == 2 and "cubic" in r.stderr
 
 
+def test_dropout_is_chosen_stored_and_kept_by_a_resume(tmp_path):
+    import torch
+
+    data = make_glyphs(tmp_path / "glyphs", families=3)
+    out = tmp_path / "run"
+    r = run("train", data, "--out", out, "--dropout", "0.25", "--epochs", 1)
+    assert r.exit_code == 0, r.stderr
+    from svgnet.glyphs.classify import load_classifier
+
+    net, state = load_classifier(out / "best.pt")
+    assert state["model_config"].dropout == 0.25
+    assert {m.p for m in net.modules() if isinstance(m, torch.nn.Dropout)} == {0.25}
+    r = run("train", data, "--out", out, "--epochs", 2, "--resume")  # its own dropout, not the default 0
+    assert r.exit_code == 0, r.stderr
+    assert load_classifier(out / "last.pt")[1]["model_config"].dropout == 0.25
+    r = run("train", data, "--out", out, "--epochs", 3, "--resume", "--dropout", "0.1")
+    assert r.exit_code == 1 and "other settings" in r.stderr
+    assert load_classifier(out / "best.pt")[1]["model_config"].dropout == 0.25  # the refused resume left it
+    r = run("train", data, "--out", tmp_path / "bad", "--dropout", "1", "--epochs", 1)
+    assert r.exit_code == 2 and "--dropout" in r.stderr
+    r = run("train", data, "--out", tmp_path / "cnn", "--model", "resnet18", "--dropout", "0.1", "--epochs", 1)
+    assert r.exit_code == 1 and "resnet18 model has none" in r.stderr and not (tmp_path / "cnn" / "best.pt").exists()
+
+
 @pytest.mark.parametrize("model", ["svgnet", "resnet18"])
 def test_view_loaders_share_one_read_and_give_each_views_glyphs(tiny_run, monkeypatch, model):
     """The views' loaders give what a loader through each view gives, batch for batch, and

@@ -90,7 +90,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      init_encoder: str | os.PathLike | None = None, max_paths: int = 32, resample: int | None = 32,
                      resample_start: str | None = None, resample_smooth: float | None = None,
                      resample_smooth_jitter: float | None = None, resample_weight_jitter: float | None = None,
-                     arg_embedding: str | None = None,
+                     arg_embedding: str | None = None, dropout: float | None = None,
                      frame: str | None = None, split_by: str = "root",
                      resume: bool = False, overwrite: bool = False, schedule: str = "auto", ema: float = 0.999, warmup: int = 0,
                      device: str | None = None,
@@ -140,6 +140,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         run its own (0 before the option).
     arg_embedding : the svgnet model's ``ModelConfig.arg_embedding`` (``ARG_EMBEDDINGS``); None:
         "linear", a resumed run its own.
+    dropout : the svgnet model's ``ModelConfig.dropout``, in every transformer and residual
+        layer (0: none). None: 0, a resumed run its own.
     frame : "em" or "viewbox", the frame both models read the glyph in
         (:mod:`svgnet.glyphs.data`: the outline coordinates, and the raster warped alike);
         stored in the checkpoint, ``eval`` does the same. None: "em", a resumed run its own
@@ -181,6 +183,10 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         raise InputError(f"unknown resample start {resample_start!r} (one of {', '.join(STARTS)})")
     if arg_embedding is not None and arg_embedding not in ARG_EMBEDDINGS:
         raise InputError(f"unknown argument embedding {arg_embedding!r} (one of {', '.join(ARG_EMBEDDINGS)})")
+    if dropout is not None and not 0 <= dropout < 1:
+        raise InputError(f"dropout {dropout}: a probability in [0, 1)")
+    if dropout and model != "svgnet":
+        raise InputError(f"dropout: the {model} model has none to set")
     if frame is not None and frame not in FRAMES:
         raise InputError(f"unknown frame {frame!r} (one of {', '.join(FRAMES)})")
     if split_by not in SPLIT_BY:
@@ -252,7 +258,10 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                           if rule is not None and jitter is not None else 0.0)
     if arg_embedding is None:
         arg_embedding = state["model_config"].arg_embedding if state is not None and model == "svgnet" else "linear"
-    mc = sized(preset, max_commands=dc.max_commands, **{"arg_embedding": arg_embedding, **(model_overrides or {})})
+    if dropout is None:
+        dropout = state["model_config"].dropout if state is not None and model == "svgnet" else 0.0
+    mc = sized(preset, max_commands=dc.max_commands,
+               **{"arg_embedding": arg_embedding, "dropout": float(dropout), **(model_overrides or {})})
     if state is not None:  # the stored split decides the training data
         why = fits(state)
         if why is not None:
