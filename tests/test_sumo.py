@@ -218,6 +218,74 @@ def test_resume_skips_existing(data):
         sim.simulate(a, 20, "grid", seed=5, run_scenes=20)
 
 
+def test_runs_work_in_a_scratch_folder_that_goes_with_the_call(tmp_path, monkeypatch):
+    """Each run's temporary folder is inside one of the call's own, removed when the call ends
+    (a worker the pool had to SIGKILL cannot remove its folder itself)."""
+    import sys
+    import tempfile
+
+    module = sys.modules["svgkit.datasets.sumo.simulate"]
+    seen = []
+
+    def stopped_in_the_middle(job, sumo, folder):
+        seen.append((job.scratch, folder))
+        (folder / "fcd.csv").write_text("half")
+        raise sim.SimulationError("sumo failed (exit -9)")
+
+    monkeypatch.setattr(module, "_simulate_run", stopped_in_the_middle)
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    report = sim.simulate(tmp_path / "out", 6, "grid", seed=0, run_scenes=3)
+    assert len(report.failed) == 2 and len(seen) == 2
+    assert {scratch for scratch, _ in seen} == {str(seen[0][1].parent)}
+    assert Path(seen[0][0]).parent == tmp_path / "tmp" and list((tmp_path / "tmp").iterdir()) == []
+
+
+def test_a_tool_never_outlives_its_caller(tmp_path):
+    """A process SIGKILLed while it runs a SUMO tool (a simulate worker past its grace period)
+    takes the tool with it (Linux)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("PR_SET_PDEATHSIG is Linux's")
+    pid_file = tmp_path / "tool.pid"
+    caller = subprocess.Popen([sys.executable, "-c", (
+        "import sys; from pathlib import Path; from svgkit.datasets.sumo.process import Sumo, run_tool; "
+        "run_tool(['sh', '-c', 'echo $$ > tool.pid; exec sleep 60'], Sumo(Path('.'), '1.24'), Path(sys.argv[1]), 'x')"),
+        str(tmp_path)], cwd=Path(__file__).resolve().parents[1])
+    try:
+        for _ in range(300):
+            if pid_file.exists() and pid_file.read_text().strip():
+                break
+            time.sleep(0.05)
+        tool = int(pid_file.read_text())
+        caller.send_signal(signal.SIGKILL)
+        caller.wait(10)
+
+        def running() -> bool:
+            try:
+                state = Path(f"/proc/{tool}/stat").read_text().rsplit(")", 1)[1].split()[0]
+            except OSError:
+                return False
+            return state != "Z"  # a zombie waiting for its reaper has ended
+
+        deadline = time.monotonic() + 5
+        while running() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not running(), "the tool outlived the process that ran it"
+    finally:
+        caller.kill()
+        if pid_file.exists() and pid_file.read_text().strip():
+            try:
+                os.kill(int(pid_file.read_text()), signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
+
 def test_runs_in_parallel_and_prefixes(data):
     """Scene n depends on (network, seed, run_scenes, n) only: not on workers, not on the count."""
     base, _, _ = data

@@ -3,8 +3,12 @@ tool runs whose failures carry the end of their error output, and derived seeds.
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+import functools
 import os
 import re
+import signal
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -87,8 +91,37 @@ def sumolib_of(sumo: Sumo):
     return sumolib
 
 
+#: Linux's prctl option that sends a process a signal when the thread that started it ends.
+_PR_SET_PDEATHSIG = 1
+
+
+@functools.cache
+def _prctl():
+    """libc's prctl, looked up once in the parent (the child between fork and exec only calls
+    it); None off Linux."""
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        return ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+
+
+def _die_with(parent: int, prctl) -> None:
+    """In a tool's process before exec: SIGKILL it when ``parent`` ends. A simulate worker that
+    the pool had to SIGKILL (svgkit.files.worker_pool, its grace period over) cannot stop its SUMO
+    itself, which would otherwise simulate on for minutes, orphaned, holding a core."""
+    prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:  # it ended before the prctl took effect
+        os._exit(1)
+
+
 def run_tool(cmd: list[str], sumo: Sumo, cwd: Path, what: str) -> subprocess.CompletedProcess:
-    out = subprocess.run(cmd, cwd=cwd, env=sumo.env(), capture_output=True, text=True)
+    """Run one SUMO tool in ``cwd``; its failure raises SimulationError with the end of its error
+    output. The tool never outlives this process (Linux)."""
+    prctl = _prctl()
+    pre = functools.partial(_die_with, os.getpid(), prctl) if prctl is not None else None
+    out = subprocess.run(cmd, cwd=cwd, env=sumo.env(), capture_output=True, text=True, preexec_fn=pre)
     if out.returncode != 0:
         tail = "\n".join((out.stderr or out.stdout).strip().splitlines()[-8:])
         raise SimulationError(f"{what} failed (exit {out.returncode}): {tail}")

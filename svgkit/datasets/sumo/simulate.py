@@ -41,7 +41,7 @@ import os
 import re
 import sys
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable
 
@@ -76,6 +76,7 @@ class RunJob:
     vtypes_file: str
     run_scenes: int
     write: int          # how many of the run's scenes to write (the last run may be partial)
+    scratch: str | None = None  # the folder its temporary files go in (None: the system's)
 
 
 def run_seconds(run_scenes: int) -> tuple[float, float]:
@@ -133,7 +134,7 @@ def run_simulation(job: RunJob, progress: Callable[[int], None] | None = None) -
     sumo = find_sumo()
     out = Path(job.out)
     first_seq = job.run * job.run_scenes + 1
-    with tempfile.TemporaryDirectory(prefix=f"svgkit-sumo-{job.run}-") as tmp:
+    with tempfile.TemporaryDirectory(prefix=f"svgkit-sumo-{job.run}-", dir=job.scratch) as tmp:
         fcd, lane_changes, stats = _simulate_run(job, sumo, Path(tmp))
     tr = Tracks.of(fcd)
     frames = max(1, int(tr.frame.max()) - int(tr.frame.min()) + 1) if len(tr.frame) else 1
@@ -322,28 +323,34 @@ def simulate(out: str | os.PathLike, scenes: int, network: str = "grid", seed: i
         first, last = job.run * run_scenes + 1, job.run * run_scenes + job.write
         report.failed.append((f"run {job.run} (scenes {first}-{last})", msg))
 
-    if workers == 1 or len(jobs) <= 1:
-        for job in jobs:
+    # Every run's temporary folder goes inside one of this call's own, which goes when the call
+    # ends however it ends: a worker the pool had to kill cannot remove its folder itself.
+    # (A killed worker's SUMO may still be dying as it goes: then what it writes stays in /tmp.)
+    with tempfile.TemporaryDirectory(prefix="svgkit-sumo-runs-", ignore_cleanup_errors=True) as scratch:
+        jobs = [replace(job, scratch=scratch) for job in jobs]
+        if workers == 1 or len(jobs) <= 1:
+            for job in jobs:
+                try:
+                    finished(run_simulation(job, progress))
+                except Exception as e:  # one failed run never stops the others
+                    failed(job, _failure_message(e))
+        else:
+            # Workers ignore Ctrl-C (and so do their SUMO processes); the parent terminates them,
+            # which kills SUMO and removes the temporary files (svgkit.files.worker_pool). A
+            # worker it had to kill takes its SUMO with it (run_tool); its files go with the
+            # scratch folder and remove_temporaries.
             try:
-                finished(run_simulation(job, progress))
-            except Exception as e:  # one failed run never stops the others
-                failed(job, _failure_message(e))
-    else:
-        # Workers ignore Ctrl-C (and so do their SUMO processes); the parent terminates them,
-        # which kills SUMO and removes the temporary files (svgkit.files.worker_pool), except
-        # those of a worker it had to kill.
-        try:
-            with worker_pool(min(workers, len(jobs)), method="spawn") as pool:
-                for job, res, msg in pool.imap_unordered(_run_in_worker, jobs):
-                    if res is None:
-                        failed(job, msg)
-                        continue
-                    finished(res)
-                    if progress is not None:
-                        progress(len(res["written"]) + len(res["skipped"]))
-        except BaseException:
-            remove_temporaries(outputs)
-            raise
+                with worker_pool(min(workers, len(jobs)), method="spawn") as pool:
+                    for job, res, msg in pool.imap_unordered(_run_in_worker, jobs):
+                        if res is None:
+                            failed(job, msg)
+                            continue
+                        finished(res)
+                        if progress is not None:
+                            progress(len(res["written"]) + len(res["skipped"]))
+            except BaseException:
+                remove_temporaries(outputs)
+                raise
     report.done.sort(key=lambda p: int(Path(p).stem))
     report.skipped.sort(key=lambda s: int(Path(s[0]).stem))
 
