@@ -98,7 +98,12 @@ def test_a_damaged_chunk_is_skipped_with_a_line_and_resampled(tmp_path, items):
     stored._OPEN.clear()  # another process
     ds = Resampled(items, RULE, store=tmp_path / "c", log=lines.append)
     assert len(ds.store) == 0 and len(lines) == 1 and str(chunk) in lines[0] and "unreadable" in lines[0]
+    assert "removed" in lines[0] and not chunk.exists()  # said once, not at every run
     _equal(_all(ds), want)
+    stored._OPEN.clear()
+    lines.clear()
+    again = Resampled(items, RULE, store=tmp_path / "c", log=lines.append)
+    assert lines == [] and len(again.store) == len(items)
 
 
 def test_a_store_that_cannot_be_written_says_so_once_and_the_items_still_come(tmp_path, items, monkeypatch):

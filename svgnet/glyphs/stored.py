@@ -27,7 +27,7 @@ so a crash or Ctrl-C leaves whole chunks only (the items since the last one are 
 next time). Chunks are memory-mapped, so a store serves its entries without holding them; one
 store per folder serves every dataset of a process, and more than :data:`MERGE_CHUNKS` chunks are
 merged into one when a store is opened. A chunk that cannot be read (truncated, foreign) is
-skipped with one line naming it; a store that cannot be written says so once and the run goes on
+removed with one line naming it, and its outlines resampled again; a store that cannot be written says so once and the run goes on
 resampling in memory. Delete the folder to reclaim the space.
 """
 
@@ -139,7 +139,10 @@ class ResampleStore:
             try:
                 self._open(d)
             except (OSError, ValueError, IndexError) as e:
-                self.log(f"warning: {d}: unreadable resample chunk, skipped ({e})")
+                # Removed, not skipped run after run: its outlines are resampled into a new chunk.
+                shutil.rmtree(d, ignore_errors=True)
+                done = "skipped" if d.exists() else "removed"
+                self.log(f"warning: {d}: unreadable resample chunk, {done} ({e}); its outlines are resampled again")
         if len(self.chunks) > MERGE_CHUNKS:
             self._merge(found)
 
