@@ -78,6 +78,10 @@ def classify() -> None:
 @click.option("--split-by", type=RegistryChoice("svgnet.glyphs.data", "SPLIT_BY"), default="root", show_default=True,
               help="root: families whose names share the first word (Noto Sans, Noto Serif Display; and the "
                    "clones in svgnet.glyphs.data.RELATED) go to one split; family: each family on its own.")
+@click.option("--split-file", type=_PATH, default=None, metavar="FILE",
+              help="Train by this family split instead of drawing one: another run's RUN/split.json, or a JSON "
+                   "object of train, val and test family lists. Families it does not list train, except near "
+                   "relatives of its val and test families (left out, with a note).")
 @click.option("--init-encoder", type=_PATH, default=None, metavar="CKPT",
               help="svgnet: start from this checkpoint's scene encoder (svgnet pretrain's RUN/best.pt; same "
                    "--preset).")
@@ -101,7 +105,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
           batch_size: int,
           lr: float, max_minutes: float | None, seed: int, raster: int, canonical: bool, augment: bool, patience: int, lr_decay_every: float,
           max_paths: int, resample: int, resample_start: str | None, resample_smooth: float | None,
-          resample_smooth_jitter: float | None, resample_weight_jitter: float | None, frame: str | None, split_by: str, init_encoder: str | None,
+          resample_smooth_jitter: float | None, resample_weight_jitter: float | None, frame: str | None, split_by: str, split_file: str | None, init_encoder: str | None,
           arg_embedding: str | None, dropout: float | None,
           resume: bool, overwrite: bool,
           schedule: str, warmup: int, ema: float, device: str | None,
@@ -120,7 +124,7 @@ def train(glyphs: tuple[str, ...], out: str, model: str, classes: str, preset: s
                                   max_paths=max_paths, resample=resample, resample_start=resample_start,
                                   resample_smooth=resample_smooth, resample_smooth_jitter=resample_smooth_jitter,
                                   resample_weight_jitter=resample_weight_jitter,
-                                  frame=frame, split_by=split_by,
+                                  frame=frame, split_by=split_by, split_file=split_file,
                                   init_encoder=init_encoder, arg_embedding=arg_embedding,
                                   dropout=dropout, resume=resume, overwrite=overwrite, schedule=schedule, ema=ema, warmup=warmup,
                                   device=device, cache_dir=cache_dir, workers=workers, log=_warn)

@@ -419,6 +419,40 @@ def tiny_run(tmp_path_factory):
     return data, out / "best.pt", json.loads((out / "split.json").read_text())["split"]
 
 
+def test_a_given_split_keeps_the_benchmark_while_the_training_corpus_grows(tmp_path, tiny_run):
+    """--split-file: another run's val and test families stay where they were; new families train,
+    a near relative of a held-out family is left out; eval then skips the new training families."""
+    data, ckpt, split = tiny_run
+    more = make_glyphs(tmp_path / "more", families=2, first=20, seed=2)  # Fake20, Fake21 Sans: new
+    held = split["test"][0]  # "FakeN Sans" -> a "FakeN Serif" relative, which must not train
+    relative = make_glyphs(tmp_path / "rel", families=1, first=int(held[4:].split()[0]), seed=3)
+    for p in relative.rglob("*.svg"):
+        p.write_text(p.read_text().replace(f'data-font-family="{held}"', f'data-font-family="{held[:-4]}Serif"'))
+    out = tmp_path / "grown"
+    r = run("train", data, more, relative, "--out", out, "--epochs", 1, "--batch-size", 8,
+            "--split-file", ckpt.parent / "split.json")
+    assert r.exit_code == 0, r.stderr
+    got = json.loads((out / "split.json").read_text())["split"]
+    assert got["val"] == split["val"] and got["test"] == split["test"]
+    assert got["train"] == sorted(split["train"] + ["Fake20 Sans", "Fake21 Sans"])
+    assert "2 families that" in r.stderr and "1 family left out, near relatives" in r.stderr and f"{held[:-4]}Serif" in r.stderr
+    r = run("eval", data, more, "--checkpoint", out / "best.pt", "--json")  # unseen: the old val and test
+    assert r.exit_code == 0, r.stderr
+    assert json.loads(r.stdout)["family_names"] == sorted(split["val"] + split["test"])
+    bare = tmp_path / "bare.json"
+    bare.write_text(json.dumps({"train": split["train"], "val": split["val"], "test": split["test"]}))
+    r = run("train", data, "--out", tmp_path / "bare", "--epochs", 1, "--batch-size", 8, "--split-file", bare)
+    assert r.exit_code == 0, r.stderr
+    assert json.loads((tmp_path / "bare" / "split.json").read_text())["split"] == split
+    for text, why in [("[1, 2]", "not a split"), ("{", "Expecting"),
+                      (json.dumps({"train": [], "val": split["val"], "test": ["Nobody Sans"]}), "no family")]:
+        bad = tmp_path / "bad.json"
+        bad.write_text(text)
+        r = run("train", data, "--out", tmp_path / "refused", "--epochs", 1, "--split-file", bad)
+        assert r.exit_code == 1 and str(bad) in r.stderr and why in r.stderr, r.stderr
+        assert not (tmp_path / "refused" / "best.pt").exists()
+
+
 def test_eval_scores_new_families_and_skips_trained_ones_with_a_warning(tmp_path, tiny_run):
     data, ckpt, split = tiny_run
     new = make_glyphs(tmp_path / "new", families=3, first=10, seed=1)  # Fake10-12 Sans: never seen

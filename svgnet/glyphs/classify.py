@@ -40,7 +40,7 @@ from ..engine.device import pick_device
 from ..engine.loop import Task, fit, seed_everything, to_device
 from ..model.classifier import CLASSIFIERS, build_classifier
 from .data import (CLASS_SETS, FRAMES, SPLIT_BY, SPLITS, TEST_SHARE, VAL_SHARE, AffineJitter, Glyphs,
-                   family_root, load_glyphs, loader, model_keys, split_families, view_loaders, views)
+                   family_root, load_glyphs, loader, model_keys, split_families, split_from, view_loaders, views)
 from .report import by_group, confusions
 from .resample import MAX_WEIGHT, SMOOTH, STARTS, Resampling, default_jitter
 
@@ -83,6 +83,35 @@ def view_probabilities(model: torch.nn.Module, loaders: list, device: torch.devi
     return y.numpy(), mean.argmax(-1).numpy(), loss
 
 
+def _families(n: int) -> str:
+    return f"{n} famil{'y' if n == 1 else 'ies'}"
+
+
+def _given_split(path: str | os.PathLike, counts: dict[str, int], by: str, log) -> dict[str, list[str]]:
+    """``--split-file``: the split it holds, over these families (:func:`split_from`)."""
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+        fixed = data.get("split", data) if isinstance(data, dict) else None
+        if not isinstance(fixed, dict) or not all(
+                isinstance(fixed.get(k), list) and all(isinstance(f, str) for f in fixed[k]) for k in SPLITS):
+            raise ValueError("not a split: a JSON object of train, val and test family lists "
+                             "(or a run's split.json) was expected")
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        raise InputError(f"{path}: {getattr(e, 'strerror', None) or e}") from None
+    try:
+        split, left = split_from(fixed, counts, by=by)
+    except InputError as e:
+        raise InputError(f"{path}: {e}") from None
+    new = sorted(set(split["train"]) - set(fixed["train"]))
+    if new:
+        log(f"note: {_families(len(new))} that {path} does not list train: {', '.join(new[:8])}"
+            f"{'...' if len(new) > 8 else ''}")
+    if left:
+        log(f"note: {_families(len(left))} left out, near relatives of {path}'s val or test families: "
+            f"{', '.join(left[:8])}{'...' if len(left) > 8 else ''}")
+    return split
+
+
 def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", classes: str = "all",
                      preset: str = "cpu", epochs: int | None = None, batch_size: int = 64, lr: float = 1e-3,
                      max_minutes: float | None = None, seed: int = 0, raster: int = 64,
@@ -91,7 +120,7 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
                      resample_start: str | None = None, resample_smooth: float | None = None,
                      resample_smooth_jitter: float | None = None, resample_weight_jitter: float | None = None,
                      arg_embedding: str | None = None, dropout: float | None = None,
-                     frame: str | None = None, split_by: str = "root",
+                     frame: str | None = None, split_by: str = "root", split_file: str | os.PathLike | None = None,
                      resume: bool = False, overwrite: bool = False, schedule: str = "auto", ema: float = 0.999, warmup: int = 0,
                      device: str | None = None,
                      cache_dir: str | os.PathLike | None = None, model_overrides: dict | None = None,
@@ -149,6 +178,10 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     split_by : "root": a family's near relatives (names with the same
         :func:`~svgnet.glyphs.data.family_root`) go to its split; "family": the names alone.
         Stored in the checkpoint; ``eval`` of unseen families leaves out the trained roots too.
+    split_file : a split to train by instead of drawing one: a run's ``split.json`` or a JSON
+        object ``{"train": [...], "val": [...], "test": [...]}`` of family names
+        (:func:`~svgnet.glyphs.data.split_from`: families it does not list train, their near
+        relatives of its val and test families left out). A resumed run keeps its own.
     init_encoder : a checkpoint (``svgnet pretrain``, ``svgnet train``, another classifier)
         whose scene encoder (``path_encoder.*``) the svgnet model starts from; same preset.
     epochs : None: 30, or with ``max_minutes`` until the budget runs out or the validation
@@ -269,7 +302,8 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
         split = state["extra"]["split"]
         split_by = state["extra"].get("split_by", "family")
     else:
-        split = split_families(g.family_counts(), seed, by=split_by)
+        split = (split_families(g.family_counts(), seed, by=split_by) if split_file is None
+                 else _given_split(split_file, g.family_counts(), split_by, log))
     pos = {k: g.select(split[k], synthetic=k == "train") for k in SPLITS}
     sizes = {k: g.describe(pos[k]) for k in SPLITS}
     for k in SPLITS:
@@ -317,8 +351,11 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
              "resample_smooth_jitter": smooth_jitter, "resample_weight_jitter": weight_jitter,
              "init_encoder": str(init_encoder) if init_encoder is not None else None,
              "split_seed": seed, "split_by": split_by,
-             "split_rule": f"by font family{' and name root' if split_by == 'root' else ''}; test >= "
-                           f"{TEST_SHARE:.0%}, val >= {VAL_SHARE:.0%} of the glyphs, seeded shuffle"}
+             "split_rule": (f"given by {split_file} (the families it does not list train, their near relatives "
+                            "of its val and test families left out)" if split_file is not None and state is None else
+                            state["extra"].get("split_rule") if state is not None else
+                            f"by font family{' and name root' if split_by == 'root' else ''}; test >= "
+                            f"{TEST_SHARE:.0%}, val >= {VAL_SHARE:.0%} of the glyphs, seeded shuffle")}
 
     def step(m: torch.nn.Module, batch: dict) -> tuple[torch.Tensor, dict]:
         logits = m(batch).float()                                             # [B, C]

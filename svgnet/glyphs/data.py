@@ -269,6 +269,47 @@ def split_families(counts: dict[str, int], seed: int = 0, test_share: float = TE
     return {k: sorted(v) for k, v in out.items()}
 
 
+def split_from(fixed: dict[str, list[str]], counts: dict[str, int], by: str = "root"
+               ) -> tuple[dict[str, list[str]], list[str]]:
+    """The families of ``counts`` placed as a given split places them (another run's, to compare
+    runs on one benchmark while the training corpus grows): a family it lists goes to its split,
+    one it does not list trains, unless a val or test family is its near relative (the same
+    :func:`family_root` with ``by="root"``, the same name with ``"family"``): then it is left out,
+    so no design is on both sides. Returns the split (each sorted; listed families without
+    glyphs here dropped) and the families left out.
+
+    >>> split_from({"train": ["Lato"], "val": ["Inter"], "test": ["Noto Sans"]},
+    ...            {"Lato": 1, "Inter": 1, "Noto Sans": 1, "Noto Serif": 1, "Caveat": 1})
+    ({'train': ['Caveat', 'Lato'], 'val': ['Inter'], 'test': ['Noto Sans']}, ['Noto Serif'])
+
+    Raises
+    ------
+    InputError : a split without families here, or a family listed in two splits.
+    """
+    if by not in SPLIT_BY:
+        raise InputError(f"unknown split rule {by!r} (one of {', '.join(SPLIT_BY)})")
+    where: dict[str, str] = {}
+    for k in SPLITS:
+        for fam in fixed.get(k, ()):
+            if where.setdefault(fam, k) != k:
+                raise InputError(f"the given split lists {fam!r} in both {where[fam]} and {k}")
+    key = family_root if by == "root" else (lambda f: f)
+    held = {key(f) for f, k in where.items() if k != "train"}
+    out: dict[str, list[str]] = {k: [] for k in SPLITS}
+    left = []
+    for fam in sorted(counts):
+        if fam in where:
+            out[where[fam]].append(fam)
+        elif key(fam) in held:
+            left.append(fam)
+        else:
+            out["train"].append(fam)
+    empty = [k for k in SPLITS if not out[k]]
+    if empty:
+        raise InputError(f"the given split leaves no family of these glyphs in {' or '.join(empty)}")
+    return out, left
+
+
 class LabelledRows(torch.utils.data.Dataset):
     """Rows of the cached glyphs with their labels, only the keys a model reads."""
 
