@@ -570,43 +570,43 @@ def test_eval_of_a_folder_of_trained_families_only_is_an_error(tmp_path, tiny_ru
     assert r.exit_code == 1 and "no SVG files" in r.stderr
 
 
-def test_the_argument_embedding_is_chosen_stored_and_used_by_eval(tmp_path):
-    data = make_glyphs(tmp_path / "glyphs", families=3)
-    out = tmp_path / "run"
-    r = run("train", data, "--out", out, "--arg-embedding", "quantized", "--epochs", 1)
-    assert r.exit_code == 0, r.stderr
+def _a_model_setting_is_stored_and_kept(tmp_path, option: str, value: str, field: str, expected, bad: str):
+    """classify train OPTION VALUE: the checkpoint's model config holds ``expected``, a resume
+    without the option keeps it (not the default), and OPTION BAD is a usage error. Returns the
+    glyph folder, the run folder and best.pt's (model, state) after the first run."""
     from svgnet.glyphs.classify import load_classifier
 
-    net, state = load_classifier(out / "best.pt")
-    assert state["model_config"].arg_embedding == "quantized" and net.path_encoder.embed.arg_features is not None
-    assert run("eval", data, "--checkpoint", out / "best.pt", "--split", "test", "--json").exit_code == 0
-    r = run("train", data, "--out", out, "--epochs", 2, "--resume")  # its own embedding, not the default
+    data = make_glyphs(tmp_path / "glyphs", families=3)
+    out = tmp_path / "run"
+    r = run("train", data, "--out", out, option, value, "--epochs", 1)
     assert r.exit_code == 0, r.stderr
-    assert load_classifier(out / "last.pt")[1]["model_config"].arg_embedding == "quantized"
-    r = run("train", data, "--out", tmp_path / "bad", "--arg-embedding", "cubic", "--epochs", 1)
-    assert r.exit_code == 2 and "cubic" in r.stderr
+    net, state = load_classifier(out / "best.pt")
+    assert getattr(state["model_config"], field) == expected
+    r = run("train", data, "--out", out, "--epochs", 2, "--resume")  # its own setting, not the default
+    assert r.exit_code == 0, r.stderr
+    assert getattr(load_classifier(out / "last.pt")[1]["model_config"], field) == expected
+    r = run("train", data, "--out", tmp_path / "bad", option, bad, "--epochs", 1)
+    assert r.exit_code == 2 and bad in r.stderr and option in r.stderr
+    return data, out, (net, state)
+
+
+def test_the_argument_embedding_is_chosen_stored_and_used_by_eval(tmp_path):
+    data, out, (net, _) = _a_model_setting_is_stored_and_kept(tmp_path, "--arg-embedding", "quantized",
+                                                              "arg_embedding", "quantized", "cubic")
+    assert net.path_encoder.embed.arg_features is not None
+    assert run("eval", data, "--checkpoint", out / "best.pt", "--split", "test", "--json").exit_code == 0
 
 
 def test_dropout_is_chosen_stored_and_kept_by_a_resume(tmp_path):
     import torch
 
-    data = make_glyphs(tmp_path / "glyphs", families=3)
-    out = tmp_path / "run"
-    r = run("train", data, "--out", out, "--dropout", "0.25", "--epochs", 1)
-    assert r.exit_code == 0, r.stderr
     from svgnet.glyphs.classify import load_classifier
 
-    net, state = load_classifier(out / "best.pt")
-    assert state["model_config"].dropout == 0.25
+    data, out, (net, _) = _a_model_setting_is_stored_and_kept(tmp_path, "--dropout", "0.25", "dropout", 0.25, "1")
     assert {m.p for m in net.modules() if isinstance(m, torch.nn.Dropout)} == {0.25}
-    r = run("train", data, "--out", out, "--epochs", 2, "--resume")  # its own dropout, not the default 0
-    assert r.exit_code == 0, r.stderr
-    assert load_classifier(out / "last.pt")[1]["model_config"].dropout == 0.25
     r = run("train", data, "--out", out, "--epochs", 3, "--resume", "--dropout", "0.1")
     assert r.exit_code == 1 and "other settings" in r.stderr
     assert load_classifier(out / "best.pt")[1]["model_config"].dropout == 0.25  # the refused resume left it
-    r = run("train", data, "--out", tmp_path / "bad", "--dropout", "1", "--epochs", 1)
-    assert r.exit_code == 2 and "--dropout" in r.stderr
     r = run("train", data, "--out", tmp_path / "cnn", "--model", "resnet18", "--dropout", "0.1", "--epochs", 1)
     assert r.exit_code == 1 and "resnet18 model has none" in r.stderr and not (tmp_path / "cnn" / "best.pt").exists()
 
