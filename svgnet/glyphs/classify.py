@@ -83,8 +83,10 @@ def view_probabilities(model: torch.nn.Module, loaders: list, device: torch.devi
     return y.numpy(), mean.argmax(-1).numpy(), loss
 
 
-def _families(n: int) -> str:
-    return f"{n} famil{'y' if n == 1 else 'ies'}"
+def _families(names: list[str], shown: int = 8) -> tuple[str, str]:
+    """("N families", "A, B, ...") for a note naming them ("1 family" for one)."""
+    n = len(names)
+    return f"{n} famil{'y' if n == 1 else 'ies'}", ", ".join(names[:shown]) + ("..." if n > shown else "")
 
 
 def _given_split(path: str | os.PathLike, counts: dict[str, int], by: str, log) -> dict[str, list[str]]:
@@ -104,11 +106,11 @@ def _given_split(path: str | os.PathLike, counts: dict[str, int], by: str, log) 
         raise InputError(f"{path}: {e}") from None
     new = sorted(set(split["train"]) - set(fixed["train"]))
     if new:
-        log(f"note: {_families(len(new))} that {path} does not list train: {', '.join(new[:8])}"
-            f"{'...' if len(new) > 8 else ''}")
+        count, names = _families(new)
+        log(f"note: {count} that {path} does not list train: {names}")
     if left:
-        log(f"note: {_families(len(left))} left out, near relatives of {path}'s val or test families: "
-            f"{', '.join(left[:8])}{'...' if len(left) > 8 else ''}")
+        count, names = _families(left)
+        log(f"note: {count} left out, near relatives of {path}'s val or test families: {names}")
     return split
 
 
@@ -345,17 +347,19 @@ def train_classifier(glyphs, out: str | os.PathLike, *, model: str = "svgnet", c
     out.mkdir(parents=True, exist_ok=True)
     svgkit.write_atomic(out / "split.json", json.dumps({"seed": seed, "classes": classes, "split": split,
                                                         "sizes": sizes}, indent=2))
+    split_rule = (f"by font family{' and name root' if split_by == 'root' else ''}; test >= "
+                  f"{TEST_SHARE:.0%}, val >= {VAL_SHARE:.0%} of the glyphs, seeded shuffle")
+    if state is not None:  # the rule of the split it keeps
+        split_rule = state["extra"].get("split_rule", split_rule)
+    elif split_file is not None:
+        split_rule = (f"given by {split_file} (the families it does not list train, their near relatives "
+                      "of its val and test families left out)")
     extra = {"task": "classify", "model": model, "classes": classes, "chars": chars, "split": split,
              "augment": jitter.describe() if jitter else None, "resample": resample, "frame": frame,
              "resample_start": rule.start if rule else None, "resample_smooth": rule.smooth if rule else None,
              "resample_smooth_jitter": smooth_jitter, "resample_weight_jitter": weight_jitter,
              "init_encoder": str(init_encoder) if init_encoder is not None else None,
-             "split_seed": seed, "split_by": split_by,
-             "split_rule": (f"given by {split_file} (the families it does not list train, their near relatives "
-                            "of its val and test families left out)" if split_file is not None and state is None else
-                            state["extra"].get("split_rule") if state is not None else
-                            f"by font family{' and name root' if split_by == 'root' else ''}; test >= "
-                            f"{TEST_SHARE:.0%}, val >= {VAL_SHARE:.0%} of the glyphs, seeded shuffle")}
+             "split_seed": seed, "split_by": split_by, "split_rule": split_rule}
 
     def step(m: torch.nn.Module, batch: dict) -> tuple[torch.Tensor, dict]:
         logits = m(batch).float()                                             # [B, C]
