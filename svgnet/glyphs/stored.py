@@ -27,8 +27,9 @@ so a crash or Ctrl-C leaves whole chunks only (the items since the last one are 
 next time). Chunks are memory-mapped, so a store serves its entries without holding them; one
 store per folder serves every dataset of a process, and more than :data:`MERGE_CHUNKS` chunks are
 merged into one when a store is opened. A chunk that cannot be read (truncated, foreign) is
-removed with one line naming it, and its outlines resampled again; a store that cannot be written says so once and the run goes on
-resampling in memory. Delete the folder to reclaim the space.
+removed with one line naming it, and its outlines resampled again; a store that cannot be
+written says so once and the run goes on resampling in memory. Delete the folder to reclaim the
+space.
 """
 
 from __future__ import annotations
