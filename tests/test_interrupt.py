@@ -21,7 +21,7 @@ from pathlib import Path
 import pytest
 from lxml import etree
 
-from conftest import AV1
+from conftest import AV1, process_stat
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Jobs per conversion: long enough (~2 s) that an interrupt lands mid-job on a fast, quiet
@@ -55,19 +55,9 @@ def _default_sigint() -> None:
 
 
 def _group_alive(pgid: int) -> list[str]:
-    """Processes of the group that are still running (zombies waiting for a reaper do not count)."""
-    alive = []
-    for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            stat = (d / "stat").read_text()
-        except OSError:
-            continue
-        fields = stat[stat.rindex(")") + 2:].split()
-        if int(fields[2]) == pgid and fields[0] != "Z":
-            alive.append(stat[: stat.rindex(")") + 1])
-    return alive
+    """``pid (name)`` of each running process of the group."""
+    stats = ((int(d.name), process_stat(int(d.name))) for d in Path("/proc").iterdir() if d.name.isdigit())
+    return [f"{pid} ({stat[0]})" for pid, stat in stats if stat is not None and stat[2] == pgid]
 
 
 def _ctrl_c(cmd: list[str], log: Path, ready, settle: float, what: str) -> tuple[int, float, str]:

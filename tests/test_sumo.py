@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import process_stat
 
 pytest.importorskip("sumo", reason="SUMO is not installed (pip install 'svgnet[sumo]')")
 
@@ -266,17 +267,10 @@ def test_a_tool_never_outlives_its_caller(tmp_path):
         caller.send_signal(signal.SIGKILL)
         caller.wait(10)
 
-        def running() -> bool:
-            try:
-                state = Path(f"/proc/{tool}/stat").read_text().rsplit(")", 1)[1].split()[0]
-            except OSError:
-                return False
-            return state != "Z"  # a zombie waiting for its reaper has ended
-
         deadline = time.monotonic() + 5
-        while running() and time.monotonic() < deadline:
+        while process_stat(tool) is not None and time.monotonic() < deadline:
             time.sleep(0.05)
-        assert not running(), "the tool outlived the process that ran it"
+        assert process_stat(tool) is None, "the tool outlived the process that ran it"
     finally:
         caller.kill()
         if pid_file.exists() and pid_file.read_text().strip():
