@@ -112,15 +112,15 @@ def pixels(svg_text: str | bytes, size: int = 128) -> np.ndarray:
     return buf[:, : surf.get_width(), 2::-1].copy()  # BGRA (opaque here) -> RGB
 
 
-def process_stat(pid: int) -> tuple[str, str, int] | None:
-    """``(name, state, process group)`` of a running process from /proc (Linux), or None once it
-    has ended. A zombie waiting for its reaper has ended too: its state is ``Z``."""
+def process_stat(pid: int) -> tuple[str, int] | None:
+    """``(name, process group)`` of a running process from /proc (Linux), or None once it has
+    ended; a zombie waiting for its reaper (state ``Z``) has ended too."""
     try:
         stat = Path(f"/proc/{pid}/stat").read_text()
     except OSError:
         return None
     name, fields = stat[stat.index("(") + 1: stat.rindex(")")], stat[stat.rindex(")") + 2:].split()
-    return None if fields[0] == "Z" else (name, fields[0], int(fields[2]))
+    return None if fields[0] == "Z" else (name, int(fields[2]))
 
 
 def differing_share(a: np.ndarray, b: np.ndarray, tol: int = 32) -> float:

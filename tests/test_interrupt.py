@@ -57,7 +57,7 @@ def _default_sigint() -> None:
 def _group_alive(pgid: int) -> list[str]:
     """``pid (name)`` of each running process of the group."""
     stats = ((int(d.name), process_stat(int(d.name))) for d in Path("/proc").iterdir() if d.name.isdigit())
-    return [f"{pid} ({stat[0]})" for pid, stat in stats if stat is not None and stat[2] == pgid]
+    return [f"{pid} ({stat[0]})" for pid, stat in stats if stat is not None and stat[1] == pgid]
 
 
 def _ctrl_c(cmd: list[str], log: Path, ready, settle: float, what: str) -> tuple[int, float, str]:

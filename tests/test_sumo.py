@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from conftest import process_stat
 
 pytest.importorskip("sumo", reason="SUMO is not installed (pip install 'svgnet[sumo]')")
